@@ -1,0 +1,1 @@
+"""Dataset readers (JRDB, KITTI, the generated sample set) and LightningDataModules."""

@@ -1,0 +1,1 @@
+"""Entry points and LightningModules: train, evaluate, export, track, and the end-to-end demo."""

@@ -1,0 +1,121 @@
+"""3D and 2D box conventions and conversions.
+
+Canonical 3D box: ``(N, 7) float64 [x, y, z, l, w, h, yaw]`` in a z-up ground frame, (x, y, z)
+the geometric centre in metres, yaw about +z from +x in radians (see ``tracking.geometry``).
+
+KITTI stores boxes in the rectified camera-0 frame C (x right, y down, z forward) as
+``[h, w, l, x, y, z, rotation_y]`` with (x, y, z) the bottom-face centre and rotation_y about
++y_C, zero when the box's length runs along +x_C. The KITTI ground frame G used by this project is
+C rotated to z-up: ``x_G = z_C, y_G = -x_C, z_G = -y_C`` (x forward, y left, z up, as JRDB's base).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tracking.geometry.transforms import FloatArray, wrap_angle
+
+BOX3D_FIELDS = ("x", "y", "z", "l", "w", "h", "yaw")
+BOX2D_FIELDS = ("x1", "y1", "x2", "y2")
+
+# p_G = KITTI_CAM_TO_GROUND @ p_C
+KITTI_CAM_TO_GROUND = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+# Unit corners in the box frame: bottom face counter-clockwise seen from above, then the top face.
+_UNIT_CORNERS = np.array(
+    [
+        [0.5, 0.5, -0.5],
+        [-0.5, 0.5, -0.5],
+        [-0.5, -0.5, -0.5],
+        [0.5, -0.5, -0.5],
+        [0.5, 0.5, 0.5],
+        [-0.5, 0.5, 0.5],
+        [-0.5, -0.5, 0.5],
+        [0.5, -0.5, 0.5],
+    ]
+)
+
+
+class BoxError(ValueError):
+    """A box with a non-finite value or a non-positive size."""
+
+
+def as_boxes3d(boxes: NDArray, where: str = "boxes") -> FloatArray:
+    """Check and return (N, 7) float64 boxes; raise ``BoxError`` naming ``where``, row and field."""
+    arr = np.asarray(boxes, dtype=np.float64)
+    if arr.ndim == 1 and arr.size == 0:
+        arr = arr.reshape(0, 7)
+    if arr.ndim != 2 or arr.shape[1] != 7:
+        raise BoxError(f"{where}: expected (N, 7) [x, y, z, l, w, h, yaw], got shape {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise BoxError(f"{where}: row {row} field '{BOX3D_FIELDS[col]}' is {arr[row, col]}")
+    small = arr[:, 3:6] <= 0
+    if small.any():
+        row, col = np.argwhere(small)[0]
+        raise BoxError(
+            f"{where}: row {row} field '{BOX3D_FIELDS[3 + col]}' must be > 0, got {arr[row, 3 + col]}"
+        )
+    return arr
+
+
+def box3d_corners(boxes: NDArray) -> FloatArray:
+    """(N, 8, 3) corners of (N, 7) boxes, in the boxes' frame (order: see ``_UNIT_CORNERS``)."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    local = _UNIT_CORNERS[None] * b[:, None, 3:6]
+    c, s = np.cos(b[:, 6]), np.sin(b[:, 6])
+    x = c[:, None] * local[..., 0] - s[:, None] * local[..., 1]
+    y = s[:, None] * local[..., 0] + c[:, None] * local[..., 1]
+    return np.stack([x, y, local[..., 2]], axis=-1) + b[:, None, :3]
+
+
+def bev_corners(boxes: NDArray) -> FloatArray:
+    """(N, 4, 2) bird's-eye footprints (x, y), counter-clockwise."""
+    return box3d_corners(boxes)[:, :4, :2]
+
+
+def points_in_boxes3d(points: NDArray, boxes: NDArray) -> NDArray[np.bool_]:
+    """(N, P) mask: point p lies inside box n (boundary included). Points and boxes share a frame."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    d = pts[None, :, :] - b[:, None, :3]
+    c, s = np.cos(b[:, 6])[:, None], np.sin(b[:, 6])[:, None]
+    along = c * d[..., 0] + s * d[..., 1]
+    across = -s * d[..., 0] + c * d[..., 1]
+    half = b[:, None, 3:6] / 2.0
+    return (
+        (np.abs(along) <= half[..., 0])
+        & (np.abs(across) <= half[..., 1])
+        & (np.abs(d[..., 2]) <= half[..., 2])
+    )
+
+
+def kitti_camera_to_ground(hwl_xyz_ry: NDArray) -> FloatArray:
+    """KITTI label boxes (N, 7) [h, w, l, x, y, z, ry] (camera, bottom centre) -> canonical (N, 7)."""
+    k = np.asarray(hwl_xyz_ry, dtype=np.float64).reshape(-1, 7)
+    h, w, l = k[:, 0], k[:, 1], k[:, 2]
+    xc, yc, zc, ry = k[:, 3], k[:, 4], k[:, 5], k[:, 6]
+    yaw = wrap_angle(-ry - np.pi / 2.0)
+    return np.stack([zc, -xc, h / 2.0 - yc, l, w, h, yaw], axis=1)
+
+
+def ground_to_kitti_camera(boxes: NDArray) -> FloatArray:
+    """Canonical (N, 7) boxes in the KITTI ground frame -> KITTI (N, 7) [h, w, l, x, y, z, ry]."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    l, w, h = b[:, 3], b[:, 4], b[:, 5]
+    ry = wrap_angle(-b[:, 6] - np.pi / 2.0)
+    return np.stack([h, w, l, -b[:, 1], h / 2.0 - b[:, 2], b[:, 0], ry], axis=1)
+
+
+def xywh_to_xyxy(boxes: NDArray) -> FloatArray:
+    """(N, 4) [x, y, w, h] (top-left corner) -> (N, 4) [x1, y1, x2, y2]."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    return np.concatenate([b[:, :2], b[:, :2] + b[:, 2:]], axis=1)
+
+
+def xyxy_to_xywh(boxes: NDArray) -> FloatArray:
+    """(N, 4) [x1, y1, x2, y2] -> (N, 4) [x, y, w, h]."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    return np.concatenate([b[:, :2], b[:, 2:] - b[:, :2]], axis=1)
