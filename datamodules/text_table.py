@@ -1,0 +1,115 @@
+"""Whitespace/CSV tables read row by row, so a bad value is reported with its file, line and field."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from datamodules.errors import DataFormatError, require_file
+
+
+@dataclass(frozen=True)
+class TextTable:
+    """The rows of a text table as strings: ``cells (N, C)``, ``lines (N,)`` 1-based line numbers.
+
+    Blank lines and lines starting with ``#`` are skipped. ``path`` and ``fields`` name the
+    source and the columns in errors; ``n_present`` is how many columns the file really has
+    (optional trailing columns that are absent read as ``"nan"``).
+    """
+
+    path: str
+    fields: tuple[str, ...]
+    cells: NDArray[np.str_]
+    lines: NDArray[np.int64]
+    n_present: int
+
+    def __len__(self) -> int:
+        return len(self.lines)
+
+    def column(self, index: int) -> NDArray[np.str_]:
+        return self.cells[:, index]
+
+    def floats(self, index: int, *, finite: bool = True) -> NDArray[np.float64]:
+        """Column ``index`` as float64; ``DataFormatError`` on the first unparsable/non-finite cell."""
+        col = self.cells[:, index]
+        try:
+            out = col.astype(np.float64)
+        except ValueError:
+            out = None
+        if out is None:
+            for row, cell in enumerate(col):
+                try:
+                    float(cell)
+                except ValueError:
+                    self.fail(row, index, f"expected a number, got '{cell}'")
+        assert out is not None
+        if finite:
+            bad = np.flatnonzero(~np.isfinite(out))
+            if len(bad):
+                self.fail(int(bad[0]), index, f"expected a finite number, got '{col[bad[0]]}'")
+        return out
+
+    def ints(self, index: int) -> NDArray[np.int64]:
+        """Column ``index`` as int64 (``"3"`` or ``"3.0"``); errors on fractions and junk."""
+        values = self.floats(index)
+        frac = np.flatnonzero(values != np.round(values))
+        if len(frac):
+            self.fail(
+                int(frac[0]), index, f"expected an integer, got '{self.cells[frac[0], index]}'"
+            )
+        return values.astype(np.int64)
+
+    def fail(self, row: int, index: int, problem: str) -> None:
+        raise DataFormatError(
+            self.path, problem, line=int(self.lines[row]), field=self.fields[index]
+        )
+
+
+def read_text_table(
+    path: str | Path,
+    fields: Sequence[str],
+    *,
+    what: str,
+    delimiter: str | None = None,
+    optional_fields: int = 0,
+) -> TextTable:
+    """Read ``path`` into a ``TextTable`` with ``len(fields)`` columns.
+
+    The last ``optional_fields`` of ``fields`` may be missing on every row (all rows must then
+    agree); missing cells read as ``"nan"``. ``delimiter=None`` splits on whitespace.
+    """
+    p = require_file(path, what)
+    fields = tuple(fields)
+    n_max = len(fields)
+    n_min = n_max - optional_fields
+    rows: list[list[str]] = []
+    lines: list[int] = []
+    width = None
+    text = p.read_text(encoding="utf-8", errors="replace")
+    for number, raw in enumerate(text.splitlines(), start=1):
+        stripped = raw.strip()
+        if not stripped or stripped.startswith("#"):
+            continue
+        cells = [c.strip() for c in stripped.split(delimiter)]
+        if not n_min <= len(cells) <= n_max:
+            expect = f"{n_max}" if n_min == n_max else f"{n_min} to {n_max}"
+            raise DataFormatError(
+                p, f"expected {expect} columns ({' '.join(fields)}), got {len(cells)}", line=number
+            )
+        if width is None:
+            width = len(cells)
+        elif len(cells) != width:
+            raise DataFormatError(
+                p,
+                f"rows disagree on the column count: {len(cells)} here, {width} above",
+                line=number,
+            )
+        rows.append(cells + ["nan"] * (n_max - len(cells)))
+        lines.append(number)
+    cells_arr = np.array(rows, dtype=np.str_).reshape(len(rows), n_max)
+    n_present = n_max if width is None else width
+    return TextTable(str(p), fields, cells_arr, np.array(lines, dtype=np.int64), n_present)

@@ -1,0 +1,266 @@
+"""KITTI readers/writers: exact values on hand-made files, every bad-input path, and the real files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from datamodules.errors import DataFormatError
+from datamodules.kitti.calib import format_kitti_calib, parse_kitti_calib, read_kitti_calib
+from datamodules.kitti.detections import (
+    detections3d_from_boxes,
+    read_pointrcnn_detections,
+    read_rrc_detections,
+    write_pointrcnn_detections,
+    write_rrc_detections,
+)
+from datamodules.kitti.labels import (
+    KittiObjects,
+    read_object_label,
+    read_tracking_file,
+    write_tracking_file,
+)
+from datamodules.kitti.layout import (
+    KittiObjectLayout,
+    KittiTrackingLayout,
+    SeqmapEntry,
+    read_seqmap,
+    write_seqmap,
+)
+from datamodules.kitti.velodyne import read_velodyne, write_velodyne
+from tracking.geometry.boxes import points_in_boxes3d
+from tracking.geometry.projection import project_boxes3d_pinhole
+
+PED = "0 2 Pedestrian 0 1 -2.523309 1106.1 166.5 1204.4 323.8 1.714062 0.767881 0.972283 6.301919 1.652419 8.455685 -1.900245"
+DONTCARE = (
+    "0 -1 DontCare -1 -1 -10.000000 219.31 188.49 245.50 218.56 -1000 -1000 -1000 -10 -1 -1 -1"
+)
+
+
+def _write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_tracking_row_values_and_ground_box(tmp_path):
+    objs = read_tracking_file(_write(tmp_path, "0000.txt", PED + "\n" + DONTCARE + "\n"))
+    assert objs.frame.tolist() == [0, 0] and objs.track_id.tolist() == [2, -1]
+    assert objs.type.tolist() == ["Pedestrian", "DontCare"]
+    assert objs.occluded.tolist() == [1, -1] and np.isnan(objs.score).all()
+    assert objs.has_box3d.tolist() == [True, False]
+    box = objs.select(objs.has_box3d).boxes3d()[0]
+    # ground x = camera z, y = -camera x, z = h/2 - camera y; yaw = -ry - pi/2
+    np.testing.assert_allclose(
+        box,
+        [8.455685, -6.301919, 1.714062 / 2 - 1.652419, 0.972283, 0.767881, 1.714062,
+         1.900245 - np.pi / 2],
+        atol=1e-12,
+    )  # fmt: skip
+    with pytest.raises(DataFormatError, match=r"row 1 \(frame 0, type DontCare\) has no 3D box"):
+        objs.boxes3d()
+
+
+def test_tracking_round_trip_keeps_values_and_sorts_by_frame(tmp_path):
+    rows = "3 7 Car 0 0 0.5 10 20 30 40 1.5 1.6 3.9 1.0 1.7 20.0 0.25 0.9\n"
+    rows += "1 4 Car 1 2 -0.5 11 21 31 41 1.4 1.5 3.8 -1.0 1.6 25.0 -0.25 0.8\n"
+    objs = read_tracking_file(_write(tmp_path, "r.txt", rows))
+    assert objs.score.tolist() == [0.9, 0.8]
+    out = tmp_path / "out" / "r.txt"
+    write_tracking_file(out, objs)
+    back = read_tracking_file(out)
+    assert back.frame.tolist() == [1, 3] and back.track_id.tolist() == [4, 7]
+    np.testing.assert_allclose(back.hwl_xyz_ry, objs.hwl_xyz_ry[::-1], atol=1e-6)
+    # integer truncation levels stay integers (trackeval parses them with int())
+    assert out.read_text().split("\n")[0].split()[3:5] == ["1", "2"]
+
+
+def test_by_frame_and_iter_frames_fill_empty_frames(tmp_path):
+    rows = (
+        PED.replace("0 2 ", "2 2 ", 1) + "\n" + PED + "\n" + PED.replace("0 2 ", "2 5 ", 1) + "\n"
+    )
+    objs = read_tracking_file(_write(tmp_path, "s.txt", rows))
+    groups = objs.by_frame()
+    assert sorted(groups) == [0, 2] and groups[2].track_id.tolist() == [2, 5]
+    frames = list(objs.iter_frames(4))
+    assert [f for f, _ in frames] == [0, 1, 2, 3]
+    assert [len(r) for _, r in frames] == [1, 0, 2, 0]
+
+
+def test_empty_files_read_as_no_rows(tmp_path):
+    assert len(read_tracking_file(_write(tmp_path, "e.txt", "\n"))) == 0
+    assert len(read_rrc_detections(_write(tmp_path, "e2.txt", ""))) == 0
+    assert read_pointrcnn_detections(_write(tmp_path, "e3.txt", "")).hwl_xyz_ry.shape == (0, 7)
+    assert list(KittiObjects.empty().iter_frames(2))[1][1].boxes2d.shape == (0, 4)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("0 1 Car 0 0 0.5 10 20 30\n", r"e\.txt:line 1: expected 17 to 18 columns"),
+        (PED + "\n" + PED + " 0.5\n", r"line 2: rows disagree on the column count: 18 here, 17"),
+        (
+            "\n" + PED.replace("8.455685", "abc") + "\n",
+            r"line 2: field 'z': expected a number, got 'abc'",
+        ),
+        (
+            PED.replace("1.714062", "nan") + "\n",
+            r"line 1: field 'h': expected a finite number, got 'nan'",
+        ),
+        (PED.replace("0 2 ", "0.5 2 ", 1) + "\n", r"field 'frame': expected an integer, got '0.5'"),
+    ],
+)
+def test_bad_tracking_rows_name_line_and_field(tmp_path, text, match):
+    with pytest.raises(DataFormatError, match=match):
+        read_tracking_file(_write(tmp_path, "e.txt", text))
+
+
+def test_missing_file_names_what_and_where(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"KITTI tracking file not found: .*nope\.txt"):
+        read_tracking_file(tmp_path / "nope.txt")
+
+
+CALIB = """P0: 700 0 600 0 0 700 170 0 0 0 1 0
+P1: 700 0 600 -380 0 700 170 0 0 0 1 0
+P2: 700 0 600 45 0 700 170 0.2 0 0 1 0.003
+P3: 700 0 600 -340 0 700 170 2 0 0 1 0.003
+R_rect 1 0 0 0 1 0 0 0 1
+Tr_velo_cam 0 -1 0 0 0 0 -1 -0.08 1 0 0 -0.27
+"""
+
+
+def test_calib_accepts_the_devkit_spelling_and_round_trips():
+    calib = parse_kitti_calib(CALIB, "c.txt")
+    assert calib.Tr_imu_to_velo is None
+    # velodyne x forward -> rectified camera z forward, shifted by Tr's translation
+    np.testing.assert_allclose(calib.velo_to_rect().apply([[10.0, 0, 0]]), [[0, -0.08, 9.73]])
+    # ... and into the ground frame: x forward, z up
+    np.testing.assert_allclose(calib.velo_to_ground().apply([[10.0, 0, 0]]), [[9.73, 0, 0.08]])
+    again = parse_kitti_calib(format_kitti_calib(calib), "again")
+    np.testing.assert_array_equal(again.P, calib.P)
+    np.testing.assert_array_equal(again.Tr_velo_to_cam, calib.Tr_velo_to_cam)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        (CALIB.replace("P2: ", "Pz: "), r"c\.txt: field 'P2': missing calibration key"),
+        (
+            CALIB.replace("R_rect 1 0 0 ", "R_rect 1 0 "),
+            r"line 5: field 'R0_rect': expected 9 numbers, got 8",
+        ),
+        (CALIB.replace("P3: 700", "P3: x"), r"line 4: field 'P3': not a number list"),
+        (CALIB.replace("P1: 700", "P1: inf"), r"line 2: field 'P1': non-finite value"),
+    ],
+)
+def test_bad_calib_names_line_and_key(text, match):
+    with pytest.raises(DataFormatError, match=match):
+        parse_kitti_calib(text, "c.txt")
+
+
+def test_detection_csvs_round_trip_and_reject_bad_rows(tmp_path):
+    p = _write(tmp_path, "d2.txt", "0,1.5,2.5,10.0,20.0,0.9\n4,0,0,5,5,0.1\n")
+    d2 = read_rrc_detections(p)
+    assert d2.frame.tolist() == [0, 4] and d2.boxes[0].tolist() == [1.5, 2.5, 10.0, 20.0]
+    write_rrc_detections(tmp_path / "again.txt", d2)
+    np.testing.assert_array_equal(read_rrc_detections(tmp_path / "again.txt").boxes, d2.boxes)
+    with pytest.raises(DataFormatError, match=r"line 1: field 'x1': 2D box has x2 < x1"):
+        read_rrc_detections(_write(tmp_path, "b.txt", "0,30,2,10,20,0.9\n"))
+    with pytest.raises(DataFormatError, match=r"line 1: field 'frame': frame index must be >= 0"):
+        read_rrc_detections(_write(tmp_path, "b.txt", "-1,1,2,10,20,0.9\n"))
+    row = "0,2,298.3,165.1,458.2,293.4,8.29,1.96,1.81,4.75,-4.57,1.84,13.53,-2.11,-1.78\n"
+    d3 = read_pointrcnn_detections(_write(tmp_path, "d3.txt", row))
+    assert d3.class_id.tolist() == [2] and d3.hwl_xyz_ry[0, :3].tolist() == [1.96, 1.81, 4.75]
+    with pytest.raises(DataFormatError, match=r"field 'type': unknown class id 7"):
+        read_pointrcnn_detections(_write(tmp_path, "b.txt", row.replace("0,2,", "0,7,", 1)))
+    with pytest.raises(DataFormatError, match=r"field 'w': box size must be > 0, got 0.0"):
+        read_pointrcnn_detections(_write(tmp_path, "b.txt", row.replace(",1.81,", ",0,", 1)))
+    rebuilt = detections3d_from_boxes(d3.frame, d3.class_id, d3.boxes3d(), d3.boxes2d, d3.score)
+    np.testing.assert_allclose(rebuilt.hwl_xyz_ry[:, :6], d3.hwl_xyz_ry[:, :6], atol=1e-12)
+    np.testing.assert_allclose(np.cos(rebuilt.hwl_xyz_ry[:, 6] - d3.hwl_xyz_ry[:, 6]), 1.0)
+    write_pointrcnn_detections(tmp_path / "d3b.txt", rebuilt)
+    np.testing.assert_allclose(
+        read_pointrcnn_detections(tmp_path / "d3b.txt").hwl_xyz_ry, d3.hwl_xyz_ry, atol=1e-4
+    )
+
+
+def test_velodyne_round_trip_and_truncated_file(tmp_path):
+    pts = np.array([[1.0, 2.0, 3.0, 0.5], [-1.0, 0.0, 0.25, 0.0]])
+    write_velodyne(tmp_path / "v.bin", pts)
+    np.testing.assert_array_equal(read_velodyne(tmp_path / "v.bin"), pts)
+    (tmp_path / "t.bin").write_bytes((tmp_path / "v.bin").read_bytes()[:-4])
+    with pytest.raises(DataFormatError, match=r"t\.bin: field 'x y z r': size 28 bytes"):
+        read_velodyne(tmp_path / "t.bin")
+    bad = pts.copy()
+    bad[1, 2] = np.nan
+    write_velodyne(tmp_path / "n.bin", bad)
+    with pytest.raises(DataFormatError, match=r"field 'z': point 1"):
+        read_velodyne(tmp_path / "n.bin")
+
+
+def test_seqmap_end_is_exclusive(tmp_path):
+    write_seqmap(tmp_path / "s.seqmap", [SeqmapEntry("0000", 0, 154)])
+    assert (tmp_path / "s.seqmap").read_text() == "0000 empty 000000 000154\n"
+    assert read_seqmap(tmp_path / "s.seqmap")[0].n_frames == 154
+    with pytest.raises(
+        DataFormatError, match=r"line 1: field 'end_frame': end frame 0 must be after"
+    ):
+        read_seqmap(_write(tmp_path, "b.seqmap", "0000 empty 000000 000000\n"))
+    (tmp_path / "label_02").mkdir()
+    _write(tmp_path / "label_02", "0003.txt", PED.replace("0 2 ", "9 2 ", 1) + "\n")
+    assert KittiTrackingLayout(tmp_path).sequences() == [SeqmapEntry("0003", 0, 10)]
+
+
+@pytest.mark.data
+def test_real_tracking_split_reads_completely(shared_data):
+    layout = KittiTrackingLayout(shared_data / "kitti_tracking")
+    seqs = layout.sequences()
+    assert [s.name for s in seqs] == "0000 0002 0003 0004 0005 0007 0009 0011 0017 0020".split()
+    n_rows = 0
+    for s in seqs:
+        labels = read_tracking_file(layout.labels(s.name))
+        assert labels.frame.max() < s.n_frames
+        n_rows += len(labels)
+        read_kitti_calib(layout.calib(s.name))
+        for cls in ("Car", "Pedestrian"):
+            read_rrc_detections(layout.detections_2d(cls, s.name))
+            read_pointrcnn_detections(layout.detections_3d(cls, s.name))
+        ciwt = read_tracking_file(shared_data / "kitti_tracking/trackers_CIWT_2d" / f"{s.name}.txt")
+        assert np.isfinite(ciwt.score).all()
+    assert n_rows == 1089 + 2098 + 861 + 2012 + 2148 + 3722 + 5301 + 4359 + 1499 + 8896
+    labels = read_tracking_file(layout.labels("0000"))
+    assert (labels.type == "DontCare").sum() == len(labels) - labels.has_box3d.sum()
+
+
+@pytest.mark.data
+def test_real_calib_projects_pointrcnn_boxes_onto_their_2d_boxes(shared_data):
+    """PointRCNN's 2D boxes are its 3D boxes projected: our calib + geometry must agree."""
+    layout = KittiTrackingLayout(shared_data / "kitti_tracking")
+    for seq in ("0000", "0011"):
+        camera = read_kitti_calib(layout.calib(seq)).camera(2, width=1242, height=375)
+        dets = read_pointrcnn_detections(layout.detections_3d("Car", seq))
+        hull, ok = project_boxes3d_pinhole(camera, dets.boxes3d())
+        hull[:, [0, 2]] = hull[:, [0, 2]].clip(0, 1241)
+        hull[:, [1, 3]] = hull[:, [1, 3]].clip(0, 374)
+        assert ok.all()
+        assert np.abs(hull - dets.boxes2d).max() < 0.05  # the files round to 4 decimals
+
+
+@pytest.mark.data
+def test_real_object_frames_lidar_in_3d_box_lands_in_2d_box(shared_data):
+    layout = KittiObjectLayout(shared_data / "kitti_object")
+    assert layout.indices() == [0, 1, 2]
+    for i in layout.indices():
+        calib = read_kitti_calib(layout.calib(i))
+        labels = read_object_label(layout.label(i))
+        labels = labels.select(labels.has_box3d)
+        ground = calib.velo_to_ground().apply(read_velodyne(layout.velodyne(i))[:, :3])
+        inside = points_in_boxes3d(ground, labels.boxes3d())
+        camera = calib.camera(2, width=1242, height=375)
+        for k in range(len(labels)):
+            uv, ok = camera.project(ground[inside[k]])
+            x1, y1, x2, y2 = labels.boxes2d[k] + [-2, -2, 2, 2]
+            hit = ok & (uv[:, 0] >= x1) & (uv[:, 0] <= x2) & (uv[:, 1] >= y1) & (uv[:, 1] <= y2)
+            assert inside[k].sum() >= 9 and hit.mean() > 0.99, (i, labels.type[k])
+    ped = read_object_label(layout.label(0))
+    assert ped.type.tolist() == ["Pedestrian"] and np.isnan(ped.score).all()
