@@ -1,0 +1,234 @@
+"""JRDB calibration (``calibration/{defaults,cameras,lidars}.yaml``).
+
+Frames: each velodyne's sensor frame (x forward, y left, z up) and the robot's base frame (same
+axes) in which JRDB's 3D labels live. ``defaults.yaml`` gives lidar -> base as
+``p_base = Rz(theta) (p - t)`` (rotation about z only, as JRDB's toolkit applies it);
+``lidars.yaml`` (JRDB 2022) repeats it as 4x4 ``lidar2ego`` matrices.
+
+The stitched 360 panorama is modelled as a cylinder around the base frame's z axis
+(``tracking.geometry.projection.CylindricalCamera``): its width/height come from
+``defaults.yaml``, its vertical focal length and centre row from ``cameras.yaml`` as the
+lower median of ``fy`` / ``cy`` over the panorama's source cameras (the JRDB toolkit takes a
+``torch.median``, the lower of two middle values).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from datamodules.errors import DataFormatError, require_file
+from tracking.geometry.projection import CylindricalCamera
+from tracking.geometry.transforms import FloatArray, RigidTransform, rot_z
+
+LIDARS = ("upper_velodyne", "lower_velodyne")
+_DEFAULTS_KEYS = {"upper_velodyne": "lidar_upper_to_rgb", "lower_velodyne": "lidar_lower_to_rgb"}
+# The five cameras JRDB ships single images of (image_0, 2, 4, 6, 8); the toolkit's median over
+# them reproduces the published stitched projection (fy 482.924, cy 209.383).
+STITCHED_SOURCE_SENSORS = ("sensor_0", "sensor_2", "sensor_4", "sensor_6", "sensor_8")
+
+
+@dataclass(frozen=True)
+class JrdbCameraIntrinsics:
+    """One single camera of ``cameras.yaml``: K (3, 3), D (5,) plumb-bob distortion, size in px."""
+
+    K: FloatArray
+    D: FloatArray
+    width: int
+    height: int
+
+
+@dataclass(frozen=True)
+class JrdbCalibration:
+    """lidar_to_base: {"upper_velodyne" | "lower_velodyne": lidar frame -> base frame};
+    stitched: the panorama camera taking base-frame points; cameras: {"sensor_k": intrinsics}."""
+
+    lidar_to_base: dict[str, RigidTransform]
+    stitched: CylindricalCamera
+    cameras: dict[str, JrdbCameraIntrinsics]
+    source: str = ""
+
+
+def _load_yaml(path: Path) -> Any:
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise DataFormatError(path, f"not valid YAML ({exc})".replace("\n", " ")) from None
+
+
+def _get(tree: Any, path: Path, keys: Sequence[str]) -> Any:
+    node = tree
+    for i, key in enumerate(keys):
+        if not isinstance(node, dict) or key not in node:
+            raise DataFormatError(path, "missing calibration key", field=".".join(keys[: i + 1]))
+        node = node[key]
+    return node
+
+
+def _numbers(value: Any, path: Path, field: str, count: int) -> FloatArray:
+    """A list or a whitespace string of ``count`` finite numbers."""
+    try:
+        if isinstance(value, str):
+            arr = np.array([float(t) for t in value.split()], dtype=np.float64)
+        else:
+            arr = np.asarray(value, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        raise DataFormatError(
+            path, f"expected {count} numbers, got {value!r}", field=field
+        ) from None
+    if arr.size != count:
+        raise DataFormatError(path, f"expected {count} numbers, got {arr.size}", field=field)
+    if not np.isfinite(arr).all():
+        raise DataFormatError(path, f"non-finite value in {arr.tolist()}", field=field)
+    return arr
+
+
+def lidar_to_base_from_defaults(defaults: Any, path: Path) -> dict[str, RigidTransform]:
+    """The two lidar -> base transforms of a parsed ``defaults.yaml``."""
+    out = {}
+    for lidar, key in _DEFAULTS_KEYS.items():
+        base = ("calibrated", key)
+        t = _numbers(
+            _get(defaults, path, (*base, "translation")), path, ".".join((*base, "translation")), 3
+        )
+        r = _numbers(
+            _get(defaults, path, (*base, "rotation")), path, ".".join((*base, "rotation")), 3
+        )
+        if abs(r[0]) > 1e-12 or abs(r[1]) > 1e-12:
+            raise DataFormatError(
+                path,
+                f"only a rotation about z is supported, got {r.tolist()}",
+                field=".".join((*base, "rotation")),
+            )
+        rz = rot_z(float(r[2]))
+        out[lidar] = RigidTransform(rz, -rz @ t)
+    return out
+
+
+def lidar_to_base_from_lidars_yaml(lidars: Any, path: Path) -> dict[str, RigidTransform]:
+    """The ``lidar2ego`` matrices of a parsed JRDB 2022 ``lidars.yaml``."""
+    out = {}
+    for lidar in LIDARS:
+        name = lidar.split("_")[0]
+        m = _numbers(
+            _get(lidars, path, (name, "lidar2ego")), path, f"{name}.lidar2ego", 16
+        ).reshape(4, 4)
+        out[lidar] = RigidTransform.from_matrix(m)
+    return out
+
+
+def _lower_median(values: Sequence[float]) -> float:
+    s = np.sort(np.asarray(values, dtype=np.float64))
+    return float(s[(len(s) - 1) // 2])
+
+
+def read_jrdb_calibration(
+    calib_dir: str | Path, *, stitched_sensors: Sequence[str] = STITCHED_SOURCE_SENSORS
+) -> JrdbCalibration:
+    """Read ``defaults.yaml`` and ``cameras.yaml`` under ``calib_dir``.
+
+    stitched_sensors: the cameras whose median ``fy``/``cy`` give the panorama's vertical model.
+    """
+    root = Path(calib_dir)
+    defaults_path = require_file(root / "defaults.yaml", "JRDB calibration defaults.yaml")
+    cameras_path = require_file(root / "cameras.yaml", "JRDB calibration cameras.yaml")
+    defaults = _load_yaml(defaults_path)
+    lidar_to_base = lidar_to_base_from_defaults(defaults, defaults_path)
+    width = int(
+        _numbers(
+            _get(defaults, defaults_path, ("image", "width")), defaults_path, "image.width", 1
+        )[0]
+    )
+    height = int(
+        _numbers(
+            _get(defaults, defaults_path, ("image", "height")), defaults_path, "image.height", 1
+        )[0]
+    )
+    offset = defaults.get("image", {}).get("stitched_image_offset", width / 2)
+    if float(offset) != width / 2:
+        raise DataFormatError(
+            defaults_path,
+            f"the cylinder model puts straight ahead at column width/2 = {width / 2}, got {offset}",
+            field="image.stitched_image_offset",
+        )
+    cams = _get(_load_yaml(cameras_path), cameras_path, ("cameras",))
+    cameras = {}
+    for name in cams:
+        field = f"cameras.{name}"
+        K = _numbers(_get(cams, cameras_path, (name, "K")), cameras_path, f"{field}.K", 9).reshape(
+            3, 3
+        )
+        D = _numbers(_get(cams, cameras_path, (name, "D")), cameras_path, f"{field}.D", 5)
+        w = int(
+            _numbers(_get(cams, cameras_path, (name, "width")), cameras_path, f"{field}.width", 1)[
+                0
+            ]
+        )
+        h = int(
+            _numbers(
+                _get(cams, cameras_path, (name, "height")), cameras_path, f"{field}.height", 1
+            )[0]
+        )
+        cameras[str(name)] = JrdbCameraIntrinsics(K, D, w, h)
+    missing = [s for s in stitched_sensors if s not in cameras]
+    if missing:
+        raise DataFormatError(
+            cameras_path,
+            "camera needed for the stitched model is absent",
+            field=f"cameras.{missing[0]}",
+        )
+    stitched = CylindricalCamera(
+        width=width,
+        height=height,
+        focal_v=_lower_median([cameras[s].K[1, 1] for s in stitched_sensors]),
+        v0=_lower_median([cameras[s].K[1, 2] for s in stitched_sensors]),
+    )
+    return JrdbCalibration(lidar_to_base, stitched, cameras, str(root))
+
+
+def write_jrdb_calibration(calib_dir: str | Path, calib: JrdbCalibration) -> None:
+    """Write ``defaults.yaml`` and ``cameras.yaml`` that ``read_jrdb_calibration`` reads back.
+
+    Lidar transforms must be rotations about z (JRDB's own convention); single cameras are
+    written as given (a generator should make ``stitched`` their lower median fy/cy).
+    """
+    root = Path(calib_dir)
+    root.mkdir(parents=True, exist_ok=True)
+    calibrated = {}
+    for lidar, key in _DEFAULTS_KEYS.items():
+        tf = calib.lidar_to_base[lidar]
+        theta = float(np.arctan2(tf.rotation[1, 0], tf.rotation[0, 0]))
+        if not np.allclose(tf.rotation, rot_z(theta), atol=1e-9):
+            raise ValueError(
+                f"{lidar}: JRDB stores only rotations about z, got {tf.rotation.tolist()}"
+            )
+        t = -(tf.rotation.T @ tf.translation)
+        calibrated[key] = {"translation": [float(v) for v in t], "rotation": [0.0, 0.0, theta]}
+    cam = calib.stitched
+    defaults = {
+        "calibrated": calibrated,
+        "image": {
+            "width": cam.width,
+            "height": cam.height,
+            "stitched_image_offset": cam.width // 2,
+        },
+        "frames": {"global": "base_link", "rgb360": "occam"},
+    }
+    cameras = {
+        name: {
+            "width": c.width,
+            "height": c.height,
+            "D": " ".join(repr(float(v)) for v in c.D),
+            "K": " ".join(repr(float(v)) for v in c.K.ravel()),
+        }
+        for name, c in calib.cameras.items()
+    }
+    (root / "defaults.yaml").write_text(yaml.safe_dump(defaults, sort_keys=False), encoding="utf-8")
+    (root / "cameras.yaml").write_text(
+        yaml.safe_dump({"cameras": cameras}, sort_keys=False), encoding="utf-8"
+    )
