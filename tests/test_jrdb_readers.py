@@ -401,3 +401,13 @@ def test_real_lidar_points_land_on_the_person_in_the_panorama(shared_data):
     assert near_fraction(2495, 2585, 100, 350) > 0.9  # torso
     assert near_fraction(2660, 2700, 100, 300) < 0.05  # wall right of him
     assert near_fraction(2440, 2475, 60, 160) < 0.05  # wall left of his head
+
+
+def test_jrdb_kitti_like_columns_follow_the_toolkit_and_invert():
+    from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
+
+    box = np.array([[3.0, -1.0, 0.2, 0.6, 0.5, 1.8, 0.4]])
+    k = boxes_to_jrdb_kitti_like(box)
+    # toolkit: x = -cy, y = -cz + h/2, z = cx, rotation_y = -rot_z
+    np.testing.assert_allclose(k, [[1.8, 0.5, 0.6, 1.0, -0.2 + 0.9, 3.0, -0.4]], atol=1e-12)
+    np.testing.assert_allclose(jrdb_kitti_like_to_boxes(k), box, atol=1e-12)

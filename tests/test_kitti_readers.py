@@ -264,3 +264,69 @@ def test_real_object_frames_lidar_in_3d_box_lands_in_2d_box(shared_data):
             assert inside[k].sum() >= 9 and hit.mean() > 0.99, (i, labels.type[k])
     ped = read_object_label(layout.label(0))
     assert ped.type.tolist() == ["Pedestrian"] and np.isnan(ped.score).all()
+
+
+def _tiny_tracking_root(tmp_path, seqmap_end=None):
+    layout = KittiTrackingLayout(tmp_path)
+    layout.calib("0001").parent.mkdir(parents=True)
+    layout.calib("0001").write_text(CALIB)
+    layout.detections_2d("Car", "0001").parent.mkdir(parents=True)
+    layout.detections_2d("Car", "0001").write_text("0,1,2,3,4,0.5\n2,5,6,7,8,0.7\n2,1,1,2,2,0.2\n")
+    layout.detections_3d("Car", "0001").parent.mkdir(parents=True)
+    layout.detections_3d("Car", "0001").write_text(
+        "1,2,298.3,165.1,458.2,293.4,8.29,1.5,1.6,4.0,-4.0,1.7,13.0,0.0,-1.78\n"
+    )
+    if seqmap_end is not None:
+        write_seqmap(layout.seqmap(), [SeqmapEntry("0001", 0, seqmap_end)])
+    return layout
+
+
+def test_sequence_serves_every_frame_in_ground_frame(tmp_path):
+    from datamodules.kitti.sequence import DEFAULT_IMAGE_SIZE, load_kitti_sequence
+
+    seq = load_kitti_sequence(_tiny_tracking_root(tmp_path, seqmap_end=5), "0001", "Car")
+    frames = list(seq.frames())
+    assert seq.n_frames == 5 and [f.frame for f in frames] == [0, 1, 2, 3, 4]
+    assert [len(f.boxes2d) for f in frames] == [1, 0, 2, 0, 0]
+    assert [len(f.boxes3d) for f in frames] == [0, 1, 0, 0, 0]
+    np.testing.assert_allclose(
+        frames[1].boxes3d, [[13.0, 4.0, 0.75 - 1.7, 4.0, 1.6, 1.5, -np.pi / 2]]
+    )
+    assert frames[2].scores2d.tolist() == [0.7, 0.2] and seq.labels is None
+    assert (seq.camera.width, seq.camera.height) == DEFAULT_IMAGE_SIZE
+    with pytest.raises(
+        ValueError, match=r"sequence 0001: frame 2 in its files lies past the seqmap's 2"
+    ):
+        load_kitti_sequence(_tiny_tracking_root(tmp_path / "b", seqmap_end=2), "0001", "Car")
+    assert load_kitti_sequence(_tiny_tracking_root(tmp_path / "c"), "0001", "Car").n_frames == 3
+
+
+def test_images_decode_and_header_size(tmp_path):
+    import cv2
+
+    from datamodules.images import png_size, read_image_rgb
+
+    bgr = np.zeros((4, 6, 3), np.uint8)
+    bgr[..., 0] = 255  # blue in OpenCV's order
+    cv2.imwrite(str(tmp_path / "i.png"), bgr)
+    assert png_size(tmp_path / "i.png") == (6, 4)
+    assert read_image_rgb(tmp_path / "i.png")[0, 0].tolist() == [0, 0, 255]
+    (tmp_path / "x.png").write_bytes(b"not an image at all, no")
+    with pytest.raises(DataFormatError, match=r"x\.png: not a decodable"):
+        read_image_rgb(tmp_path / "x.png")
+    with pytest.raises(DataFormatError, match=r"x\.png: not a PNG file"):
+        png_size(tmp_path / "x.png")
+
+
+@pytest.mark.data
+def test_real_sequence_counts(shared_data):
+    from datamodules.kitti.sequence import load_kitti_sequence
+
+    layout = KittiTrackingLayout(shared_data / "kitti_tracking")
+    seq = load_kitti_sequence(layout, "0000", "Car")
+    frames = list(seq.frames())
+    assert seq.n_frames == 154 and len(frames) == 154
+    assert (
+        sum(len(f.boxes3d) for f in frames) == 1054 and sum(len(f.boxes2d) for f in frames) == 513
+    )
+    assert len(seq.labels) == 1089

@@ -9,6 +9,7 @@ from datamodules.jrdb.calibration import (
     read_jrdb_calibration,
     write_jrdb_calibration,
 )
+from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
 from datamodules.jrdb.labels import (
     OCCLUSION_LEVELS,
     JrdbBoxes2D,
@@ -31,6 +32,8 @@ __all__ = [
     "JrdbCameraIntrinsics",
     "JrdbLayout",
     "PcdCloud",
+    "boxes_to_jrdb_kitti_like",
+    "jrdb_kitti_like_to_boxes",
     "read_frame_points",
     "read_jrdb_calibration",
     "read_labels_2d",

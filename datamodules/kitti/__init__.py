@@ -30,6 +30,7 @@ from datamodules.kitti.layout import (
     read_seqmap,
     write_seqmap,
 )
+from datamodules.kitti.sequence import KittiDetectionFrame, KittiSequence, load_kitti_sequence
 from datamodules.kitti.velodyne import read_velodyne, write_velodyne
 
 __all__ = [
@@ -38,10 +39,13 @@ __all__ = [
     "Detections3DTable",
     "KittiCalib",
     "KittiObjectLayout",
+    "KittiDetectionFrame",
     "KittiObjects",
+    "KittiSequence",
     "KittiTrackingLayout",
     "SeqmapEntry",
     "detections3d_from_boxes",
+    "load_kitti_sequence",
     "read_kitti_calib",
     "read_object_label",
     "read_pointrcnn_detections",
