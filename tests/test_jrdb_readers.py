@@ -13,21 +13,21 @@ import yaml
 from datamodules.errors import DataFormatError
 from datamodules.jrdb.calibration import (
     LIDARS,
-    JrdbCalibration,
-    JrdbCameraIntrinsics,
+    JRDBCalibration,
+    JRDBCameraIntrinsics,
     lidar_to_base_from_lidars_yaml,
     read_jrdb_calibration,
     write_jrdb_calibration,
 )
+from datamodules.jrdb.dataset import JRDBDataset, read_image_timestamps
 from datamodules.jrdb.labels import (
-    JrdbBoxes2D,
-    JrdbBoxes3D,
+    JRDBBoxes2D,
+    JRDBBoxes3D,
     read_labels_2d,
     read_labels_3d,
     write_labels_2d,
     write_labels_3d,
 )
-from datamodules.jrdb.layout import JrdbLayout, read_frame_points
 from datamodules.jrdb.pcd import read_pcd, write_pcd
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import RigidTransform, rot_z
@@ -123,9 +123,9 @@ def test_short_binary_pcd_and_missing_field(tmp_path):
         read_pcd(tmp_path / "xy.pcd").xyz()
 
 
-def _calibration(theta=0.085) -> JrdbCalibration:
+def _calibration(theta=0.085) -> JRDBCalibration:
     cams = {
-        f"sensor_{k}": JrdbCameraIntrinsics(
+        f"sensor_{k}": JRDBCameraIntrinsics(
             np.array([[480.0, 0, 350], [0, 470.0 + k, 200.0 + k], [0, 0, 1]]), np.zeros(5), 752, 480
         )
         for k in range(10)
@@ -135,7 +135,7 @@ def _calibration(theta=0.085) -> JrdbCalibration:
         "upper_velodyne": RigidTransform(rz, -rz @ np.array([0.0, 0.0, -0.33529])),
         "lower_velodyne": RigidTransform(np.eye(3), np.array([0.0, 0.0, -0.13511])),
     }
-    return JrdbCalibration(lidars, CylindricalCamera(3760, 480, 474.0, 204.0), cams)
+    return JRDBCalibration(lidars, CylindricalCamera(3760, 480, 474.0, 204.0), cams)
 
 
 def test_calibration_round_trip_and_lower_median(tmp_path):
@@ -145,14 +145,12 @@ def test_calibration_round_trip_and_lower_median(tmp_path):
     assert (back.stitched.focal_v, back.stitched.v0, back.stitched.width) == (474.0, 204.0, 3760)
     for lidar in LIDARS:
         np.testing.assert_allclose(
-            back.lidar_to_base[lidar].matrix(),
-            _calibration().lidar_to_base[lidar].matrix(),
+            back.lidar_to_base(lidar).matrix(),
+            _calibration().lidars[lidar].matrix(),
             atol=1e-12,
         )
     # the upper lidar sits 0.33529 m above the base origin
-    np.testing.assert_allclose(
-        back.lidar_to_base["upper_velodyne"].apply([[0.0, 0, 0]]), [[0, 0, 0.33529]]
-    )
+    np.testing.assert_allclose(back.lidar_to_base("upper").apply([[0.0, 0, 0]]), [[0, 0, 0.33529]])
     odd = read_jrdb_calibration(tmp_path, stitched_sensors=("sensor_1", "sensor_2"))
     assert odd.stitched.focal_v == 471.0  # the lower of two middle values, as torch.median
 
@@ -206,7 +204,7 @@ def test_bad_calibration_names_file_and_key(tmp_path, file, edit, match):
 
 
 def test_calibration_missing_file(tmp_path):
-    with pytest.raises(FileNotFoundError, match=r"defaults\.yaml not found"):
+    with pytest.raises(FileNotFoundError, match=r"cameras\.yaml not found"):
         read_jrdb_calibration(tmp_path)
 
 
@@ -268,7 +266,7 @@ def test_labels_exact_values_and_round_trip(tmp_path):
         "pedestrian:12",
         "pedestrian:3",
     ]
-    assert isinstance(back, JrdbBoxes2D) and isinstance(again[1], JrdbBoxes3D)
+    assert isinstance(back, JRDBBoxes2D) and isinstance(again[1], JRDBBoxes3D)
 
 
 def _bad3d(mutate):
@@ -329,37 +327,95 @@ def test_bad_2d_labels_and_bad_json(tmp_path):
 
 
 def test_frame_points_merge_both_lidars_and_drop_nan_with_a_count(tmp_path, caplog):
-    layout = JrdbLayout(tmp_path)
+    data = JRDBDataset(tmp_path)
     calib = _calibration(theta=np.pi / 2)
+    f32 = np.float32
     up = {
-        "x": np.array([1.0, np.nan], np.float32),
-        "y": np.zeros(2, np.float32),
-        "z": np.zeros(2, np.float32),
-        "intensity": np.array([5.0, 6.0], np.float32),
+        "x": np.array([1.0, np.nan], f32),
+        "y": np.zeros(2, f32),
+        "z": np.zeros(2, f32),
+        "intensity": np.array([5.0, 6.0], f32),
     }
     low = {
-        "x": np.array([2.0], np.float32),
-        "y": np.zeros(1, np.float32),
-        "z": np.zeros(1, np.float32),
-        "intensity": np.array([7.0], np.float32),
+        "x": np.array([2.0], f32),
+        "y": np.zeros(1, f32),
+        "z": np.zeros(1, f32),
+        "intensity": np.array([7.0], f32),
     }
-    write_pcd(layout.pointcloud("upper_velodyne", "s", 3), up)
-    write_pcd(layout.pointcloud("lower_velodyne", "s", 3), low)
-    assert layout.sequences() == ["s"] and layout.frames("s") == [3]
+    write_pcd(data.pointcloud_path("upper", "s", 3), up)
+    write_pcd(data.pointcloud_path("lower_velodyne", "s", 3), low)
+    seq = data.sequence("s")
+    assert data.sequences() == ["s"] and seq.frame_ids == [3]
+    assert seq.pointcloud(3, "lower").points.tolist() == [[2.0, 0.0, 0.0]]
     with caplog.at_level(logging.WARNING):
-        pts = read_frame_points(layout, calib, "s", 3)
+        pts = seq.frame_points(3, calib)
     assert "dropped 1 of 2 points" in caplog.text
     # upper: rotated 90 deg about z and lifted 0.33529; lower: lowered 0.13511
     np.testing.assert_allclose(pts, [[0, 1, 0.33529, 5, 0], [2, 0, -0.13511, 7, 1]], atol=1e-7)
+    with pytest.raises(ValueError, match=r"lidar must be one of"):
+        seq.pointcloud(3, "middle")
+
+
+def test_sequence_frames_come_from_stitched_images_and_timestamps(tmp_path):
+    data = JRDBDataset(tmp_path)
+    for f in (0, 1, 2):
+        data.image_path("s", f).parent.mkdir(parents=True, exist_ok=True)
+        data.image_path("s", f).write_bytes(b"")
+    seq = data.sequence("s")
+    assert seq.frame_ids == [0, 1, 2] and seq.timestamp(1) is None
+    stamps = {
+        "data": [
+            {"cameras": [{"name": "image_0", "url": "image_0/s/000000.jpg", "timestamp": 9.0},
+                         {"name": "stitched_image0", "url": "image_stitched/s/000000.jpg", "timestamp": 100.5}]},
+            {"cameras": [{"name": "stitched_image0", "url": "image_stitched/s/000002.jpg", "timestamp": 100.7}]},
+        ]
+    }  # fmt: skip
+    data.timestamps_path("s").parent.mkdir(parents=True)
+    data.timestamps_path("s").write_text(json.dumps(stamps))
+    seq = data.sequence("s")
+    assert (seq.timestamp(0), seq.timestamp(2)) == (100.5, 100.7)
+    # entries without a stitched camera are numbered by position
+    data.timestamps_path("s").write_text(
+        json.dumps({"data": [{"timestamp": 5.0}, {"timestamp": 5.25}]})
+    )
+    assert read_image_timestamps(data.timestamps_path("s")) == {0: 5.0, 1: 5.25}
+    data.timestamps_path("s").write_text(
+        json.dumps({"data": [{"timestamp": 5.0}] + stamps["data"]})
+    )
+    with pytest.raises(DataFormatError, match=r"frame 0: field 'url': entry 1: frame listed twice"):
+        read_image_timestamps(data.timestamps_path("s"))
+    stamps["data"][1]["cameras"][0]["timestamp"] = "soon"
+    data.timestamps_path("s").write_text(json.dumps(stamps))
+    with pytest.raises(
+        DataFormatError, match=r"frames_img\.json:frame 2: field 'timestamp': entry 1"
+    ):
+        read_image_timestamps(data.timestamps_path("s"))
+    with pytest.raises(FileNotFoundError, match=r"JRDB sequence 'nope' not found"):
+        data.sequence("nope")
+
+
+def test_calibration_from_lidars_yaml_alone(tmp_path):
+    write_jrdb_calibration(tmp_path, _calibration())
+    (tmp_path / "defaults.yaml").unlink()
+    calib = JRDBCalibration.from_dir(tmp_path)
+    assert (calib.stitched_camera().width, calib.stitched_camera().height) == (3760, 480)
+    np.testing.assert_allclose(
+        calib.lidar_to_base("upper").matrix(),
+        _calibration().lidars["upper_velodyne"].matrix(),
+        atol=1e-12,
+    )
+    (tmp_path / "lidars.yaml").unlink()
+    with pytest.raises(FileNotFoundError, match=r"neither defaults\.yaml nor lidars\.yaml"):
+        read_jrdb_calibration(tmp_path)
 
 
 @pytest.mark.data
 def test_real_pcd_matches_pypcd4(shared_data):
     from pypcd4 import PointCloud
 
-    layout = JrdbLayout(shared_data / "jrdb/sample_frame")
+    data = JRDBDataset(shared_data / "jrdb/sample_frame")
     for lidar, n in (("upper_velodyne", 18417), ("lower_velodyne", 17297)):
-        path = layout.pointcloud(lidar, SEQ, 0)
+        path = data.pointcloud_path(lidar, SEQ, 0)
         cloud = read_pcd(path)
         assert cloud.fields == ("x", "y", "z", "intensity", "ring") and len(cloud) == n
         assert cloud.columns["ring"].dtype == np.uint16
@@ -377,7 +433,7 @@ def test_real_calibration_gives_the_toolkit_projection(shared_data):
     )
     for lidar in LIDARS:
         np.testing.assert_allclose(
-            from_matrices[lidar].matrix(), calib.lidar_to_base[lidar].matrix(), atol=1e-12
+            from_matrices[lidar].matrix(), calib.lidars[lidar].matrix(), atol=1e-12
         )
 
 
@@ -386,9 +442,10 @@ def test_real_lidar_points_land_on_the_person_in_the_panorama(shared_data):
     """The man at columns ~2480-2650 of the stitched image (read off the image by eye) stands
     ~2 m from the robot: LiDAR points projected into his torso must be near, and points in the
     background strips beside him far."""
-    layout = JrdbLayout(shared_data / "jrdb/sample_frame")
-    calib = read_jrdb_calibration(layout.calibration_dir)
-    pts = read_frame_points(layout, calib, SEQ, 0)
+    data = JRDBDataset(shared_data / "jrdb/sample_frame")
+    assert data.sequences() == [SEQ] and data.sequence(SEQ).frame_ids == [0]
+    calib = data.calibration()
+    pts = data.sequence(SEQ).frame_points(0, calib)
     assert pts.shape == (18417 + 17297, 5)
     uv, ok = calib.stitched.project(pts[:, :3])
     ground_range = np.hypot(pts[:, 0], pts[:, 1])

@@ -14,6 +14,7 @@ lower median of ``fy`` / ``cy`` over the panorama's source cameras (the JRDB too
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,10 +32,14 @@ _DEFAULTS_KEYS = {"upper_velodyne": "lidar_upper_to_rgb", "lower_velodyne": "lid
 # The five cameras JRDB ships single images of (image_0, 2, 4, 6, 8); the toolkit's median over
 # them reproduces the published stitched projection (fy 482.924, cy 209.383).
 STITCHED_SOURCE_SENSORS = ("sensor_0", "sensor_2", "sensor_4", "sensor_6", "sensor_8")
+# JRDB's stitched panorama (width, height) in pixels, for calibrations without defaults.yaml.
+JRDB_PANORAMA_SIZE = (3760, 480)
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class JrdbCameraIntrinsics:
+class JRDBCameraIntrinsics:
     """One single camera of ``cameras.yaml``: K (3, 3), D (5,) plumb-bob distortion, size in px."""
 
     K: FloatArray
@@ -44,14 +49,37 @@ class JrdbCameraIntrinsics:
 
 
 @dataclass(frozen=True)
-class JrdbCalibration:
-    """lidar_to_base: {"upper_velodyne" | "lower_velodyne": lidar frame -> base frame};
+class JRDBCalibration:
+    """lidars: {"upper_velodyne" | "lower_velodyne": lidar frame -> base frame};
     stitched: the panorama camera taking base-frame points; cameras: {"sensor_k": intrinsics}."""
 
-    lidar_to_base: dict[str, RigidTransform]
+    lidars: dict[str, RigidTransform]
     stitched: CylindricalCamera
-    cameras: dict[str, JrdbCameraIntrinsics]
+    cameras: dict[str, JRDBCameraIntrinsics]
     source: str = ""
+
+    @classmethod
+    def from_dir(
+        cls, calib_dir: str | Path, *, stitched_sensors: Sequence[str] = STITCHED_SOURCE_SENSORS
+    ) -> JRDBCalibration:
+        """Same as ``read_jrdb_calibration``."""
+        return read_jrdb_calibration(calib_dir, stitched_sensors=stitched_sensors)
+
+    def lidar_to_base(self, lidar: str) -> RigidTransform:
+        """Lidar frame -> base frame; ``lidar`` is "upper"/"lower" or "upper_velodyne"/"lower_velodyne"."""
+        return self.lidars[lidar_name(lidar)]
+
+    def stitched_camera(self) -> CylindricalCamera:
+        """The stitched panorama as a cylinder, taking base-frame points."""
+        return self.stitched
+
+
+def lidar_name(lidar: str) -> str:
+    """ "upper" / "upper_velodyne" -> "upper_velodyne" (likewise lower); ValueError otherwise."""
+    full = lidar if lidar.endswith("_velodyne") else f"{lidar}_velodyne"
+    if full not in LIDARS:
+        raise ValueError(f"lidar must be one of {LIDARS} (or upper/lower), got {lidar!r}")
+    return full
 
 
 def _load_yaml(path: Path) -> Any:
@@ -129,32 +157,41 @@ def _lower_median(values: Sequence[float]) -> float:
 
 def read_jrdb_calibration(
     calib_dir: str | Path, *, stitched_sensors: Sequence[str] = STITCHED_SOURCE_SENSORS
-) -> JrdbCalibration:
-    """Read ``defaults.yaml`` and ``cameras.yaml`` under ``calib_dir``.
+) -> JRDBCalibration:
+    """Read ``cameras.yaml`` and ``defaults.yaml`` under ``calib_dir`` (without defaults.yaml,
+    the lidar transforms come from ``lidars.yaml`` and the panorama size is JRDB's 3760x480).
 
     stitched_sensors: the cameras whose median ``fy``/``cy`` give the panorama's vertical model.
     """
     root = Path(calib_dir)
-    defaults_path = require_file(root / "defaults.yaml", "JRDB calibration defaults.yaml")
     cameras_path = require_file(root / "cameras.yaml", "JRDB calibration cameras.yaml")
-    defaults = _load_yaml(defaults_path)
-    lidar_to_base = lidar_to_base_from_defaults(defaults, defaults_path)
-    width = int(
-        _numbers(
-            _get(defaults, defaults_path, ("image", "width")), defaults_path, "image.width", 1
-        )[0]
-    )
-    height = int(
-        _numbers(
-            _get(defaults, defaults_path, ("image", "height")), defaults_path, "image.height", 1
-        )[0]
-    )
-    offset = defaults.get("image", {}).get("stitched_image_offset", width / 2)
-    if float(offset) != width / 2:
-        raise DataFormatError(
-            defaults_path,
-            f"the cylinder model puts straight ahead at column width/2 = {width / 2}, got {offset}",
-            field="image.stitched_image_offset",
+    defaults_path, lidars_path = root / "defaults.yaml", root / "lidars.yaml"
+    if defaults_path.is_file():
+        defaults = _load_yaml(defaults_path)
+        lidars = lidar_to_base_from_defaults(defaults, defaults_path)
+        size = [
+            int(
+                _numbers(
+                    _get(defaults, defaults_path, ("image", k)), defaults_path, f"image.{k}", 1
+                )[0]
+            )
+            for k in ("width", "height")
+        ]
+        width, height = size
+        offset = (defaults.get("image") or {}).get("stitched_image_offset", width / 2)
+        if float(offset) != width / 2:
+            raise DataFormatError(
+                defaults_path,
+                f"the cylinder model puts straight ahead at column width/2 = {width / 2}, got {offset}",
+                field="image.stitched_image_offset",
+            )
+    elif lidars_path.is_file():
+        lidars = lidar_to_base_from_lidars_yaml(_load_yaml(lidars_path), lidars_path)
+        width, height = JRDB_PANORAMA_SIZE
+        log.info("%s: no defaults.yaml, panorama size taken as %dx%d", root, width, height)
+    else:
+        raise FileNotFoundError(
+            f"JRDB calibration: neither defaults.yaml nor lidars.yaml in {root}"
         )
     cams = _get(_load_yaml(cameras_path), cameras_path, ("cameras",))
     cameras = {}
@@ -174,7 +211,7 @@ def read_jrdb_calibration(
                 _get(cams, cameras_path, (name, "height")), cameras_path, f"{field}.height", 1
             )[0]
         )
-        cameras[str(name)] = JrdbCameraIntrinsics(K, D, w, h)
+        cameras[str(name)] = JRDBCameraIntrinsics(K, D, w, h)
     missing = [s for s in stitched_sensors if s not in cameras]
     if missing:
         raise DataFormatError(
@@ -188,11 +225,12 @@ def read_jrdb_calibration(
         focal_v=_lower_median([cameras[s].K[1, 1] for s in stitched_sensors]),
         v0=_lower_median([cameras[s].K[1, 2] for s in stitched_sensors]),
     )
-    return JrdbCalibration(lidar_to_base, stitched, cameras, str(root))
+    return JRDBCalibration(lidars, stitched, cameras, str(root))
 
 
-def write_jrdb_calibration(calib_dir: str | Path, calib: JrdbCalibration) -> None:
-    """Write ``defaults.yaml`` and ``cameras.yaml`` that ``read_jrdb_calibration`` reads back.
+def write_jrdb_calibration(calib_dir: str | Path, calib: JRDBCalibration) -> None:
+    """Write ``defaults.yaml``, ``lidars.yaml`` (``lidar2ego`` only) and ``cameras.yaml``, which
+    ``read_jrdb_calibration`` reads back.
 
     Lidar transforms must be rotations about z (JRDB's own convention); single cameras are
     written as given (a generator should make ``stitched`` their lower median fy/cy).
@@ -201,7 +239,7 @@ def write_jrdb_calibration(calib_dir: str | Path, calib: JrdbCalibration) -> Non
     root.mkdir(parents=True, exist_ok=True)
     calibrated = {}
     for lidar, key in _DEFAULTS_KEYS.items():
-        tf = calib.lidar_to_base[lidar]
+        tf = calib.lidars[lidar]
         theta = float(np.arctan2(tf.rotation[1, 0], tf.rotation[0, 0]))
         if not np.allclose(tf.rotation, rot_z(theta), atol=1e-9):
             raise ValueError(
@@ -229,6 +267,13 @@ def write_jrdb_calibration(calib_dir: str | Path, calib: JrdbCalibration) -> Non
         for name, c in calib.cameras.items()
     }
     (root / "defaults.yaml").write_text(yaml.safe_dump(defaults, sort_keys=False), encoding="utf-8")
+    lidars_yaml = {
+        lidar.split("_")[0]: {"lidar2ego": calib.lidars[lidar].matrix().tolist()}
+        for lidar in LIDARS
+    }
+    (root / "lidars.yaml").write_text(
+        yaml.safe_dump(lidars_yaml, sort_keys=False), encoding="utf-8"
+    )
     (root / "cameras.yaml").write_text(
         yaml.safe_dump({"cameras": cameras}, sort_keys=False), encoding="utf-8"
     )

@@ -29,7 +29,7 @@ _BOX3D_KEYS = ("cx", "cy", "cz", "l", "w", "h", "rot_z")
 
 
 @dataclass(frozen=True)
-class JrdbBoxes3D:
+class JRDBBoxes3D:
     """3D labels of one frame. label_id: (N,) str; track_id: (N,) int64 (the number after ':');
     boxes: (N, 7) float64 [x, y, z, l, w, h, yaw], base frame; num_points: (N,) int64 (-1 when
     absent); observation_angle: (N,) float64 (NaN when absent)."""
@@ -45,7 +45,7 @@ class JrdbBoxes3D:
 
 
 @dataclass(frozen=True)
-class JrdbBoxes2D:
+class JRDBBoxes2D:
     """2D stitched labels of one frame. boxes: (N, 4) float64 [x1, y1, x2, y2] panorama pixels;
     occlusion: (N,) int64 index into ``OCCLUSION_LEVELS`` (-1 when absent); truncated: (N,) bool."""
 
@@ -111,7 +111,7 @@ def _number(value: Any, path: Path, frame: int, field: str, k: int) -> float:
     return float(value)
 
 
-def read_labels_3d(path: str | Path) -> dict[int, JrdbBoxes3D]:
+def read_labels_3d(path: str | Path) -> dict[int, JRDBBoxes3D]:
     """{frame: 3D labels}, frames ascending (frames listed with no objects map to empty labels)."""
     p, frames = _load_frames(path, "JRDB 3D labels")
     out = {}
@@ -140,14 +140,14 @@ def read_labels_3d(path: str | Path) -> dict[int, JrdbBoxes3D]:
             obs.append(float(a) if isinstance(a, int | float) else np.nan)
         arr = np.array(boxes, dtype=np.float64).reshape(-1, 7)
         arr[:, 6] = wrap_angle(arr[:, 6])
-        out[f] = JrdbBoxes3D(
+        out[f] = JRDBBoxes3D(
             np.array(ids, dtype=np.str_).reshape(-1), np.array(tracks, np.int64), arr,
             np.array(npts, np.int64), np.array(obs, np.float64),
         )  # fmt: skip
     return out
 
 
-def read_labels_2d(path: str | Path) -> dict[int, JrdbBoxes2D]:
+def read_labels_2d(path: str | Path) -> dict[int, JRDBBoxes2D]:
     """{frame: 2D stitched labels}, frames ascending; boxes converted to [x1, y1, x2, y2]."""
     p, frames = _load_frames(path, "JRDB 2D labels")
     out = {}
@@ -178,7 +178,7 @@ def read_labels_2d(path: str | Path) -> dict[int, JrdbBoxes2D]:
             boxes.append([x, y, x + w, y + h])
             occ.append(OCCLUSION_LEVELS.index(level) if level is not None else -1)
             trunc.append(str(attrs.get("truncated", "false")).lower() == "true")
-        out[f] = JrdbBoxes2D(
+        out[f] = JRDBBoxes2D(
             np.array(ids, dtype=np.str_).reshape(-1), np.array(tracks, np.int64),
             np.array(boxes, dtype=np.float64).reshape(-1, 4), np.array(occ, np.int64), np.array(trunc, bool),
         )  # fmt: skip
@@ -191,8 +191,8 @@ def _dump(path: str | Path, labels: dict) -> None:
     p.write_text(json.dumps({"labels": labels}, indent=1), encoding="utf-8")
 
 
-def write_labels_3d(path: str | Path, frames: Mapping[int, JrdbBoxes3D]) -> None:
-    """Write ``{frame: JrdbBoxes3D}`` as a JRDB ``labels_3d`` JSON (frame keys ``NNNNNN.pcd``)."""
+def write_labels_3d(path: str | Path, frames: Mapping[int, JRDBBoxes3D]) -> None:
+    """Write ``{frame: JRDBBoxes3D}`` as a JRDB ``labels_3d`` JSON (frame keys ``NNNNNN.pcd``)."""
     labels = {}
     for f in sorted(frames):
         b = frames[f]
@@ -211,8 +211,8 @@ def write_labels_3d(path: str | Path, frames: Mapping[int, JrdbBoxes3D]) -> None
     _dump(path, labels)
 
 
-def write_labels_2d(path: str | Path, frames: Mapping[int, JrdbBoxes2D]) -> None:
-    """Write ``{frame: JrdbBoxes2D}`` as a JRDB ``labels_2d_stitched`` JSON (``NNNNNN.jpg``)."""
+def write_labels_2d(path: str | Path, frames: Mapping[int, JRDBBoxes2D]) -> None:
+    """Write ``{frame: JRDBBoxes2D}`` as a JRDB ``labels_2d_stitched`` JSON (``NNNNNN.jpg``)."""
     labels = {}
     for f in sorted(frames):
         b = frames[f]

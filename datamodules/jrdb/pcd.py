@@ -61,6 +61,11 @@ class PcdCloud:
         """(N, 3) float64 x, y, z in the file's frame (metres)."""
         return self.stack(("x", "y", "z"))
 
+    @property
+    def points(self) -> FloatArray:
+        """Same as ``xyz()``: (N, 3) float64 in the file's frame."""
+        return self.xyz()
+
 
 def _dtype(path: str, type_char: str, size: int, field: str) -> np.dtype:
     kind = {"F": "f", "I": "i", "U": "u"}.get(type_char)

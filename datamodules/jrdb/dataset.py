@@ -1,0 +1,201 @@
+"""A JRDB-format root (real JRDB or the generated sample set): where its files live, and one
+sequence's frames, timestamps, point clouds and labels.
+
+Layout::
+
+    calibration/{defaults,lidars,cameras}.yaml
+    images/image_stitched/<seq>/<frame:06d>.jpg     images/image_<k>/<seq>/<frame:06d>.jpg
+    pointclouds/{upper,lower}_velodyne/<seq>/<frame:06d>.pcd
+    labels/labels_3d/<seq>.json                     labels/labels_2d_stitched/<seq>.json
+    timestamps/<seq>/frames_img.json                ({"data": [{"cameras": [{"name":
+                                                      "stitched_image0", "url", "timestamp"}]}]})
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from datamodules.errors import DataFormatError, require_file
+from datamodules.jrdb.calibration import LIDARS, JRDBCalibration, lidar_name, read_jrdb_calibration
+from datamodules.jrdb.labels import JRDBBoxes2D, JRDBBoxes3D, read_labels_2d, read_labels_3d
+from datamodules.jrdb.pcd import PcdCloud, read_pcd
+from tracking.geometry.transforms import FloatArray
+
+log = logging.getLogger(__name__)
+
+# The readers' one error type: every JRDB reader raises it (it is ``DataFormatError``).
+JRDBError = DataFormatError
+STITCHED_TIMESTAMP_CAMERA = "stitched_image0"
+
+
+class JRDBDataset:
+    """Paths under a JRDB-format root, and its sequences."""
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+
+    @property
+    def calibration_dir(self) -> Path:
+        return self.root / "calibration"
+
+    def calibration(self) -> JRDBCalibration:
+        return read_jrdb_calibration(self.calibration_dir)
+
+    def pointcloud_path(self, lidar: str, seq: str, frame: int) -> Path:
+        return self.root / "pointclouds" / lidar_name(lidar) / seq / f"{frame:06d}.pcd"
+
+    def image_path(self, seq: str, frame: int, camera: str = "stitched") -> Path:
+        """camera: "stitched" or a single camera's index "0".."9"."""
+        return self.root / "images" / f"image_{camera}" / seq / f"{frame:06d}.jpg"
+
+    def labels_3d_path(self, seq: str) -> Path:
+        return self.root / "labels" / "labels_3d" / f"{seq}.json"
+
+    def labels_2d_path(self, seq: str) -> Path:
+        return self.root / "labels" / "labels_2d_stitched" / f"{seq}.json"
+
+    def timestamps_path(self, seq: str) -> Path:
+        return self.root / "timestamps" / seq / "frames_img.json"
+
+    def sequences(self) -> list[str]:
+        """Sequence names with stitched images or upper-velodyne scans, sorted."""
+        names: set[str] = set()
+        for base in (
+            self.root / "images" / "image_stitched",
+            self.root / "pointclouds" / LIDARS[0],
+        ):
+            if base.is_dir():
+                names.update(p.name for p in base.iterdir() if p.is_dir())
+        if not names:
+            raise FileNotFoundError(
+                f"no JRDB sequences (images/image_stitched or pointclouds) under {self.root}"
+            )
+        return sorted(names)
+
+    def sequence(self, name: str) -> JRDBSequence:
+        return JRDBSequence(self, name)
+
+
+def _frame_stems(folder: Path, ext: str) -> list[int]:
+    return sorted(int(p.stem) for p in folder.glob(f"*.{ext}") if p.stem.isdigit())
+
+
+class JRDBSequence:
+    """One sequence of a ``JRDBDataset``.
+
+    frame_ids: the frames with a stitched image (or, with no images at all, an upper-velodyne
+    scan), ascending. Point clouds come back in their lidar's own frame; ``frame_points``
+    merges both in the base frame.
+    """
+
+    def __init__(self, dataset: JRDBDataset, name: str) -> None:
+        self.dataset = dataset
+        self.name = name
+        images = dataset.root / "images" / "image_stitched" / name
+        clouds = dataset.root / "pointclouds" / LIDARS[0] / name
+        if images.is_dir():
+            self.frame_ids = _frame_stems(images, "jpg")
+        elif clouds.is_dir():
+            self.frame_ids = _frame_stems(clouds, "pcd")
+        else:
+            raise FileNotFoundError(
+                f"JRDB sequence '{name}' not found: neither {images} nor {clouds}"
+            )
+        self._timestamps: dict[int, float] | None = None
+
+    def image_path(self, frame: int, camera: str = "stitched") -> Path:
+        return self.dataset.image_path(self.name, frame, camera)
+
+    def pointcloud_path(self, frame: int, lidar: str) -> Path:
+        return self.dataset.pointcloud_path(lidar, self.name, frame)
+
+    def pointcloud(self, frame: int, lidar: str) -> PcdCloud:
+        """One lidar's scan, in that lidar's frame (``.points`` (N, 3), ``.columns`` by field)."""
+        return read_pcd(self.pointcloud_path(frame, lidar))
+
+    def frame_points(self, frame: int, calib: JRDBCalibration) -> FloatArray:
+        """Both velodynes of ``frame`` merged in the base frame.
+
+        Returns (N, 5) float64 [x, y, z, intensity, lidar] with lidar 0 = upper, 1 = lower.
+        Points with a non-finite coordinate (no return) are dropped, counted in a log warning.
+        """
+        parts = []
+        for k, lidar in enumerate(LIDARS):
+            path = self.pointcloud_path(frame, lidar)
+            cloud = read_pcd(path)
+            if "intensity" not in cloud.columns:
+                raise DataFormatError(
+                    path, f"missing (has {' '.join(cloud.fields)})", field="intensity"
+                )
+            xyz = cloud.xyz()
+            finite = np.isfinite(xyz).all(axis=1)
+            if not finite.all():
+                log.warning(
+                    "%s: dropped %d of %d points with non-finite x/y/z",
+                    path,
+                    (~finite).sum(),
+                    len(xyz),
+                )
+            base = calib.lidar_to_base(lidar).apply(xyz[finite])
+            intensity = cloud.columns["intensity"].astype(np.float64)[finite]
+            parts.append(np.column_stack([base, intensity, np.full(len(base), float(k))]))
+        return np.concatenate(parts, axis=0)
+
+    def labels_3d(self) -> dict[int, JRDBBoxes3D]:
+        return read_labels_3d(self.dataset.labels_3d_path(self.name))
+
+    def labels_2d(self) -> dict[int, JRDBBoxes2D]:
+        return read_labels_2d(self.dataset.labels_2d_path(self.name))
+
+    def timestamp(self, frame: int) -> float | None:
+        """Seconds of the stitched image of ``frame``; None when the sequence has no timestamps
+        file; ``KeyError`` when the file does not list the frame."""
+        if self._timestamps is None:
+            path = self.dataset.timestamps_path(self.name)
+            if not path.is_file():
+                return None
+            self._timestamps = read_image_timestamps(path)
+        return self._timestamps[frame]
+
+
+def read_image_timestamps(path: str | Path) -> dict[int, float]:
+    """{frame: seconds} from a JRDB ``frames_img.json``: the ``stitched_image0`` entry's url
+    names the frame; entries without one fall back to their position and top-level timestamp."""
+    p = require_file(path, "JRDB image timestamps")
+    try:
+        tree = json.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise DataFormatError(p, f"not valid JSON ({exc})") from None
+    data = tree.get("data") if isinstance(tree, dict) else None
+    if not isinstance(data, list):
+        raise DataFormatError(p, "expected an object with a 'data' list", field="data")
+    out: dict[int, float] = {}
+    for position, entry in enumerate(data):
+        cams = entry.get("cameras", []) if isinstance(entry, dict) else []
+        stitched = next(
+            (c for c in cams if isinstance(c, dict) and c.get("name") == STITCHED_TIMESTAMP_CAMERA),
+            None,
+        )
+        source = stitched if stitched is not None else entry
+        stem = Path(str(stitched.get("url", ""))).stem if stitched is not None else ""
+        frame = int(stem) if stem.isdigit() else position
+        try:
+            t = float(source["timestamp"])
+        except (KeyError, TypeError, ValueError):
+            raise DataFormatError(
+                p, f"entry {position}: no numeric timestamp", frame=frame, field="timestamp"
+            ) from None
+        if not np.isfinite(t):
+            raise DataFormatError(
+                p, f"entry {position}: timestamp is {t}", frame=frame, field="timestamp"
+            )
+        if frame in out:
+            raise DataFormatError(
+                p, f"entry {position}: frame listed twice", frame=frame, field="url"
+            )
+        out[frame] = t
+    return out
