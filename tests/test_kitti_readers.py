@@ -49,6 +49,7 @@ def test_tracking_row_values_and_ground_box(tmp_path):
     assert objs.type.tolist() == ["Pedestrian", "DontCare"]
     assert objs.occluded.tolist() == [1, -1] and np.isnan(objs.score).all()
     assert objs.has_box3d.tolist() == [True, False]
+    assert objs.line.tolist() == [1, 2] and objs.select(~objs.has_box3d).line.tolist() == [2]
     box = objs.select(objs.has_box3d).boxes3d()[0]
     # ground x = camera z, y = -camera x, z = h/2 - camera y; yaw = -ry - pi/2
     np.testing.assert_allclose(
@@ -82,6 +83,7 @@ def test_by_frame_and_iter_frames_fill_empty_frames(tmp_path):
     objs = read_tracking_file(_write(tmp_path, "s.txt", rows))
     groups = objs.by_frame()
     assert sorted(groups) == [0, 2] and groups[2].track_id.tolist() == [2, 5]
+    assert groups[2].line.tolist() == [1, 3]
     frames = list(objs.iter_frames(4))
     assert [f for f, _ in frames] == [0, 1, 2, 3]
     assert [len(r) for _, r in frames] == [1, 0, 2, 0]

@@ -43,6 +43,7 @@ class KittiObjects:
     hwl_xyz_ry: (N, 7) float64 KITTI camera-frame 3D boxes (see module docstring)
     score: (N,) float64, NaN where the file has no score column
     source: the file the rows came from (for error messages)
+    line: (N,) int64 1-based line of each row in ``source`` (None for rows built in memory)
     """
 
     frame: NDArray[np.int64]
@@ -55,6 +56,7 @@ class KittiObjects:
     hwl_xyz_ry: FloatArray
     score: FloatArray
     source: str = ""
+    line: NDArray[np.int64] | None = None
 
     def __len__(self) -> int:
         return len(self.frame)
@@ -144,6 +146,7 @@ def _objects_from_table(table: TextTable, offset: int) -> KittiObjects:
         hwl_xyz_ry=hwl_xyz_ry,
         score=score,
         source=table.path,
+        line=table.lines,
     )
 
 
