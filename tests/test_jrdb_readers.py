@@ -19,7 +19,7 @@ from datamodules.jrdb.calibration import (
     read_jrdb_calibration,
     write_jrdb_calibration,
 )
-from datamodules.jrdb.dataset import JRDBDataset, read_image_timestamps
+from datamodules.jrdb.dataset import JRDBDataset, read_image_timestamps, write_image_timestamps
 from datamodules.jrdb.labels import (
     JRDBBoxes2D,
     JRDBBoxes3D,
@@ -374,6 +374,8 @@ def test_sequence_frames_come_from_stitched_images_and_timestamps(tmp_path):
     data.timestamps_path("s").write_text(json.dumps(stamps))
     seq = data.sequence("s")
     assert (seq.timestamp(0), seq.timestamp(2)) == (100.5, 100.7)
+    write_image_timestamps(tmp_path / "w.json", "s", {3: 1.5, 1: 1.25})
+    assert read_image_timestamps(tmp_path / "w.json") == {1: 1.25, 3: 1.5}
     # entries without a stitched camera are numbered by position
     data.timestamps_path("s").write_text(
         json.dumps({"data": [{"timestamp": 5.0}, {"timestamp": 5.25}]})

@@ -10,7 +10,13 @@ from datamodules.jrdb.calibration import (
     read_jrdb_calibration,
     write_jrdb_calibration,
 )
-from datamodules.jrdb.dataset import JRDBDataset, JRDBError, JRDBSequence, read_image_timestamps
+from datamodules.jrdb.dataset import (
+    JRDBDataset,
+    JRDBError,
+    JRDBSequence,
+    read_image_timestamps,
+    write_image_timestamps,
+)
 from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
 from datamodules.jrdb.labels import (
     OCCLUSION_LEVELS,
@@ -42,6 +48,7 @@ __all__ = [
     "read_labels_2d",
     "read_labels_3d",
     "read_pcd",
+    "write_image_timestamps",
     "write_jrdb_calibration",
     "write_labels_2d",
     "write_labels_3d",

@@ -199,3 +199,24 @@ def read_image_timestamps(path: str | Path) -> dict[int, float]:
             )
         out[frame] = t
     return out
+
+
+def write_image_timestamps(path: str | Path, seq: str, timestamps: dict[int, float]) -> None:
+    """Write {frame: seconds} as a JRDB ``frames_img.json`` (one ``stitched_image0`` entry each)."""
+    data = [
+        {
+            "frame_id": int(f),
+            "timestamp": float(t),
+            "cameras": [
+                {
+                    "name": STITCHED_TIMESTAMP_CAMERA,
+                    "url": f"image_stitched/{seq}/{int(f):06d}.jpg",
+                    "timestamp": float(t),
+                }
+            ],
+        }
+        for f, t in sorted(timestamps.items())
+    ]
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps({"data": data}, indent=1), encoding="utf-8")

@@ -253,7 +253,7 @@ def write_pcd(
         f"POINTS {n}\nDATA {encoding}\n"
     )
     if encoding == "ascii":
-        flat = [a.reshape(n, -1) for a in arrays]
+        flat = [a.reshape(n, c) for a, c in zip(arrays, counts, strict=True)]
         body = "".join(
             " ".join(repr(v.item()) for a in flat for v in a[i]) + "\n" for i in range(n)
         ).encode("ascii")
