@@ -1,0 +1,1 @@
+# no callbacks (e.g. callbacks=none in quick benchmarks)

@@ -1,0 +1,3 @@
+run_directory:
+  _target_: jrmot_train.callbacks.RunDirectory
+  output_dir: ${paths.output_dir}

@@ -1,0 +1,19 @@
+# @package _global_
+# Aligned-ReID on JRDB (GPU): python -m jrmot_train.train experiment=jrdb_reid trainer=gpu
+defaults:
+  - override /data: jrdb_reid
+  - override /model: reid_resnet50
+task_name: jrdb_reid
+tags: [jrdb, reid]
+seed: 0
+optimized_metric: val/mAP
+model:
+  net:
+    weights: torchvision:ResNet50_Weights.IMAGENET1K_V2
+trainer:
+  max_epochs: 80
+  use_distributed_sampler: false
+callbacks:
+  model_checkpoint:
+    monitor: val/mAP
+    mode: max

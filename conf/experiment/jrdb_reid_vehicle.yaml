@@ -1,0 +1,16 @@
+# @package _global_
+# A vehicle appearance model (the paper's separate car feature) on JRDB-format car labels.
+defaults:
+  - override /data: jrdb_reid_vehicle
+  - override /model: reid_vehicle
+task_name: jrdb_reid_vehicle
+tags: [jrdb, reid, vehicle]
+seed: 0
+optimized_metric: val/mAP
+trainer:
+  max_epochs: 60
+  use_distributed_sampler: false
+callbacks:
+  model_checkpoint:
+    monitor: val/mAP
+    mode: max
