@@ -1,0 +1,97 @@
+"""Whole-benchmark entry points: folders of files in, metrics per class out."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from tracking.evaluation.kitti import (
+    MODES,
+    ClassSequence,
+    KittiRules,
+    apply_rules,
+    class_sequence,
+    read_kitti_rows,
+)
+from tracking.evaluation.summary import evaluate_sequences
+
+# AB3DMOT's 3D protocol: 3D IoU 0.25 for a match (and for the distractor matching).
+KITTI3D_IOU = 0.25
+
+
+@dataclass(frozen=True)
+class SeqInfo:
+    name: str
+    n_frames: int
+
+
+def read_sequences(seqmap: str | Path) -> list[SeqInfo]:
+    from datamodules.kitti import read_seqmap
+
+    return [SeqInfo(e.name, e.n_frames) for e in read_seqmap(seqmap)]
+
+
+def label_dir(gt_dir: str | Path) -> Path:
+    """``gt_dir/label_02`` when it exists, else ``gt_dir`` itself."""
+    p = Path(gt_dir)
+    return p / "label_02" if (p / "label_02").is_dir() else p
+
+
+def load_kitti_classes(
+    gt_dir: str | Path,
+    results_dir: str | Path,
+    seqmap: str | Path,
+    classes: Sequence[str],
+    mode: str,
+    rules: KittiRules,
+) -> dict[str, list[ClassSequence]]:
+    """Read every sequence once and build the per-class frame inputs."""
+    if mode not in MODES:
+        raise ValueError(f"mode '{mode}' is not a KITTI mode (choose from {MODES})")
+    labels, results = label_dir(gt_dir), Path(results_dir)
+    out: dict[str, list[ClassSequence]] = {c: [] for c in classes}
+    for info in read_sequences(seqmap):
+        gt = read_kitti_rows(labels / f"{info.name}.txt", info.n_frames)
+        res_path = results / f"{info.name}.txt"
+        if not res_path.is_file():
+            raise FileNotFoundError(f"result file for sequence {info.name} not found: {res_path}")
+        trk = read_kitti_rows(res_path, info.n_frames)
+        for c in classes:
+            out[c].append(class_sequence(info.name, gt, trk, c, info.n_frames, mode, rules))
+    return out
+
+
+def kitti_rules(mode: str) -> KittiRules:
+    if mode == "kitti3d":
+        return KittiRules(match_threshold=KITTI3D_IOU)
+    return KittiRules()
+
+
+def evaluate_kitti(
+    gt_dir: str | Path,
+    results_dir: str | Path,
+    seqmap: str | Path,
+    classes: Sequence[str] = ("car", "pedestrian"),
+    mode: str = "kitti2d",
+) -> dict[str, dict[str, float]]:
+    """CLEAR-MOT, HOTA and identity metrics per class on a KITTI tracking layout.
+
+    ``gt_dir`` holds ``label_02/`` (or is it), ``results_dir`` holds ``SSSS.txt`` per sequence of
+    ``seqmap``. ``mode="kitti2d"``: TrackEval's KITTI 2D rules with 2D IoU (0.5 for CLEAR and
+    identity); ``"kitti3d"``: the same rules with 3D IoU and AB3DMOT's 0.25 threshold, plus
+    sAMOTA / AMOTA / AMOTP (see ``ab3dmot.py``). Values in percent, counts as int.
+    """
+    classes = [c.lower() for c in classes]
+    rules = kitti_rules(mode)
+    per_class = load_kitti_classes(gt_dir, results_dir, seqmap, classes, mode, rules)
+    out: dict[str, dict[str, float]] = {}
+    for c, seqs in per_class.items():
+        scored = [apply_rules(s, rules) for s in seqs]
+        threshold = KITTI3D_IOU if mode == "kitti3d" else 0.5
+        out[c] = evaluate_sequences(scored, clear_threshold=threshold, identity_threshold=threshold)
+        if mode == "kitti3d":
+            from tracking.evaluation.ab3dmot import ab3dmot_metrics
+
+            out[c].update(ab3dmot_metrics(seqs, rules, KITTI3D_IOU))
+    return out

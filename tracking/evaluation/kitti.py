@@ -1,0 +1,304 @@
+"""KITTI tracking protocols: 2D as TrackEval's ``Kitti2DBox`` applies it, and 3D as AB3DMOT's
+evaluator (3D IoU 0.25; see ``ab3dmot.py`` for the score sweep).
+
+Rules (``KittiRules``), applied per frame and class before scoring:
+
+* Ground truth of the class and of its distractor class (Car: Van; Pedestrian: Person /
+  Person_sitting) is matched to the class's tracker boxes (Hungarian, similarity >= the match
+  threshold). A tracker box matched to a distractor, or to a box more occluded than
+  ``max_occlusion`` or more truncated than ``max_truncation``, is removed (neither TP nor FP).
+* An unmatched tracker box is removed if it is at most ``min_height`` pixels tall or lies more
+  than ``ignore_ioa`` inside a DontCare region.
+* Only ground truth of the class itself with occlusion/truncation within the limits is scored.
+* Rows with a negative track id are dropped (KITTI marks DontCare with -1).
+
+Files: ``label_02/SSSS.txt`` ground truth and ``SSSS.txt`` results in the KITTI tracking format
+(``datamodules.kitti.read_tracking_file``), a seqmap (``SSSS empty 000000 END``, END exclusive).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+from tracking.evaluation.clear import EPS
+from tracking.evaluation.sequence import IntArray, SequenceData
+from tracking.geometry.iou import ioa2d, iou2d, iou3d
+from tracking.geometry.transforms import FloatArray
+
+# Every object type a KITTI tracking file may hold (lower case; "person" is KITTI's sitting person).
+KITTI_TYPES = frozenset(
+    {"car", "van", "truck", "pedestrian", "person", "person_sitting", "cyclist", "tram", "misc",
+     "dontcare"}
+)  # fmt: skip
+# Evaluated class -> the gt types that are its distractors.
+DISTRACTORS = {"car": ("van",), "pedestrian": ("person", "person_sitting")}
+MODES = ("kitti2d", "kitti3d")
+
+
+class ResultFileError(ValueError):
+    """A tracking label/result file that breaks the protocol; names file, line and field."""
+
+    def __init__(self, path: str | Path, line: int | None, problem: str, field: str = "") -> None:
+        self.path, self.line, self.field = str(path), line, field
+        where = f"{path}:line {line}" if line is not None else str(path)
+        what = f" field '{field}':" if field else ""
+        super().__init__(f"{where}:{what} {problem}")
+
+
+@dataclass(frozen=True)
+class KittiRules:
+    """The per-frame filtering of one protocol (defaults: TrackEval's KITTI 2D)."""
+
+    max_occlusion: int = 2
+    max_truncation: int = 0
+    min_height: float = 25.0  # pixels; unmatched tracker boxes this small are removed
+    ignore_ioa: float = 0.5  # share of a tracker box inside DontCare above which it is removed
+    match_threshold: float = 0.5  # similarity of the distractor matching
+    use_dontcare: bool = True
+
+
+@dataclass
+class KittiRows:
+    """Rows of one tracking file as arrays, with the 1-based line of each row.
+
+    type: (N,) lower-case str; boxes2d: (N, 4) [x1, y1, x2, y2] px; boxes3d: (N, 7) canonical
+    [x, y, z, l, w, h, yaw] in the KITTI ground frame (NaN rows where the file has no 3D box);
+    score: (N,) float (NaN without a score column).
+    """
+
+    path: str
+    frame: IntArray
+    track_id: IntArray
+    type: NDArray[np.str_]
+    truncated: FloatArray
+    occluded: IntArray
+    boxes2d: FloatArray
+    boxes3d: FloatArray
+    score: FloatArray
+    lines: IntArray
+
+    def select(self, mask: NDArray) -> KittiRows:
+        return KittiRows(
+            self.path, *(getattr(self, k)[mask] for k in list(self.__dataclass_fields__)[1:])
+        )
+
+
+def _data_lines(path: Path) -> IntArray:
+    """1-based numbers of the lines that hold a row (blank and '#' lines are skipped)."""
+    text = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    return np.array(
+        [i for i, raw in enumerate(text, 1) if raw.strip() and not raw.strip().startswith("#")],
+        dtype=np.int64,
+    )
+
+
+def read_kitti_rows(path: str | Path, n_frames: int | None = None) -> KittiRows:
+    """Read a KITTI tracking label/result file and check the protocol's rules.
+
+    Raises ``DataFormatError`` (malformed line) or ``ResultFileError`` (unknown class, frame
+    outside 0..n_frames-1, a track id twice in one frame), naming file and line.
+    """
+    from datamodules.kitti import read_tracking_file
+
+    p = Path(path)
+    objs = read_tracking_file(p)
+    lines = _data_lines(p)
+    if len(lines) != len(objs):  # the reader skips the same lines; guard the assumption
+        lines = np.arange(1, len(objs) + 1)
+    types = np.char.lower(objs.type.astype(str))
+    unknown = np.flatnonzero(~np.isin(types, list(KITTI_TYPES)))
+    if len(unknown):
+        r = int(unknown[0])
+        raise ResultFileError(
+            p,
+            int(lines[r]),
+            f"unknown class '{objs.type[r]}' (known: {sorted(KITTI_TYPES)})",
+            "type",
+        )
+    if n_frames is not None:
+        out = np.flatnonzero((objs.frame < 0) | (objs.frame >= n_frames))
+        if len(out):
+            r = int(out[0])
+            raise ResultFileError(
+                p,
+                int(lines[r]),
+                f"frame {objs.frame[r]} outside the sequence's 0..{n_frames - 1}",
+                "frame",
+            )
+    valid = objs.track_id >= 0
+    key = objs.frame[valid] * (int(objs.track_id.max(initial=0)) + 1) + objs.track_id[valid]
+    _, first, counts = np.unique(key, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        dup_key = np.unique(key)[counts > 1][0]
+        rows = np.flatnonzero(valid)[np.flatnonzero(key == dup_key)]
+        r = int(rows[1])
+        raise ResultFileError(
+            p,
+            int(lines[r]),
+            f"track id {objs.track_id[r]} appears twice in frame {objs.frame[r]} "
+            f"(first at line {lines[rows[0]]})",
+            "track_id",
+        )
+    boxes3d = np.full((len(objs), 7), np.nan)
+    has3d = objs.has_box3d
+    if has3d.any():
+        boxes3d[has3d] = objs.select(has3d).boxes3d()
+    return KittiRows(
+        str(p),
+        objs.frame.astype(np.int64),
+        objs.track_id.astype(np.int64),
+        types,
+        objs.truncated.astype(np.float64),
+        objs.occluded.astype(np.int64),
+        objs.boxes2d.astype(np.float64),
+        boxes3d,
+        objs.score.astype(np.float64),
+        lines,
+    )
+
+
+@dataclass
+class ClassFrame:
+    """One frame of one class before the rules: gt of the class + distractors, class tracker rows."""
+
+    gt_ids: IntArray
+    gt_ignored: NDArray[np.bool_]  # distractor, too occluded or too truncated
+    gt_distance: FloatArray
+    tracker_ids: IntArray
+    tracker_boxes2d: FloatArray
+    tracker_scores: FloatArray
+    tracker_distance: FloatArray
+    similarity: FloatArray  # (G, K)
+    dontcare: FloatArray  # (D, 4)
+
+
+@dataclass
+class ClassSequence:
+    name: str
+    frames: list[ClassFrame] = field(default_factory=list)
+
+
+def _split_by_frame(frames: IntArray, n_frames: int) -> list[IntArray]:
+    order = np.argsort(frames, kind="stable")
+    bounds = np.searchsorted(frames[order], np.arange(n_frames + 1))
+    return [order[bounds[t] : bounds[t + 1]] for t in range(n_frames)]
+
+
+def _distance(boxes3d: FloatArray) -> FloatArray:
+    """Ground-plane distance (m) of box centres from the sensor origin; NaN without a 3D box."""
+    return np.hypot(boxes3d[:, 0], boxes3d[:, 1])
+
+
+def class_sequence(
+    name: str,
+    gt: KittiRows,
+    tracker: KittiRows,
+    cls: str,
+    n_frames: int,
+    mode: str,
+    rules: KittiRules,
+) -> ClassSequence:
+    """Per-frame inputs of one class with the similarity of ``mode`` (2D or 3D IoU)."""
+    if cls not in DISTRACTORS:
+        raise ValueError(
+            f"class '{cls}' cannot be evaluated on KITTI (choose from {sorted(DISTRACTORS)})"
+        )
+    gt_keep = np.isin(gt.type, (cls, *DISTRACTORS[cls])) & (gt.track_id >= 0)
+    g_rows = gt.select(gt_keep)
+    dc_rows = gt.select(gt.type == "dontcare")
+    t_rows = tracker.select((tracker.type == cls) & (tracker.track_id >= 0))
+    if mode == "kitti3d":
+        for rows, what in ((g_rows, "ground truth"), (t_rows, "result")):
+            missing = np.flatnonzero(np.isnan(rows.boxes3d).any(axis=1))
+            if len(missing):
+                r = int(missing[0])
+                raise ResultFileError(
+                    rows.path,
+                    int(rows.lines[r]),
+                    f"{what} row has no 3D box (h, w, l must be > 0) for 3D evaluation",
+                    "h w l",
+                )
+    ignored = (
+        np.isin(g_rows.type, DISTRACTORS[cls])
+        | (g_rows.occluded > rules.max_occlusion)
+        # truncation is compared as an integer level, as TrackEval parses it with int()
+        | (np.trunc(g_rows.truncated) > rules.max_truncation)
+    )
+    out = ClassSequence(name)
+    g_split = _split_by_frame(g_rows.frame, n_frames)
+    t_split = _split_by_frame(t_rows.frame, n_frames)
+    d_split = _split_by_frame(dc_rows.frame, n_frames)
+    for t in range(n_frames):
+        gi, ti = g_split[t], t_split[t]
+        if mode == "kitti3d":
+            sim = iou3d(g_rows.boxes3d[gi], t_rows.boxes3d[ti])
+        else:
+            sim = iou2d(g_rows.boxes2d[gi], t_rows.boxes2d[ti])
+        out.frames.append(
+            ClassFrame(
+                gt_ids=g_rows.track_id[gi],
+                gt_ignored=ignored[gi],
+                gt_distance=_distance(g_rows.boxes3d[gi]),
+                tracker_ids=t_rows.track_id[ti],
+                tracker_boxes2d=t_rows.boxes2d[ti],
+                tracker_scores=t_rows.score[ti],
+                tracker_distance=_distance(t_rows.boxes3d[ti]),
+                similarity=sim,
+                dontcare=dc_rows.boxes2d[d_split[t]] if rules.use_dontcare else np.zeros((0, 4)),
+            )
+        )
+    return out
+
+
+def apply_rules(
+    seq: ClassSequence, rules: KittiRules, tracker_keep: list[NDArray[np.bool_]] | None = None
+) -> SequenceData:
+    """The scored ``SequenceData`` of one class after the protocol's filtering.
+
+    ``tracker_keep[t]`` optionally drops tracker boxes first (the AB3DMOT score sweep).
+    """
+    gts, trks, sims, gdist, tdist, tscore = [], [], [], [], [], []
+    for t, f in enumerate(seq.frames):
+        k_idx = np.arange(len(f.tracker_ids))
+        if tracker_keep is not None:
+            k_idx = k_idx[tracker_keep[t]]
+        sim = f.similarity[:, k_idx]
+        remove = np.zeros(len(k_idx), dtype=bool)
+        unmatched = np.ones(len(k_idx), dtype=bool)
+        if len(f.gt_ids) and len(k_idx):
+            match = np.where(sim < rules.match_threshold - EPS, 0.0, sim)
+            rows, cols = linear_sum_assignment(-match)
+            ok = match[rows, cols] > EPS
+            rows, cols = rows[ok], cols[ok]
+            remove[cols[f.gt_ignored[rows]]] = True
+            unmatched[cols] = False
+        boxes = f.tracker_boxes2d[k_idx]
+        height = boxes[:, 3] - boxes[:, 1]
+        small = height <= rules.min_height + EPS
+        in_dontcare = np.zeros(len(k_idx), dtype=bool)
+        if len(f.dontcare) and len(k_idx):
+            in_dontcare = (ioa2d(boxes, f.dontcare) > rules.ignore_ioa + EPS).any(axis=1)
+        remove |= unmatched & (small | in_dontcare)
+        kept = k_idx[~remove]
+        g_keep = ~f.gt_ignored
+        gts.append(f.gt_ids[g_keep])
+        trks.append(f.tracker_ids[kept])
+        sims.append(f.similarity[np.ix_(g_keep, kept)])
+        gdist.append(f.gt_distance[g_keep])
+        tdist.append(f.tracker_distance[kept])
+        tscore.append(f.tracker_scores[kept])
+    return SequenceData(
+        gts,
+        trks,
+        sims,
+        name=seq.name,
+        gt_distance=gdist,
+        tracker_distance=tdist,
+        tracker_scores=tscore,
+    ).validated()
