@@ -18,7 +18,6 @@ Files: ``label_02/SSSS.txt`` ground truth and ``SSSS.txt`` results in the KITTI 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
