@@ -117,7 +117,10 @@ def bev_intersection(a: NDArray, b: NDArray) -> FloatArray:
     rb = 0.5 * np.hypot(b[:, 3], b[:, 4])
     dist = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
     reach = ra[:, None] + rb[None, :]
-    ii, jj = np.nonzero(dist <= reach * (1 + 1e-9) + 1e-12)
+    # A zero-area footprint overlaps nothing (clipping by a degenerate edge pair would leave
+    # rounding slivers).
+    flat = (a[:, None, 3] * a[:, None, 4] == 0) | (b[None, :, 3] * b[None, :, 4] == 0)
+    ii, jj = np.nonzero((dist <= reach * (1 + 1e-9) + 1e-12) & ~flat)
     out = np.zeros((n, m))
     if len(ii):
         out[ii, jj] = convex_intersection_area(ca[ii], cb[jj])

@@ -1,0 +1,159 @@
+"""KITTI protocols: the CIWT oracle from trackeval (real data), the rules on a hand-made frame,
+and bad input reported with file and line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("datamodules.kitti", reason="needs the KITTI readers (datamodules.kitti)")
+
+from tracking.evaluation.benchmark import evaluate_kitti  # noqa: E402
+from tracking.evaluation.kitti import ResultFileError  # noqa: E402
+
+ORACLE_FIELDS = ("HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDSW", "Frag", "MT", "ML", "IDF1")
+
+
+def _read_oracle(path: Path) -> dict[str, dict[str, str]]:
+    out: dict[str, dict[str, str]] = {}
+    lines = [line for line in path.read_text().splitlines() if line.strip()]
+    for i, line in enumerate(lines):
+        if line.startswith("## "):
+            names, values = lines[i + 1].split(), lines[i + 2].split()
+            out[line[3:].strip()] = dict(zip(names, values, strict=True))
+    return out
+
+
+@pytest.mark.data
+def test_kitti2d_reproduces_the_trackeval_oracle_for_ciwt(shared_data: Path):
+    root = shared_data / "kitti_tracking"
+    oracle = _read_oracle(root / "oracle_CIWT_train_trackeval.txt")
+    ours = evaluate_kitti(root, root / "trackers_CIWT_2d", root / "seqmaps" / "train.seqmap")
+    for cls in ("car", "pedestrian"):
+        for name in ORACLE_FIELDS:
+            # trackeval prints every value with '{:1.5g}'
+            assert f"{ours[cls][name]:1.5g}" == oracle[cls][name], (cls, name)
+        # and everything else it printed
+        for name, printed in oracle[cls].items():
+            if name in ours[cls]:
+                assert f"{ours[cls][name]:1.5g}" == printed, (cls, name)
+
+
+def _row(frame, tid, typ, box, occ=0, trunc=0, score=None, box3d="1.5 1.6 4.0 0.0 1.5 10.0 0.0"):
+    x1, y1, x2, y2 = box
+    line = f"{frame} {tid} {typ} {trunc} {occ} 0.0 {x1} {y1} {x2} {y2} {box3d}"
+    return line + (f" {score}" if score is not None else "")
+
+
+def _layout(tmp_path: Path, gt_rows: list[str], result_rows: list[str], n_frames: int = 3):
+    (tmp_path / "label_02").mkdir()
+    (tmp_path / "results").mkdir()
+    (tmp_path / "label_02" / "0000.txt").write_text("\n".join(gt_rows) + "\n")
+    (tmp_path / "results" / "0000.txt").write_text("\n".join(result_rows) + "\n")
+    (tmp_path / "seqmap").write_text(f"0000 empty 000000 {n_frames:06d}\n")
+    return tmp_path, tmp_path / "results", tmp_path / "seqmap"
+
+
+GT = [
+    _row(0, 0, "Car", (100, 100, 200, 200)),
+    _row(0, 1, "Van", (300, 100, 400, 200)),
+    _row(0, -1, "DontCare", (500, 100, 600, 200)),
+    _row(0, 2, "Car", (1000, 100, 1100, 200), occ=3),  # too occluded: not scored
+]
+
+
+def test_kitti2d_rules_on_a_hand_made_frame(tmp_path: Path):
+    results = [
+        _row(0, 5, "Car", (100, 100, 200, 200), score=1),  # TP
+        _row(0, 6, "Car", (300, 100, 400, 200), score=1),  # on the Van: removed
+        _row(0, 7, "Car", (510, 110, 590, 190), score=1),  # inside DontCare: removed
+        _row(0, 8, "Car", (700, 100, 750, 120), score=1),  # 20 px tall: removed
+        _row(0, 9, "Car", (800, 100, 900, 200), score=1),  # false positive
+        _row(0, 10, "Car", (1000, 100, 1100, 200), score=1),  # on the occluded car: removed
+        _row(0, 11, "Pedestrian", (100, 100, 200, 200), score=1),  # another class
+    ]
+    m = evaluate_kitti(*_layout(tmp_path, GT, results), classes=["car"])["car"]
+    assert (m["CLR_TP"], m["CLR_FP"], m["CLR_FN"], m["IDSW"]) == (1, 1, 0, 0)
+    assert (m["Dets"], m["GT_Dets"]) == (2, 1)
+    assert m["MOTA"] == pytest.approx(0.0)
+
+
+def test_malformed_result_line_names_file_and_line(tmp_path: Path):
+    results = [_row(0, 5, "Car", (100, 100, 200, 200), score=1), "0 6 Car 0 0 0.0 1 2 3"]
+    with pytest.raises(ValueError, match=r"results/0000.txt:line 2"):
+        evaluate_kitti(*_layout(tmp_path, GT, results), classes=["car"])
+
+
+def test_non_number_names_file_line_and_field(tmp_path: Path):
+    results = [_row(0, 5, "Car", (100, 100, 200, 200), score=1).replace(" 100 ", " abc ", 1)]
+    with pytest.raises(ValueError, match=r"results/0000.txt:line 1.*'x1'"):
+        evaluate_kitti(*_layout(tmp_path, GT, results), classes=["car"])
+
+
+def test_unknown_class_names_file_and_line(tmp_path: Path):
+    results = [
+        _row(0, 5, "Car", (100, 100, 200, 200), 0, 0, 1),
+        _row(1, 6, "Spaceship", (1, 1, 50, 50), 0, 0, 1),
+    ]
+    with pytest.raises(
+        ResultFileError, match=r"results/0000.txt:line 2: field 'type': unknown class 'Spaceship'"
+    ):
+        evaluate_kitti(*_layout(tmp_path, GT, results), classes=["car"])
+
+
+def test_frame_out_of_range_names_file_and_line(tmp_path: Path):
+    results = [
+        _row(0, 5, "Car", (100, 100, 200, 200), score=1),
+        _row(3, 5, "Car", (1, 1, 50, 50), score=1),
+    ]
+    with pytest.raises(
+        ResultFileError,
+        match=r"results/0000.txt:line 2: field 'frame': frame 3 outside the sequence's 0..2",
+    ):
+        evaluate_kitti(*_layout(tmp_path, GT, results), classes=["car"])
+
+
+def test_duplicate_track_id_in_a_frame_names_file_and_line(tmp_path: Path):
+    results = [
+        _row(0, 5, "Car", (100, 100, 200, 200), score=1),
+        _row(1, 5, "Car", (100, 100, 200, 200), score=1),
+        _row(1, 5, "Car", (300, 100, 400, 200), score=1),
+    ]
+    with pytest.raises(
+        ResultFileError,
+        match=r"results/0000.txt:line 3: field 'track_id': track id 5 appears twice in frame 1 \(first at line 2\)",
+    ):
+        evaluate_kitti(*_layout(tmp_path, GT, results), classes=["car"])
+
+
+def test_missing_result_file_and_unknown_eval_class(tmp_path: Path):
+    gt_dir, res_dir, seqmap = _layout(tmp_path, GT, [])
+    (res_dir / "0000.txt").unlink()
+    with pytest.raises(FileNotFoundError, match="sequence 0000"):
+        evaluate_kitti(gt_dir, res_dir, seqmap)
+    (res_dir / "0000.txt").write_text("")
+    with pytest.raises(ValueError, match="class 'cyclist' cannot be evaluated"):
+        evaluate_kitti(gt_dir, res_dir, seqmap, classes=["cyclist"])
+
+
+def test_kitti3d_uses_3d_iou_at_quarter_threshold(tmp_path: Path):
+    # gt car at z=10 m; result shifted 1.5 m along its 4 m length: 3D IoU 2.5/5.5 = 0.4545 > 0.25
+    gt = [_row(f, 0, "Car", (100, 100, 200, 200)) for f in range(3)]
+    shifted = "1.5 1.6 4.0 0.0 1.5 11.5 1.5707963267948966"
+    far = "1.5 1.6 4.0 0.0 1.5 13.5 1.5707963267948966"  # 3.5 m off: IoU 0.5/7.5 < 0.25
+    results = [
+        _row(0, 5, "Car", (100, 100, 200, 200), score=2, box3d=shifted),
+        _row(1, 5, "Car", (100, 100, 200, 200), score=2, box3d=shifted),
+        _row(2, 5, "Car", (100, 100, 200, 200), score=2, box3d=far),
+    ]
+    gt = [
+        g.replace("1.5 1.6 4.0 0.0 1.5 10.0 0.0", "1.5 1.6 4.0 0.0 1.5 10.0 1.5707963267948966")
+        for g in gt
+    ]
+    m = evaluate_kitti(*_layout(tmp_path, gt, results), classes=["car"], mode="kitti3d")["car"]
+    assert (m["CLR_TP"], m["CLR_FN"], m["CLR_FP"]) == (2, 1, 1)
+    assert m["MOTP"] == pytest.approx(100.0 * 2.5 / 5.5)
+    # one track, mean score 2: a single recall point at 2/3 of the gt (recall 1/40 .. 26/40)
+    assert m["best_threshold"] == pytest.approx(2.0)
+    assert m["MOTA@best"] == pytest.approx(100.0 * (2 - 1) / 3)
