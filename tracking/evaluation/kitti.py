@@ -97,6 +97,49 @@ def _data_lines(path: Path) -> IntArray:
     )
 
 
+def check_tracking_rows(
+    path: str | Path,
+    frame: IntArray,
+    track_id: IntArray,
+    types: NDArray[np.str_],
+    lines: IntArray,
+    n_frames: int | None,
+) -> None:
+    """Unknown class (any case), frame outside 0..n_frames-1, a track id twice in a frame:
+    ``ResultFileError`` naming file and line."""
+    unknown = np.flatnonzero(~np.isin(np.char.lower(types.astype(str)), list(KITTI_TYPES)))
+    if len(unknown):
+        r = int(unknown[0])
+        raise ResultFileError(
+            path,
+            int(lines[r]),
+            f"unknown class '{types[r]}' (known: {sorted(KITTI_TYPES)})",
+            "type",
+        )
+    if n_frames is not None:
+        out = np.flatnonzero((frame < 0) | (frame >= n_frames))
+        if len(out):
+            r = int(out[0])
+            raise ResultFileError(
+                path,
+                int(lines[r]),
+                f"frame {frame[r]} outside the sequence's 0..{n_frames - 1}",
+                "frame",
+            )
+    valid = np.flatnonzero(track_id >= 0)
+    key = frame[valid] * (int(track_id.max(initial=0)) + 1) + track_id[valid]
+    uniq, counts = np.unique(key, return_counts=True)
+    if (counts > 1).any():
+        rows = valid[np.flatnonzero(key == uniq[counts > 1][0])]
+        r = int(rows[1])
+        raise ResultFileError(
+            path,
+            int(lines[r]),
+            f"track id {track_id[r]} appears twice in frame {frame[r]} (first at line {lines[rows[0]]})",
+            "track_id",
+        )
+
+
 def read_kitti_rows(path: str | Path, n_frames: int | None = None) -> KittiRows:
     """Read a KITTI tracking label/result file and check the protocol's rules.
 
@@ -110,40 +153,8 @@ def read_kitti_rows(path: str | Path, n_frames: int | None = None) -> KittiRows:
     lines = _data_lines(p)
     if len(lines) != len(objs):  # the reader skips the same lines; guard the assumption
         lines = np.arange(1, len(objs) + 1)
+    check_tracking_rows(p, objs.frame, objs.track_id, objs.type, lines, n_frames)
     types = np.char.lower(objs.type.astype(str))
-    unknown = np.flatnonzero(~np.isin(types, list(KITTI_TYPES)))
-    if len(unknown):
-        r = int(unknown[0])
-        raise ResultFileError(
-            p,
-            int(lines[r]),
-            f"unknown class '{objs.type[r]}' (known: {sorted(KITTI_TYPES)})",
-            "type",
-        )
-    if n_frames is not None:
-        out = np.flatnonzero((objs.frame < 0) | (objs.frame >= n_frames))
-        if len(out):
-            r = int(out[0])
-            raise ResultFileError(
-                p,
-                int(lines[r]),
-                f"frame {objs.frame[r]} outside the sequence's 0..{n_frames - 1}",
-                "frame",
-            )
-    valid = objs.track_id >= 0
-    key = objs.frame[valid] * (int(objs.track_id.max(initial=0)) + 1) + objs.track_id[valid]
-    _, first, counts = np.unique(key, return_index=True, return_counts=True)
-    if (counts > 1).any():
-        dup_key = np.unique(key)[counts > 1][0]
-        rows = np.flatnonzero(valid)[np.flatnonzero(key == dup_key)]
-        r = int(rows[1])
-        raise ResultFileError(
-            p,
-            int(lines[r]),
-            f"track id {objs.track_id[r]} appears twice in frame {objs.frame[r]} "
-            f"(first at line {lines[rows[0]]})",
-            "track_id",
-        )
     boxes3d = np.full((len(objs), 7), np.nan)
     has3d = objs.has_box3d
     if has3d.any():
@@ -183,7 +194,7 @@ class ClassSequence:
     frames: list[ClassFrame] = field(default_factory=list)
 
 
-def _split_by_frame(frames: IntArray, n_frames: int) -> list[IntArray]:
+def split_by_frame(frames: IntArray, n_frames: int) -> list[IntArray]:
     order = np.argsort(frames, kind="stable")
     bounds = np.searchsorted(frames[order], np.arange(n_frames + 1))
     return [order[bounds[t] : bounds[t + 1]] for t in range(n_frames)]
@@ -230,9 +241,9 @@ def class_sequence(
         | (np.trunc(g_rows.truncated) > rules.max_truncation)
     )
     out = ClassSequence(name)
-    g_split = _split_by_frame(g_rows.frame, n_frames)
-    t_split = _split_by_frame(t_rows.frame, n_frames)
-    d_split = _split_by_frame(dc_rows.frame, n_frames)
+    g_split = split_by_frame(g_rows.frame, n_frames)
+    t_split = split_by_frame(t_rows.frame, n_frames)
+    d_split = split_by_frame(dc_rows.frame, n_frames)
     for t in range(n_frames):
         gi, ti = g_split[t], t_split[t]
         if mode == "kitti3d":

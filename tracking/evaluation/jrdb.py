@@ -1,0 +1,132 @@
+"""JRDB 3D tracking protocol, as the JRDB toolkit's TrackEval (``JRDB3DBox``) applies it.
+
+* Pedestrians only; ground truth and tracker boxes farther than ``max_distance`` (25 m) on the
+  ground plane from the robot's base origin are dropped before anything else.
+* No distractor classes, DontCare regions or minimum box height.
+* Similarity: rotated 3D IoU. CLEAR-MOT counts a match at IoU >= 0.3 (the toolkit's
+  ``run_jrdb_3d.py``); identity at 0.5 and HOTA over its alphas as usual.
+* ``vertical_union=True`` reproduces the toolkit's IoU, which multiplies the footprint overlap
+  by the union of the vertical extents instead of their intersection; off by default because it
+  is not an IoU (use it only to compare with the leaderboard).
+* MOTP is reported as mean IoU of the matches (the toolkit prints 1 - IoU, a distance).
+
+Boxes are canonical base-frame ``(N, 7) [x, y, z, l, w, h, yaw]`` (``datamodules.jrdb.results``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tracking.evaluation.kitti import check_tracking_rows, split_by_frame
+from tracking.evaluation.sequence import SequenceData
+from tracking.evaluation.summary import evaluate_sequences
+from tracking.geometry.iou import iou3d
+
+JRDB_CLASS = "pedestrian"
+
+
+@dataclass(frozen=True)
+class JrdbRules:
+    max_distance: float = (
+        25.0  # metres on the ground plane, the toolkit's VALID_EVALUATION_DISTANCE
+    )
+    clear_threshold: float = 0.3
+    identity_threshold: float = 0.5
+    # The toolkit's vertical-union "IoU"; off: it is a bug kept only for leaderboard comparability.
+    vertical_union: bool = False
+
+
+def jrdb_sequence(
+    name: str, gt, tracker, n_frames: int, rules: JrdbRules = JrdbRules()
+) -> SequenceData:
+    """``SequenceData`` of one sequence from ground truth and tracker ``JRDBTracks``."""
+    sel = []
+    for rows in (gt, tracker):
+        keep = np.char.lower(rows.type.astype(str)) == JRDB_CLASS
+        keep &= rows.track_id >= 0
+        keep &= np.hypot(rows.boxes[:, 0], rows.boxes[:, 1]) < rules.max_distance
+        sel.append(np.flatnonzero(keep))
+    g_sel, t_sel = sel
+    g_split = split_by_frame(gt.frame[g_sel], n_frames)
+    t_split = split_by_frame(tracker.frame[t_sel], n_frames)
+    gts, trks, sims, gdist, tdist, tscore = [], [], [], [], [], []
+    for t in range(n_frames):
+        gi, ti = g_sel[g_split[t]], t_sel[t_split[t]]
+        gb, tb = gt.boxes[gi], tracker.boxes[ti]
+        gts.append(gt.track_id[gi])
+        trks.append(tracker.track_id[ti])
+        sims.append(iou3d(gb, tb, vertical_union=rules.vertical_union))
+        gdist.append(np.hypot(gb[:, 0], gb[:, 1]))
+        tdist.append(np.hypot(tb[:, 0], tb[:, 1]))
+        tscore.append(tracker.score[ti])
+    return SequenceData(
+        gts, trks, sims, name=name, gt_distance=gdist, tracker_distance=tdist, tracker_scores=tscore
+    ).validated()
+
+
+def evaluate_jrdb_tracks(
+    gt: Mapping[str, object],
+    results: Mapping[str, object],
+    n_frames: Mapping[str, int] | None = None,
+    rules: JrdbRules = JrdbRules(),
+) -> dict[str, dict[str, float]]:
+    """Metrics of in-memory ``JRDBTracks`` per sequence name: {"pedestrian": {metric: value}}.
+
+    A sequence missing from ``results`` counts as a tracker that output nothing.
+    """
+    from datamodules.jrdb.results import JRDBTracks
+
+    seqs = []
+    for name, g in gt.items():
+        r = results.get(name) or JRDBTracks.from_arrays([], [], np.zeros((0, 7)))
+        frames = (
+            n_frames[name]
+            if n_frames
+            else int(max(g.frame.max(initial=-1), r.frame.max(initial=-1))) + 1
+        )
+        for rows in (g, r):
+            check_tracking_rows(
+                rows.source or name, rows.frame, rows.track_id, rows.type, rows.lines, frames
+            )
+        seqs.append(jrdb_sequence(name, g, r, frames, rules))
+    return {JRDB_CLASS: evaluate_sequences(seqs, rules.clear_threshold, rules.identity_threshold)}
+
+
+def evaluate_jrdb(
+    gt_dir: str | Path,
+    results_dir: str | Path,
+    seqmap: str | Path | None = None,
+    rules: JrdbRules = JrdbRules(),
+    sequences: Sequence[str] | None = None,
+) -> dict[str, dict[str, float]]:
+    """JRDB 3D metrics from files: ``gt_dir/label_02/SSSS.txt`` (or ``gt_dir/SSSS.txt``) and
+    ``results_dir/SSSS.txt`` in the JRDB tracking format (``datamodules.jrdb.results``).
+
+    Sequences and frame counts come from ``seqmap`` when given, else from the ground-truth files.
+    """
+    from datamodules.jrdb.results import read_jrdb_tracking_file
+    from tracking.evaluation.benchmark import label_dir, read_sequences
+
+    labels, res_dir = label_dir(gt_dir), Path(results_dir)
+    if seqmap is not None:
+        infos = {s.name: s.n_frames for s in read_sequences(seqmap)}
+    else:
+        names = sequences or sorted(p.stem for p in labels.glob("*.txt"))
+        infos = {n: None for n in names}
+    gt, res, n_frames = {}, {}, {}
+    for name, count in infos.items():
+        gt[name] = read_jrdb_tracking_file(labels / f"{name}.txt")
+        path = res_dir / f"{name}.txt"
+        if not path.is_file():
+            raise FileNotFoundError(f"result file for sequence {name} not found: {path}")
+        res[name] = read_jrdb_tracking_file(path)
+        n_frames[name] = (
+            count
+            if count is not None
+            else int(max(gt[name].frame.max(initial=-1), res[name].frame.max(initial=-1))) + 1
+        )
+    return evaluate_jrdb_tracks(gt, res, n_frames, rules)
