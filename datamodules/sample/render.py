@@ -1,0 +1,162 @@
+"""Panorama rendering: textures and shading of the ray-cast fan, then the camera's look
+(exposure, colour cast, blur, sensor noise). Fully vectorised over pixels."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from datamodules.sample.raycast import BG_CEILING, BG_FLOOR, BG_SKY, RayHits
+from datamodules.sample.scene import (
+    KIND_BOX,
+    PART_LEG,
+    PATTERN_CHECKER,
+    PATTERN_HEAD,
+    PATTERN_HSTRIPES,
+    PATTERN_TWOTONE,
+    PATTERN_VSTRIPES,
+    Lighting,
+    Primitives,
+    Room,
+)
+
+SHOE_HEIGHT = 0.07  # metres of dark shoe at the bottom of each leg
+DOOR_HEIGHT = 2.1
+
+
+def _primitive_colour(
+    prims: Primitives, idx: np.ndarray, cap: np.ndarray, pts: np.ndarray, fan_dir: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 3) albedo and (K, 3) world normals of K hit points on primitives ``idx``."""
+    c, s = np.cos(prims.yaw[idx]), np.sin(prims.yaw[idx])
+    d = pts[:, :2] - prims.centre[idx]
+    la, lb = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
+    ha, hb = prims.half[idx, 0], prims.half[idx, 1]
+    theta = np.arctan2(lb / hb, la / ha)  # angle around the solid, 0 = its front
+    z = pts[:, 2]
+    z0, z1 = prims.z0[idx], prims.z1[idx]
+    frac = (z - z0) / np.maximum(z1 - z0, 1e-6)
+    pattern, freq = prims.pattern[idx], prims.freq[idx]
+    second = np.zeros(len(idx), dtype=bool)
+    second |= (pattern == PATTERN_HSTRIPES) & (np.sin(2 * np.pi * freq * z) > 0)
+    second |= (pattern == PATTERN_VSTRIPES) & (np.sin(np.round(freq) * theta) > 0)
+    checker = (
+        np.floor(z * freq) + np.floor((theta + np.pi) / (2 * np.pi) * 2 * np.round(freq))
+    ) % 2
+    second |= (pattern == PATTERN_CHECKER) & (checker > 0)
+    second |= (pattern == PATTERN_TWOTONE) & ~cap & (frac < 0.6)
+    second |= (pattern == PATTERN_HEAD) & (cap | (frac > 0.62) | (np.abs(theta) > 1.9))
+    albedo = np.where(second[:, None], prims.colour2[idx], prims.colour[idx])
+    shoe = (prims.part[idx] == PART_LEG) & (z < SHOE_HEIGHT)
+    albedo = np.where(shoe[:, None], 0.12, albedo)
+
+    # normals: caps are horizontal faces, sides follow the ellipse / the box face
+    is_box = prims.kind[idx] == KIND_BOX
+    ga, gb = la / ha**2, lb / hb**2
+    box_a = np.abs(la) / ha >= np.abs(lb) / hb
+    ga = np.where(is_box, np.where(box_a, np.sign(la), 0.0), ga)
+    gb = np.where(is_box, np.where(box_a, 0.0, np.sign(lb)), gb)
+    nx, ny = c * ga - s * gb, s * ga + c * gb
+    norm = np.maximum(np.hypot(nx, ny), 1e-9)
+    normal = np.stack([nx / norm, ny / norm, np.zeros_like(nx)], axis=1)
+    up = np.where(fan_dir[:, 2] < 0, 1.0, -1.0)
+    normal = np.where(cap[:, None], np.stack([0 * up, 0 * up, up], axis=1), normal)
+    return albedo, normal
+
+
+def _room_albedo(
+    room: Room, code: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray, axis: np.ndarray
+) -> np.ndarray:
+    """(H, W, 3) float32 albedo of the floor, walls, ceiling and sky at hit points (x, y, z).
+
+    Each pixel gets an index into a small palette (one gather instead of per-surface blends).
+    """
+    palette = np.stack(
+        [
+            room.floor_colours[0],
+            room.floor_colours[1],
+            room.wall_colour,
+            0.65 * room.wall_colour + 0.35 * room.wall_colour2,
+            0.5 * room.wall_colour2,
+            np.array([0.3, 0.2, 0.12]),  # doors
+            room.ceiling_colour,
+            np.ones(3),  # ceiling lamps
+            room.sky_colour,
+        ]
+    ).astype(np.float32)
+    inv_tile = np.float32(1.0 / room.tile)
+    tile = (np.floor(x * inv_tile).astype(np.int32) + np.floor(y * inv_tile).astype(np.int32)) & 1
+    tile = tile.astype(np.int8)
+    along = np.where(axis[None] == 0, y, x)
+    panel = np.floor(along * np.float32(1.0 / room.wall_panel)).astype(np.int32) & 1
+    wall = np.int8(2) + panel.astype(np.int8)
+    wall = np.where(z < 0.15, np.int8(4), wall)
+    for dx, dy, width in room.doors:
+        if abs(abs(dx) - room.half_x) < 1e-6:
+            in_door = (axis[None] == 0) & (np.sign(x) == np.sign(dx)) & (np.abs(y - dy) < width / 2)
+        else:
+            in_door = (axis[None] == 1) & (np.sign(y) == np.sign(dy)) & (np.abs(x - dx) < width / 2)
+        wall = np.where(in_door & (z < DOOR_HEIGHT), np.int8(5), wall)
+    lx = x - np.float32(3.0) * np.floor(x * np.float32(1 / 3.0))
+    ly = y - np.float32(3.0) * np.floor(y * np.float32(1 / 3.0))
+    lamp = (np.abs(lx - np.float32(1.5)) < 0.3) & (np.abs(ly - np.float32(1.5)) < 0.6)
+    label = np.where(code == BG_FLOOR, tile, wall)
+    label = np.where(code == BG_CEILING, np.int8(6) + lamp.astype(np.int8), label)
+    label = np.where(code == BG_SKY, np.int8(8), label)
+    return palette[label]
+
+
+def shade_fan(
+    room: Room,
+    prims: Primitives,
+    hits: RayHits,
+    origin: np.ndarray,
+    azimuth: np.ndarray,
+    slope: np.ndarray,
+    lighting: Lighting,
+) -> np.ndarray:
+    """(H, W, 3) float32 RGB radiance in [0, ~1] of the fan's first surfaces."""
+    h, w = hits.t.shape
+    ca, sa = np.cos(azimuth).astype(np.float32), np.sin(azimuth).astype(np.float32)
+    t = np.where(np.isfinite(hits.t), hits.t, 0.0).astype(np.float32)
+    x = np.float32(origin[0]) + t * ca[None]
+    y = np.float32(origin[1]) + t * sa[None]
+    z = np.float32(origin[2]) + t * slope.astype(np.float32)[:, None]
+    index = hits.index
+    albedo = _room_albedo(room, index, x, y, z, hits.wall_axis)
+
+    # room normals are constant per surface: light per column (walls) or per surface
+    lx, ly, lz = lighting.light_dir
+    wall_n = np.where(hits.wall_axis == 0, -np.sign(origin[0] + t[0] * ca) * lx, 0.0) + np.where(
+        hits.wall_axis == 1, -np.sign(origin[1] + t[0] * sa) * ly, 0.0
+    )
+    lambert = np.broadcast_to(np.clip(wall_n, 0, 1)[None], (h, w)).astype(np.float32)
+    lambert = np.where(index == BG_FLOOR, max(lz, 0.0), lambert)
+    lambert = np.where(index == BG_CEILING, max(-lz, 0.0) + 0.3, lambert)
+
+    on_prim = index >= 0
+    if on_prim.any():
+        rows, cols = np.nonzero(on_prim)
+        pts = np.stack([x[rows, cols], y[rows, cols], z[rows, cols]], axis=1).astype(np.float64)
+        fan_dir = np.stack([ca[cols], sa[cols], slope[rows]], axis=1)
+        a, n = _primitive_colour(prims, index[rows, cols], hits.cap[rows, cols], pts, fan_dir)
+        albedo[rows, cols] = a
+        lambert[rows, cols] = np.clip(n @ lighting.light_dir, 0.0, 1.0)
+    light = lighting.ambient + (1.0 - lighting.ambient) * lambert
+    light = np.where(index == BG_SKY, np.float32(1.0), light)
+    # gentle fall-off with distance keeps depth cues in the image
+    light = light / (1.0 + 0.015 * t)
+    return albedo * light[..., None].astype(np.float32)
+
+
+def finish_image(radiance: np.ndarray, lighting: Lighting, rng: np.random.Generator) -> np.ndarray:
+    """Camera look: exposure (with a small per-frame flicker), colour cast, blur, sensor noise.
+
+    Returns (H, W, 3) uint8 BGR (OpenCV order, as written to the JPEG).
+    """
+    gain = lighting.gain * (1.0 + rng.normal(0.0, 0.015))
+    img = radiance * (gain * lighting.cast * 255.0).astype(np.float32)
+    if lighting.blur_sigma > 0:
+        img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), lighting.blur_sigma)
+    img = img + lighting.noise_sigma * rng.standard_normal(img.shape, dtype=np.float32)
+    return np.clip(np.round(img), 0, 255).astype(np.uint8)[..., ::-1].copy()
