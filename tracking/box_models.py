@@ -1,0 +1,169 @@
+"""2D measurement models: the image box of a 3D track box, and its Jacobian for the EKF update.
+
+The measured 2D box ``[x1, y1, x2, y2]`` (pixels) is the hull of the 8 projected corners of the
+track's 3D box (ground frame). Its Jacobian follows the chain rule through the corner that is
+extreme in each coordinate: d(u_min)/d(state) = d(u)/d(corner k*) . d(corner k*)/d(state).
+The projections themselves come from ``tracking.geometry.projection``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from tracking.geometry.boxes import box3d_corners
+from tracking.geometry.projection import (
+    CylindricalCamera,
+    PinholeCamera,
+    project_boxes3d_pinhole,
+)
+from tracking.geometry.transforms import FloatArray
+
+STATE_DIM = 9
+# (8, 3) corners of a unit box at the origin, yaw 0: the signs (+-0.5) of box3d_corners' order
+_UNIT = box3d_corners(np.array([[0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0]]))[0]
+_UNIT.setflags(write=False)
+
+
+class BoxModel(Protocol):
+    """What the tracker needs from a camera: hull, its Jacobian and a residual (seam-aware)."""
+
+    width: int
+    height: int
+
+    def project(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray]:
+        """(T, 7) ground-frame boxes -> (T, 4) hull [x1, y1, x2, y2], (T,) valid mask."""
+        ...
+
+    def jacobian(self, boxes: FloatArray) -> FloatArray:
+        """(T, 4, 9) d(hull) / d(state [x, y, z, l, w, h, yaw, vx, vy])."""
+        ...
+
+    def residual(self, z: FloatArray, h: FloatArray) -> FloatArray:
+        """(E, 4) measured minus predicted hull."""
+        ...
+
+    def inside_image(self, hull: FloatArray) -> np.ndarray:
+        """(T,) hull lies fully within the image (not truncated)."""
+        ...
+
+
+def corner_state_jacobian(boxes: FloatArray) -> FloatArray:
+    """(T, 8, 3, 9) d(corner) / d(state) for (T, 7) boxes (corner order of ``box3d_corners``)."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    T = len(b)
+    c, s = np.cos(b[:, 6]), np.sin(b[:, 6])
+    u = _UNIT
+    J = np.zeros((T, 8, 3, STATE_DIM))
+    J[:, :, 0, 0] = 1.0
+    J[:, :, 1, 1] = 1.0
+    J[:, :, 2, 2] = 1.0
+    # corner = centre + Rz(yaw) @ (u * [l, w, h])
+    J[:, :, 0, 3] = c[:, None] * u[None, :, 0]
+    J[:, :, 1, 3] = s[:, None] * u[None, :, 0]
+    J[:, :, 0, 4] = -s[:, None] * u[None, :, 1]
+    J[:, :, 1, 4] = c[:, None] * u[None, :, 1]
+    J[:, :, 2, 5] = u[None, :, 2]
+    lx = u[None, :, 0] * b[:, None, 3]
+    wy = u[None, :, 1] * b[:, None, 4]
+    J[:, :, 0, 6] = -s[:, None] * lx - c[:, None] * wy
+    J[:, :, 1, 6] = c[:, None] * lx - s[:, None] * wy
+    return J
+
+
+def _hull_jacobian(uv: FloatArray, j_point: FloatArray, boxes: FloatArray) -> FloatArray:
+    """(T, 4, 9) from corner pixels uv (T, 8, 2) and d(uv)/d(corner) (T, 8, 2, 3)."""
+    T = len(uv)
+    j_corner = j_point @ corner_state_jacobian(boxes)  # (T, 8, 2, 9)
+    rows = np.arange(T)
+    k = np.stack(
+        [uv[..., 0].argmin(1), uv[..., 1].argmin(1), uv[..., 0].argmax(1), uv[..., 1].argmax(1)],
+        axis=1,
+    )
+    coord = np.array([0, 1, 0, 1])
+    return j_corner[rows[:, None], k, coord[None, :]]
+
+
+@dataclass(frozen=True)
+class PinholeBoxModel:
+    """KITTI: ``PinholeCamera`` whose ``to_camera`` maps the ground frame into the camera."""
+
+    camera: PinholeCamera
+
+    @property
+    def width(self) -> int:
+        return self.camera.width
+
+    @property
+    def height(self) -> int:
+        return self.camera.height
+
+    def project(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray]:
+        return project_boxes3d_pinhole(self.camera, boxes)
+
+    def jacobian(self, boxes: FloatArray) -> FloatArray:
+        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+        corners = box3d_corners(b).reshape(-1, 3)
+        uv, _ = self.camera.project(corners)
+        jp = self.camera.jacobian(corners).reshape(len(b), 8, 2, 3)
+        return _hull_jacobian(uv.reshape(-1, 8, 2), jp, b)
+
+    def residual(self, z: FloatArray, h: FloatArray) -> FloatArray:
+        return z - h
+
+    def inside_image(self, hull: FloatArray) -> np.ndarray:
+        return (
+            (hull[:, 0] >= 0)
+            & (hull[:, 1] >= 0)
+            & (hull[:, 2] <= self.width - 1)
+            & (hull[:, 3] <= self.height - 1)
+        )
+
+
+@dataclass(frozen=True)
+class CylindricalBoxModel:
+    """JRDB: the stitched 360 panorama; x1 in [0, width), x2 > width across the seam."""
+
+    camera: CylindricalCamera
+
+    @property
+    def width(self) -> int:
+        return self.camera.width
+
+    @property
+    def height(self) -> int:
+        return self.camera.height
+
+    def _corners_uv(self, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+        corners = box3d_corners(b)
+        uv, _ = self.camera.project(corners.reshape(-1, 3))
+        uv = uv.reshape(-1, 8, 2)
+        uc, ok = self.camera.project(b[:, :3])
+        uv[..., 0] = self.camera.unwrap_near(uv[..., 0], uc[:, :1])
+        return uv, ok
+
+    def project(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray]:
+        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+        uv, ok = self._corners_uv(b)
+        hull = np.concatenate([uv.min(axis=1), uv.max(axis=1)], axis=1)
+        shift = np.floor(hull[:, 0] / self.width) * self.width
+        hull[:, 0] -= shift
+        hull[:, 2] -= shift
+        return hull, ok
+
+    def jacobian(self, boxes: FloatArray) -> FloatArray:
+        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+        uv, _ = self._corners_uv(b)
+        jp = self.camera.jacobian(box3d_corners(b).reshape(-1, 3)).reshape(len(b), 8, 2, 3)
+        return _hull_jacobian(uv, jp, b)
+
+    def residual(self, z: FloatArray, h: FloatArray) -> FloatArray:
+        r = z - h
+        w = self.width
+        r[:, [0, 2]] = np.mod(r[:, [0, 2]] + w / 2.0, w) - w / 2.0
+        return r
+
+    def inside_image(self, hull: FloatArray) -> np.ndarray:
+        return (hull[:, 1] >= 0) & (hull[:, 3] <= self.height - 1)

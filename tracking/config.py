@@ -1,0 +1,177 @@
+"""Tracker configuration: every switch of the tracking block, documented where it is defined.
+
+Presets with the paper's parameter sets live in ``tracking/presets/*.yaml`` (``load_preset``).
+Each behaviour that deliberately differs from the paper is an option whose comment says why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+PRESET_DIR = Path(__file__).resolve().parent / "presets"
+
+
+class ConfigError(ValueError):
+    """An unknown key or a bad value in a tracker config (names the key)."""
+
+
+@dataclass
+class KalmanConfig:
+    """Constant-velocity Kalman filter over (x, y, z, l, w, h, yaw, vx, vy), ground frame, SI units."""
+
+    frame_period_s: float = 0.1  # KITTI 10 Hz; JRDB 15 fps
+    # standard deviations of the initial state (a new track: box from the detection, velocity 0)
+    init_std: list[float] = field(
+        default_factory=lambda: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.3, 10.0, 10.0]
+    )
+    # process noise standard deviations per frame period (velocity: m/s per frame)
+    process_std: list[float] = field(
+        default_factory=lambda: [0.1, 0.1, 0.05, 0.05, 0.05, 0.05, 0.1, 1.0, 1.0]
+    )
+    # 3D detection noise, (x, y, z, l, w, h, yaw)
+    meas_std_3d: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.2])
+    meas_std_2d_px: float = 8.0  # 2D box corner noise, pixels
+    # LiDAR detectors confuse front and back: a yaw innovation beyond pi/2 is taken as a flip
+    heading_flip: bool = True
+
+
+@dataclass
+class AssociationConfig:
+    """JPDA association (both rounds)."""
+
+    gate_probability: float = 0.95  # chi2 quantile of the Mahalanobis gate (paper: 0.95)
+    # 'entropy': per cluster the cost (appearance or 3D IoU) whose marginals have lower entropy
+    # (paper); 'iou' or 'appearance': one fixed cost everywhere (ablation)
+    cost: str = "entropy"
+    use_appearance: bool = True  # False: 3D IoU only (ablation; also automatic without features)
+    detection_prob: float = 0.9  # P_D of the missed-detection term
+    clutter_density: float = 0.1  # lambda of the clutter term, per unit cost
+    iou_temperature: float = 0.25  # cost (1 - IoU) / T is a negative log-likelihood
+    appearance_temperature: float = 0.5  # squared L2 feature distance / T
+    # not in the paper: adds 0.5 * w * Mahalanobis^2 to the pair cost, so overlapping clusters
+    # still prefer kinematically closer detections (0 = paper)
+    mahalanobis_weight: float = 0.0
+    method: str = (
+        "auto"  # 'auto': exact enumeration for small clusters, m-best above; 'exact'; 'mbest'
+    )
+    exact_max_tracks: int = 6  # clusters with more tracks use m-best (auto)
+    exact_max_events: int = 20000  # or with more joint events than this (bound on the product)
+    m_best: int = 50  # number of best joint events (Murty) for large clusters
+    p_assn: float = 0.65  # minimum JPDA probability of a Hungarian match (appearance refresh)
+    appearance_momentum: float = 0.0  # 0 = replace the track feature by the matched one (paper)
+    update_2d: bool = True  # dual update: PDA EKF with the 2D box after the 3D update (paper)
+    # detector 2D boxes are clipped to the image, the projected hull is not: skip the 2D update of
+    # tracks whose hull leaves the image (not in the paper)
+    skip_2d_update_if_truncated: bool = True
+    second_round_2d: bool = True  # associate unmatched tracks to 2D-only detections (paper)
+    iou2d_temperature: float = 0.25
+    count_2d_only_as_hit: bool = True  # a 2D-only match keeps a track alive (paper)
+
+
+@dataclass
+class LifecycleConfig:
+    """tentative -> confirmed after n_init matches; deleted after n_term consecutive misses."""
+
+    n_init: int = 2
+    n_term: int = 2
+    # a tentative track is deleted after this many misses (deep_sort / JRMOT code: 1)
+    tentative_n_term: int = 1
+    birth_min_score: float = float("-inf")  # detections below this score never start a track
+    min_det_score: float = float("-inf")  # 3D detections below this are dropped on input
+
+
+@dataclass
+class OutputConfig:
+    """Which tracks a frame reports (trackeval counts every box it is given)."""
+
+    confirmed_only: bool = True
+    updated_only: bool = True  # only tracks matched to a detection in this frame
+    # tracks with a mean detection score below this are not reported (AB3DMOT-style score rule)
+    min_mean_score: float = float("-inf")
+    # 'projected': hull of the filtered 3D box; 'detection': the matched detection's 2D box where
+    # it has one (better localised on KITTI's 2D metric), else the projected hull
+    box2d: str = "projected"
+
+
+@dataclass
+class TrackerConfig:
+    kalman: KalmanConfig = field(default_factory=KalmanConfig)
+    association: AssociationConfig = field(default_factory=AssociationConfig)
+    lifecycle: LifecycleConfig = field(default_factory=LifecycleConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+    on_bad_detection: str = "skip"  # 'skip': drop the row, count and log it; 'raise'
+
+    @staticmethod
+    def from_dict(data: dict[str, Any], where: str = "config") -> TrackerConfig:
+        return _build(TrackerConfig, data, where)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def override(self, dotted: dict[str, Any]) -> TrackerConfig:
+        """A copy with ``{'association.p_assn': 0.6, ...}`` applied."""
+        d = self.to_dict()
+        for key, value in dotted.items():
+            node = d
+            parts = key.split(".")
+            for p in parts[:-1]:
+                if p not in node or not isinstance(node[p], dict):
+                    raise ConfigError(f"override: unknown group '{p}' in '{key}'")
+                node = node[p]
+            if parts[-1] not in node:
+                raise ConfigError(f"override: unknown key '{key}'")
+            node[parts[-1]] = value
+        return TrackerConfig.from_dict(d, "override")
+
+
+_CHOICES = {
+    "cost": ("entropy", "iou", "appearance"),
+    "method": ("auto", "exact", "mbest"),
+    "box2d": ("projected", "detection"),
+    "on_bad_detection": ("skip", "raise"),
+}
+
+
+def _build(cls: type, data: dict[str, Any], where: str) -> Any:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(data) - set(fields)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)}; known: {sorted(fields)}")
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        f = fields[name]
+        sub = f.default_factory() if f.default_factory is not dataclasses.MISSING else None
+        if dataclasses.is_dataclass(sub):
+            kwargs[name] = _build(type(sub), value, f"{where}.{name}")
+            continue
+        if name in _CHOICES and value not in _CHOICES[name]:
+            raise ConfigError(f"{where}.{name}: {value!r} is not one of {_CHOICES[name]}")
+        if isinstance(value, str) and value in ("-inf", "inf", ".inf", "-.inf"):
+            value = float(value.replace(".", ""))
+        kwargs[name] = value
+    out = cls(**kwargs)
+    if isinstance(out, KalmanConfig):
+        for key, n in (("init_std", 9), ("process_std", 9), ("meas_std_3d", 7)):
+            if len(getattr(out, key)) != n:
+                raise ConfigError(f"{where}.{key}: expected {n} values")
+    return out
+
+
+def load_preset(name_or_path: str | Path) -> TrackerConfig:
+    """A preset by name ('kitti', 'kitti_car', 'jrdb', ...) or a YAML path."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = PRESET_DIR / f"{name_or_path}.yaml"
+    if not path.exists():
+        known = sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+        raise ConfigError(f"tracker preset {name_or_path!r} not found; known: {known}")
+    with open(path) as fh:
+        data = yaml.safe_load(fh) or {}
+    return TrackerConfig.from_dict(data, str(path))

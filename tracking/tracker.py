@@ -1,0 +1,511 @@
+"""The JRMOT tracking block: ``Tracker.step(FrameInput) -> TrackSet``.
+
+Per frame: predict every track (constant velocity); round 1 associates tracks with 3D detections
+(Mahalanobis gate, clusters, appearance or 3D IoU cost chosen per cluster by lower entropy, JPDA
+marginals) and runs the dual PDA update (3D box, then the 2D box through the camera model);
+round 2 associates the tracks left unmatched with 2D-only detections (2D IoU, PDA EKF update);
+then the state machine in ``tracking.lifecycle`` runs, detections outside every gate start
+tentative tracks, and the output rule picks the tracks to report.
+
+One instance tracks one sequence; track ids come from its own counter.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tracking import kalman
+from tracking.box_models import BoxModel, CylindricalBoxModel
+from tracking.config import TrackerConfig
+from tracking.costs import appearance_cost, iou2d_cost, iou3d_cost
+from tracking.gating import candidate_pairs, chi2_gate, mahalanobis_sq
+from tracking.geometry.boxes import BOX2D_FIELDS, BOX3D_FIELDS
+from tracking.geometry.transforms import FloatArray
+from tracking.jpda import gate_clusters, hungarian_matches, jpda_marginals, row_entropy
+from tracking.lifecycle import CONFIRMED, DELETED, Lifecycle, birth_mask
+from tracking.types import Detections2D, Detections3D, FrameInput, TrackerInputError, TrackSet
+
+log = logging.getLogger(__name__)
+
+MIN_SIZE = 0.05  # metres; a PDA update must not shrink a box to zero or below
+
+
+@dataclass
+class _Tracks:
+    """The tracker's live tracks as aligned arrays (T rows)."""
+
+    x: FloatArray  # (T, 9) state
+    P: FloatArray  # (T, 9, 9)
+    ids: np.ndarray  # (T,) int64
+    state: np.ndarray  # (T,) int64 lifecycle state
+    hits: np.ndarray  # (T,) int64
+    misses: np.ndarray  # (T,) int64 consecutive
+    score_sum: FloatArray  # (T,) sum of matched detection scores
+    feat: FloatArray | None  # (T, F) appearance, NaN rows unknown
+    box2d: FloatArray  # (T, 4) 2D box of this frame's matched detection, NaN if none
+    matched: np.ndarray  # (T,) bool, matched in the current frame
+
+    @staticmethod
+    def empty(feat_dim: int | None) -> _Tracks:
+        return _Tracks(
+            np.zeros((0, 9)),
+            np.zeros((0, 9, 9)),
+            np.zeros(0, dtype=np.int64),
+            np.zeros(0, dtype=np.int64),
+            np.zeros(0, dtype=np.int64),
+            np.zeros(0, dtype=np.int64),
+            np.zeros(0),
+            None if feat_dim is None else np.zeros((0, feat_dim)),
+            np.zeros((0, 4)),
+            np.zeros(0, dtype=bool),
+        )
+
+    def select(self, keep: np.ndarray) -> _Tracks:
+        return _Tracks(
+            self.x[keep],
+            self.P[keep],
+            self.ids[keep],
+            self.state[keep],
+            self.hits[keep],
+            self.misses[keep],
+            self.score_sum[keep],
+            None if self.feat is None else self.feat[keep],
+            self.box2d[keep],
+            self.matched[keep],
+        )
+
+    def append(self, other: _Tracks) -> _Tracks:
+        def cat(a, b):
+            return np.concatenate([a, b])
+
+        feat = None
+        if self.feat is not None or other.feat is not None:
+            dim = (self.feat if self.feat is not None else other.feat).shape[1]
+            fa = self.feat if self.feat is not None else np.full((len(self.x), dim), np.nan)
+            fb = other.feat if other.feat is not None else np.full((len(other.x), dim), np.nan)
+            feat = cat(fa, fb)
+        return _Tracks(
+            cat(self.x, other.x),
+            cat(self.P, other.P),
+            cat(self.ids, other.ids),
+            cat(self.state, other.state),
+            cat(self.hits, other.hits),
+            cat(self.misses, other.misses),
+            cat(self.score_sum, other.score_sum),
+            feat,
+            cat(self.box2d, other.box2d),
+            cat(self.matched, other.matched),
+        )
+
+
+@dataclass
+class TrackerStats:
+    """Counters of what the tracker skipped or did (for logs and benchmarks)."""
+
+    frames: int = 0
+    skipped_rows_3d: int = 0
+    skipped_rows_2d: int = 0
+    dropped_boxes2d: int = 0
+    exact_clusters: int = 0
+    births: int = 0
+    notes: list[str] = field(default_factory=list)
+
+
+class Tracker:
+    """Online JRMOT tracker for one sequence.
+
+    ``box_model`` maps ground-frame 3D boxes to image boxes (``PinholeBoxModel`` for KITTI,
+    ``CylindricalBoxModel`` for JRDB); without one the 2D update and the 2D-only round are off.
+    """
+
+    def __init__(self, config: TrackerConfig, box_model: BoxModel | None = None) -> None:
+        self.cfg = config
+        self.box_model = box_model
+        kc = config.kalman
+        self._R3 = np.diag(np.square(kc.meas_std_3d))
+        self._R2 = np.eye(4) * kc.meas_std_2d_px**2
+        ac = config.association
+        self._gate3 = chi2_gate(ac.gate_probability, 7)
+        self._gate2 = chi2_gate(ac.gate_probability, 4)
+        self._miss = -np.log(1.0 - ac.detection_prob)
+        self._pair = -np.log(ac.detection_prob / ac.clutter_density)
+        self.lifecycle = Lifecycle(
+            config.lifecycle.n_init, config.lifecycle.n_term, config.lifecycle.tentative_n_term
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        self._tracks = _Tracks.empty(None)
+        self._next_id = 1
+        self._last_frame: int | None = None
+        self._feat_dim: int | None = None
+        self.stats = TrackerStats()
+
+    # ------------------------------------------------------------------ input checks
+    def _bad(self, msg: str, kind: str) -> None:
+        if self.cfg.on_bad_detection == "raise":
+            raise TrackerInputError(msg)
+        setattr(self.stats, kind, getattr(self.stats, kind) + 1)
+        log.warning("skipped: %s", msg)
+
+    def _clean3d(self, d: Detections3D, frame: int) -> Detections3D:
+        boxes = np.asarray(d.boxes, dtype=np.float64)
+        if boxes.size == 0:
+            boxes = boxes.reshape(0, 7)
+        if boxes.ndim != 2 or boxes.shape[1] != 7:
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.boxes must be (N, 7) [x, y, z, l, w, h, yaw], got {boxes.shape}"
+            )
+        n = len(boxes)
+        scores = np.asarray(d.scores, dtype=np.float64).reshape(-1)
+        if len(scores) != n:
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.scores has {len(scores)} rows, boxes {n}"
+            )
+        keep = np.ones(n, dtype=bool)
+        bad = ~np.isfinite(boxes)
+        bad[:, 3:6] |= ~(boxes[:, 3:6] > 0)
+        for row in np.nonzero(bad.any(axis=1) | ~np.isfinite(scores))[0]:
+            cols = np.nonzero(bad[row])[0]
+            what = (
+                f"field '{BOX3D_FIELDS[cols[0]]}' = {boxes[row, cols[0]]} (finite, sizes > 0)"
+                if len(cols)
+                else f"score = {scores[row]}"
+            )
+            self._bad(f"frame {frame}: 3D detection row {row} {what}", "skipped_rows_3d")
+            keep[row] = False
+        feats = d.features
+        if feats is not None:
+            feats = np.asarray(feats, dtype=np.float64)
+            if feats.ndim != 2 or len(feats) != n:
+                raise TrackerInputError(
+                    f"frame {frame}: dets3d.features must be (N={n}, F), got {feats.shape}"
+                )
+            if self._feat_dim is None and n:
+                self._feat_dim = feats.shape[1]
+            if n and feats.shape[1] != self._feat_dim:
+                raise TrackerInputError(
+                    f"frame {frame}: dets3d.features has length {feats.shape[1]}, "
+                    f"earlier frames had {self._feat_dim}"
+                )
+            for row in np.nonzero(keep & ~np.isfinite(feats).all(axis=1))[0]:
+                self._bad(
+                    f"frame {frame}: 3D detection row {row} feature not finite", "skipped_rows_3d"
+                )
+                keep[row] = False
+        b2 = d.boxes2d
+        if b2 is not None:
+            b2 = np.asarray(b2, dtype=np.float64).copy()
+            if b2.shape != (n, 4):
+                raise TrackerInputError(
+                    f"frame {frame}: dets3d.boxes2d must be ({n}, 4), got {b2.shape}"
+                )
+            given = ~np.isnan(b2).all(axis=1)
+            broken = given & (
+                ~np.isfinite(b2).all(axis=1) | (b2[:, 2] <= b2[:, 0]) | (b2[:, 3] <= b2[:, 1])
+            )
+            for row in np.nonzero(broken)[0]:
+                self._bad(
+                    f"frame {frame}: 3D detection row {row} boxes2d {b2[row].tolist()} "
+                    "(need finite x1 < x2, y1 < y2); its 2D box is ignored",
+                    "dropped_boxes2d",
+                )
+                b2[row] = np.nan
+        out = Detections3D(boxes, scores, b2, feats)
+        keep &= scores >= self.cfg.lifecycle.min_det_score
+        return out if keep.all() else out.select(keep)
+
+    def _clean2d(self, d: Detections2D, frame: int) -> Detections2D:
+        boxes = np.asarray(d.boxes, dtype=np.float64)
+        if boxes.size == 0:
+            boxes = boxes.reshape(0, 4)
+        if boxes.ndim != 2 or boxes.shape[1] != 4:
+            raise TrackerInputError(
+                f"frame {frame}: dets2d.boxes must be (M, 4) [x1, y1, x2, y2], got {boxes.shape}"
+            )
+        scores = np.asarray(d.scores, dtype=np.float64).reshape(-1)
+        if len(scores) != len(boxes):
+            raise TrackerInputError(
+                f"frame {frame}: dets2d.scores has {len(scores)} rows, boxes {len(boxes)}"
+            )
+        bad = ~np.isfinite(boxes).all(axis=1) | ~np.isfinite(scores)
+        bad |= (boxes[:, 2] <= boxes[:, 0]) | (boxes[:, 3] <= boxes[:, 1])
+        for row in np.nonzero(bad)[0]:
+            self._bad(
+                f"frame {frame}: 2D detection row {row} box {boxes[row].tolist()} score "
+                f"{scores[row]} ({', '.join(BOX2D_FIELDS)} finite, x1 < x2, y1 < y2)",
+                "skipped_rows_2d",
+            )
+        out = Detections2D(boxes, scores, d.features)
+        return out.select(~bad) if bad.any() else out
+
+    # ------------------------------------------------------------------ the frame
+    def step(self, frame: FrameInput) -> TrackSet:
+        """Advance to ``frame`` (strictly after the previous one) and return its reported tracks."""
+        f = int(frame.frame)
+        if self._last_frame is not None and f <= self._last_frame:
+            raise TrackerInputError(
+                f"frame {f} given after frame {self._last_frame}: frames must strictly increase"
+            )
+        d3 = self._clean3d(frame.dets3d, f)
+        d2 = self._clean2d(frame.dets2d, f)
+        steps = 1 if self._last_frame is None else f - self._last_frame
+        self._last_frame = f
+        self.stats.frames += 1
+        self._predict(steps)
+
+        tr = self._tracks
+        T, M = len(tr.x), len(d3)
+        tr.matched = np.zeros(T, dtype=bool)
+        tr.box2d = np.full((T, 4), np.nan)
+        gate3 = np.zeros((T, M), dtype=bool)
+        if T and M:
+            gate3 = self._round_3d(d3)
+        if (
+            self.cfg.association.second_round_2d
+            and self.box_model is not None
+            and len(d2)
+            and not tr.matched.all()
+            and T
+        ):
+            self._round_2d(d2)
+
+        st, hits, misses = self.lifecycle.advance(tr.state, tr.hits, tr.misses, tr.matched)
+        tr.state, tr.hits, tr.misses = st, hits, misses
+        self._tracks = tr.select(st != DELETED)
+        if M:
+            born = birth_mask(gate3, d3.scores, self.cfg.lifecycle.birth_min_score)
+            if born.any():
+                self._birth(d3.select(born))
+        return self._output(f)
+
+    def _predict(self, steps: int) -> None:
+        tr = self._tracks
+        if not len(tr.x):
+            return
+        F = kalman.transition(self.cfg.kalman.frame_period_s * steps)
+        tr.x, tr.P = kalman.predict(tr.x, tr.P, F, kalman.process_noise(self.cfg.kalman, steps))
+
+    # ------------------------------------------------------------------ round 1: 3D
+    def _round_3d(self, d3: Detections3D) -> np.ndarray:
+        tr, ac = self._tracks, self.cfg.association
+        T, M = len(tr.x), len(d3)
+        S = tr.P[:, :7, :7] + self._R3
+        s_inv = np.linalg.inv(S)
+        ti, dj = candidate_pairs(
+            tr.x[:, :3], d3.boxes[:, :3], np.trace(S, axis1=1, axis2=2), self._gate3
+        )
+        nu = kalman.innovation_3d(d3.boxes[dj], tr.x[ti], self.cfg.kalman.heading_flip)
+        d2 = mahalanobis_sq(nu, s_inv, ti)
+        ok = d2 <= self._gate3
+        ti, dj, nu, d2 = ti[ok], dj[ok], nu[ok], d2[ok]
+        gate = np.zeros((T, M), dtype=bool)
+        gate[ti, dj] = True
+        if not len(ti):
+            return gate
+        clusters = gate_clusters(gate)
+        extra = self._pair + 0.5 * ac.mahalanobis_weight * d2
+
+        def marginals(pair_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
+            C = np.zeros((T, M))
+            C[ti, dj] = pair_cost + extra
+            return jpda_marginals(
+                C,
+                gate,
+                np.full(T, self._miss),
+                ac.m_best,
+                method=ac.method,
+                exact_max_tracks=ac.exact_max_tracks,
+                exact_max_events=ac.exact_max_events,
+                clusters=clusters,
+            )
+
+        app_ok = (
+            ac.use_appearance
+            and ac.cost != "iou"
+            and d3.features is not None
+            and tr.feat is not None
+        )
+        if app_ok:
+            assert tr.feat is not None and d3.features is not None
+            app = appearance_cost(tr.feat[ti], d3.features[dj]) / ac.appearance_temperature
+            finite = np.isfinite(app)
+            app = np.where(finite, app, 0.0)
+            beta_a, beta0_a = marginals(app)
+            # a cluster may use appearance only if every pair in it has both features
+            bad_cl = np.unique(clusters.track_label[ti[~finite]])
+            if ac.cost == "appearance":
+                beta, beta0 = beta_a, beta0_a
+            else:
+                beta, beta0 = marginals(iou3d_cost(tr.x[ti, :7], d3.boxes[dj]) / ac.iou_temperature)
+                h_a = np.bincount(clusters.track_label, row_entropy(beta_a, beta0_a), clusters.n)
+                h_i = np.bincount(clusters.track_label, row_entropy(beta, beta0), clusters.n)
+                use_a = h_a < h_i
+                use_a[bad_cl] = False
+                rows = use_a[clusters.track_label]
+                beta[rows], beta0[rows] = beta_a[rows], beta0_a[rows]
+        else:
+            beta, beta0 = marginals(iou3d_cost(tr.x[ti, :7], d3.boxes[dj]) / ac.iou_temperature)
+
+        self._update_3d(ti, dj, nu, beta, beta0)
+        if ac.update_2d and self.box_model is not None and d3.boxes2d is not None:
+            self._update_2d(ti, dj, d3.boxes2d, beta)
+        mt, md = hungarian_matches(beta, ac.p_assn, clusters)
+        tr.matched[mt] = True
+        tr.score_sum[mt] += d3.scores[md]
+        if d3.boxes2d is not None:
+            tr.box2d[mt] = d3.boxes2d[md]
+        if app_ok:
+            assert tr.feat is not None and d3.features is not None
+            m = ac.appearance_momentum
+            old = tr.feat[mt]
+            new = d3.features[md]
+            tr.feat[mt] = np.where(np.isfinite(old), m * old + (1.0 - m) * new, new)
+        elif d3.features is not None and tr.feat is not None:
+            tr.feat[mt] = d3.features[md]
+        return gate
+
+    def _update_3d(self, ti, dj, nu, beta, beta0) -> None:
+        tr = self._tracks
+        rows, local = np.unique(ti, return_inverse=True)
+        H = np.broadcast_to(kalman.H3D, (len(rows), 7, 9))
+        x, P = kalman.pda_update(
+            tr.x[rows], tr.P[rows], H, self._R3, nu, local, beta[ti, dj], beta0[rows]
+        )
+        x[:, 3:6] = np.maximum(x[:, 3:6], MIN_SIZE)
+        tr.x[rows], tr.P[rows] = x, P
+
+    def _update_2d(self, ti, dj, boxes2d: FloatArray, beta: FloatArray) -> None:
+        """Dual update: PDA EKF with the 2D boxes of the same detections and marginals."""
+        tr, model = self._tracks, self.box_model
+        assert model is not None
+        has = ~np.isnan(boxes2d[dj]).any(axis=1)
+        ti, dj = ti[has], dj[has]
+        if not len(ti):
+            return
+        rows, local = np.unique(ti, return_inverse=True)
+        hull, ok = model.project(tr.x[rows, :7])
+        if self.cfg.association.skip_2d_update_if_truncated:
+            ok &= model.inside_image(hull)
+        if not ok.all():
+            keep = ok[local]
+            ti, dj, local = ti[keep], dj[keep], local[keep]
+            if not len(ti):
+                return
+            rows, local = np.unique(ti, return_inverse=True)
+            hull = hull[ok]
+        b = beta[ti, dj]
+        b0 = 1.0 - np.bincount(local, b, len(rows))
+        J = model.jacobian(tr.x[rows, :7])
+        nu = model.residual(boxes2d[dj], hull[local])
+        x, P = kalman.pda_update(
+            tr.x[rows], tr.P[rows], J, self._R2, nu, local, b, np.clip(b0, 0, 1)
+        )
+        x[:, 3:6] = np.maximum(x[:, 3:6], MIN_SIZE)
+        tr.x[rows], tr.P[rows] = x, P
+
+    # ------------------------------------------------------------------ round 2: 2D only
+    def _round_2d(self, d2: Detections2D) -> None:
+        tr, ac, model = self._tracks, self.cfg.association, self.box_model
+        assert model is not None
+        cand = np.nonzero(~tr.matched)[0]
+        hull, ok = model.project(tr.x[cand, :7])
+        cand, hull = cand[ok], hull[ok]
+        if not len(cand):
+            return
+        J = model.jacobian(tr.x[cand, :7])
+        S = J @ tr.P[cand] @ J.transpose(0, 2, 1) + self._R2
+        s_inv = np.linalg.inv(S)
+        U, M = len(cand), len(d2)
+        li, dj = np.divmod(np.arange(U * M), M)
+        nu = model.residual(d2.boxes[dj], hull[li])
+        d2m = mahalanobis_sq(nu, s_inv, li)
+        okp = d2m <= self._gate2
+        li, dj, nu = li[okp], dj[okp], nu[okp]
+        if not len(li):
+            return
+        gate = np.zeros((U, M), dtype=bool)
+        gate[li, dj] = True
+        C = np.zeros((U, M))
+        C[li, dj] = iou2d_cost(hull[li], d2.boxes[dj]) / ac.iou2d_temperature + self._pair
+        clusters = gate_clusters(gate)
+        beta, beta0 = jpda_marginals(
+            C,
+            gate,
+            np.full(U, self._miss),
+            ac.m_best,
+            method=ac.method,
+            exact_max_tracks=ac.exact_max_tracks,
+            exact_max_events=ac.exact_max_events,
+            clusters=clusters,
+        )
+        rows, local = np.unique(li, return_inverse=True)
+        x, P = kalman.pda_update(
+            tr.x[cand[rows]],
+            tr.P[cand[rows]],
+            J[rows],
+            self._R2,
+            nu,
+            local,
+            beta[li, dj],
+            beta0[rows],
+        )
+        x[:, 3:6] = np.maximum(x[:, 3:6], MIN_SIZE)
+        tr.x[cand[rows]], tr.P[cand[rows]] = x, P
+        mt, md = hungarian_matches(beta, ac.p_assn, clusters)
+        if ac.count_2d_only_as_hit:
+            tr.matched[cand[mt]] = True
+            tr.score_sum[cand[mt]] += d2.scores[md]
+        tr.box2d[cand[mt]] = d2.boxes[md]
+
+    # ------------------------------------------------------------------ births and output
+    def _birth(self, d: Detections3D) -> None:
+        n = len(d)
+        x, P = kalman.initial_state(d.boxes, self.cfg.kalman)
+        state, hits, misses = self.lifecycle.born(n)
+        ids = np.arange(self._next_id, self._next_id + n, dtype=np.int64)
+        self._next_id += n
+        feat = None if d.features is None else np.asarray(d.features, dtype=np.float64).copy()
+        b2 = np.full((n, 4), np.nan) if d.boxes2d is None else d.boxes2d.copy()
+        new = _Tracks(x, P, ids, state, hits, misses, d.scores.copy(), feat, b2, np.ones(n, bool))
+        self._tracks = self._tracks.append(new)
+        self.stats.births += n
+
+    def _output(self, frame: int) -> TrackSet:
+        tr, oc = self._tracks, self.cfg.output
+        keep = np.ones(len(tr.x), dtype=bool)
+        if oc.confirmed_only:
+            keep &= tr.state == CONFIRMED
+        if oc.updated_only:
+            keep &= tr.matched
+        mean_score = tr.score_sum / np.maximum(tr.hits, 1)
+        keep &= mean_score >= oc.min_mean_score
+        t = tr.select(keep)
+        boxes2d = np.full((len(t.x), 4), np.nan)
+        if self.box_model is not None and len(t.x):
+            hull, ok = self.box_model.project(t.x[:, :7])
+            if not isinstance(self.box_model, CylindricalBoxModel):
+                hull[:, [0, 2]] = np.clip(hull[:, [0, 2]], 0, self.box_model.width - 1)
+                hull[:, [1, 3]] = np.clip(hull[:, [1, 3]], 0, self.box_model.height - 1)
+            boxes2d[ok] = hull[ok]
+            if oc.box2d == "detection":
+                has = ~np.isnan(t.box2d).any(axis=1)
+                boxes2d[has] = t.box2d[has]
+        return TrackSet(
+            frame=frame,
+            ids=t.ids.copy(),
+            boxes=t.x[:, :7].copy(),
+            velocities=t.x[:, 7:9].copy(),
+            boxes2d=boxes2d,
+            scores=mean_score[keep],
+            confirmed=t.state == CONFIRMED,
+            hits=t.hits.copy(),
+            updated=t.matched.copy(),
+        )
+
+    @property
+    def num_tracks(self) -> int:
+        return len(self._tracks.x)
