@@ -144,3 +144,26 @@ def test_hungarian_on_marginals_with_p_assn():
     assert t.tolist() == [] and d.tolist() == []
     t, d = hungarian_matches(beta, 0.3, cl)
     assert sorted(zip(t.tolist(), d.tolist(), strict=True)) == [(0, 1), (1, 0)]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_dense_closure_clusters_equal_csgraph_components(seed):
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rng = np.random.default_rng(seed)
+    T, M = 30, 35
+    gate = rng.random((T, M)) < 0.04
+    cl = gate_clusters(gate)
+    ti, dj = np.nonzero(gate)
+    g = coo_matrix((np.ones(len(ti)), (ti, T + dj)), shape=(T + M, T + M))
+    _, lab = connected_components(g, directed=False)
+    # same partition of the tracks
+    same_ours = cl.track_label[:, None] == cl.track_label[None, :]
+    same_ref = lab[:T, None] == lab[None, :T]
+    assert (same_ours == same_ref).all()
+    gated = gate.any(0)
+    for j in np.nonzero(gated)[0]:
+        t = np.nonzero(gate[:, j])[0][0]
+        assert cl.det_label[j] == cl.track_label[t]
+    assert (cl.det_label[~gated] == -1).all()

@@ -22,6 +22,8 @@ from scipy.sparse.csgraph import connected_components
 from tracking.geometry.transforms import FloatArray
 from tracking.murty import k_best_assignments
 
+SMALL_GRAPH = 48  # tracks; below this the dense closure beats building a sparse graph
+
 
 @dataclass
 class Clusters:
@@ -45,16 +47,44 @@ def gate_clusters(gate: np.ndarray) -> Clusters:
         # no detection shared: every track is its own cluster (the common case; skips csgraph)
         det_label = np.where(col_count > 0, gate.argmax(axis=0), -1)
         return Clusters(np.arange(T), det_label, np.zeros(0, dtype=np.int64), T)
-    ti, dj = np.nonzero(gate)
-    g = coo_matrix((np.ones(len(ti)), (ti, T + dj)), shape=(T + M, T + M))
-    _, labels = connected_components(g, directed=False)
-    # renumber so that track clusters come first as 0..n-1
-    uniq, track_label = np.unique(labels[:T], return_inverse=True)
-    lookup = np.full(labels.max() + 1, -1, dtype=np.int64)
-    lookup[uniq] = np.arange(len(uniq))
-    det_label = np.where(col_count > 0, lookup[labels[T:]], -1)
-    counts = np.bincount(track_label, minlength=len(uniq))
-    return Clusters(track_label, det_label, np.nonzero(counts > 1)[0], len(uniq))
+    if T <= SMALL_GRAPH:
+        track_label = _track_components_dense(gate)
+        n = int(track_label.max()) + 1
+        # a gated detection belongs to the cluster of any track gating it
+        det_label = np.where(col_count > 0, track_label[gate.argmax(axis=0)], -1)
+    else:
+        ti, dj = np.nonzero(gate)
+        g = coo_matrix((np.ones(len(ti)), (ti, T + dj)), shape=(T + M, T + M))
+        _, labels = connected_components(g, directed=False)
+        # renumber so that track clusters come first as 0..n-1
+        uniq, track_label = np.unique(labels[:T], return_inverse=True)
+        lookup = np.full(labels.max() + 1, -1, dtype=np.int64)
+        lookup[uniq] = np.arange(len(uniq))
+        det_label = np.where(col_count > 0, lookup[labels[T:]], -1)
+        n = len(uniq)
+    counts = np.bincount(track_label, minlength=n)
+    return Clusters(track_label, det_label, np.nonzero(counts > 1)[0], n)
+
+
+def _track_components_dense(gate: np.ndarray) -> np.ndarray:
+    """(T,) component labels 0..n-1 of the tracks, by transitive closure of the track graph.
+
+    Two tracks are adjacent when they gate a common detection; squaring the reachability
+    matrix doubles the path length covered, so log2(T) products suffice. Used for small T,
+    where it is cheaper than building a sparse graph; equal to ``connected_components``.
+    """
+    g = gate.astype(np.float64)
+    reach = (g @ g.T) > 0
+    np.fill_diagonal(reach, True)
+    while True:
+        r = reach.astype(np.float64)
+        nxt = (r @ r) > 0
+        if (nxt == reach).all():
+            break
+        reach = nxt
+    first = reach.argmax(axis=1)  # smallest track index in each component
+    _, label = np.unique(first, return_inverse=True)
+    return label
 
 
 def enumerate_events(gate: np.ndarray) -> np.ndarray:

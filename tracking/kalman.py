@@ -68,34 +68,43 @@ def innovation_3d(z: FloatArray, x: FloatArray, heading_flip: bool) -> FloatArra
 def pda_update(
     x: FloatArray,
     P: FloatArray,
-    H: FloatArray,
+    H: FloatArray | None,
     R: FloatArray,
     innov: FloatArray,
     pair_track: np.ndarray,
     beta: FloatArray,
     beta0: FloatArray,
+    s_inv: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """PDA update of T tracks with E weighted measurements.
 
-    x (T, 9), P (T, 9, 9); H (T, Dz, 9) measurement Jacobian at x; R (Dz, Dz) noise;
-    innov (E, Dz) residuals z_e - h(x_t) with t = pair_track[e]; beta (E,) association
-    probabilities; beta0 (T,) probability that none of the track's measurements is its own.
-    Returns the updated (x, P). With one measurement and beta = 1 this is the Kalman update.
+    x (T, 9), P (T, 9, 9); H (T, Dz, 9) measurement Jacobian at x, or None for the 3D box
+    measurement ``H3D`` (then ``s_inv`` (T, 7, 7), the inverse innovation covariance, may be
+    passed to skip its inversion); R (Dz, Dz) noise; innov (E, Dz) residuals z_e - h(x_t) with
+    t = pair_track[e]; beta (E,) association probabilities; beta0 (T,) probability that none of
+    the track's measurements is its own. Returns the updated (x, P). With one measurement and
+    beta = 1 this is the Kalman update.
     """
     T = len(x)
     E = len(innov)
-    PHt = P @ H.transpose(0, 2, 1)
-    S = H @ PHt + R
-    K = PHt @ np.linalg.inv(S)
+    if H is None:
+        PHt = P[:, :, :MEAS3D_DIM]
+        if s_inv is None:
+            s_inv = np.linalg.inv(P[:, :MEAS3D_DIM, :MEAS3D_DIM] + R)
+    else:
+        PHt = P @ H.transpose(0, 2, 1)
+        s_inv = np.linalg.inv(H @ PHt + R)
+    K = PHt @ s_inv
     W = np.zeros((T, E))
     W[pair_track, np.arange(E)] = beta
     nu_bar = W @ innov
     dz = innov.shape[1]
     outer = (innov[:, :, None] * innov[:, None, :]).reshape(E, dz * dz)
     spread = (W @ outer).reshape(T, dz, dz) - nu_bar[:, :, None] * nu_bar[:, None, :]
-    x_new = x + np.einsum("tij,tj->ti", K, nu_bar)
+    x_new = x + (K @ nu_bar[:, :, None])[:, :, 0]
     Kt = K.transpose(0, 2, 1)
-    KSK = K @ S @ Kt
+    # K S K^T = K (P H^T)^T
+    KSK = K @ PHt.transpose(0, 2, 1)
     b0 = beta0[:, None, None]
     P_new = P - (1.0 - b0) * KSK + K @ spread @ Kt
     P_new = 0.5 * (P_new + P_new.transpose(0, 2, 1))

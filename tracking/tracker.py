@@ -33,6 +33,14 @@ log = logging.getLogger(__name__)
 MIN_SIZE = 0.05  # metres; a PDA update must not shrink a box to zero or below
 
 
+def _rows_of(pair_track: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct sorted rows of ``pair_track`` and each pair's index into them (np.unique, faster)."""
+    present = np.bincount(pair_track, minlength=n) > 0
+    rows = np.flatnonzero(present)
+    lookup = np.cumsum(present) - 1
+    return rows, lookup[pair_track]
+
+
 @dataclass
 class _Tracks:
     """The tracker's live tracks as aligned arrays (T rows)."""
@@ -350,7 +358,7 @@ class Tracker:
         else:
             beta, beta0 = marginals(iou3d_cost(tr.x[ti, :7], d3.boxes[dj]) / ac.iou_temperature)
 
-        self._update_3d(ti, dj, nu, beta, beta0)
+        self._update_3d(ti, dj, nu, beta, beta0, s_inv)
         if ac.update_2d and self.box_model is not None and d3.boxes2d is not None:
             self._update_2d(ti, dj, d3.boxes2d, beta)
         mt, md = hungarian_matches(beta, ac.p_assn, clusters)
@@ -368,12 +376,19 @@ class Tracker:
             tr.feat[mt] = d3.features[md]
         return gate
 
-    def _update_3d(self, ti, dj, nu, beta, beta0) -> None:
+    def _update_3d(self, ti, dj, nu, beta, beta0, s_inv) -> None:
         tr = self._tracks
-        rows, local = np.unique(ti, return_inverse=True)
-        H = np.broadcast_to(kalman.H3D, (len(rows), 7, 9))
+        rows, local = _rows_of(ti, len(tr.x))
         x, P = kalman.pda_update(
-            tr.x[rows], tr.P[rows], H, self._R3, nu, local, beta[ti, dj], beta0[rows]
+            tr.x[rows],
+            tr.P[rows],
+            None,
+            self._R3,
+            nu,
+            local,
+            beta[ti, dj],
+            beta0[rows],
+            s_inv[rows],
         )
         x[:, 3:6] = np.maximum(x[:, 3:6], MIN_SIZE)
         tr.x[rows], tr.P[rows] = x, P
@@ -386,7 +401,7 @@ class Tracker:
         ti, dj = ti[has], dj[has]
         if not len(ti):
             return
-        rows, local = np.unique(ti, return_inverse=True)
+        rows, local = _rows_of(ti, len(tr.x))
         hull, ok = model.project(tr.x[rows, :7])
         if self.cfg.association.skip_2d_update_if_truncated:
             ok &= model.inside_image(hull)
@@ -395,7 +410,7 @@ class Tracker:
             ti, dj, local = ti[keep], dj[keep], local[keep]
             if not len(ti):
                 return
-            rows, local = np.unique(ti, return_inverse=True)
+            rows, local = _rows_of(ti, len(tr.x))
             hull = hull[ok]
         b = beta[ti, dj]
         b0 = 1.0 - np.bincount(local, b, len(rows))
@@ -442,7 +457,7 @@ class Tracker:
             exact_max_events=ac.exact_max_events,
             clusters=clusters,
         )
-        rows, local = np.unique(li, return_inverse=True)
+        rows, local = _rows_of(li, U)
         x, P = kalman.pda_update(
             tr.x[cand[rows]],
             tr.P[cand[rows]],

@@ -1,0 +1,147 @@
+"""Run the tracker on the KITTI train split and score it with trackeval 1.3.0 (KITTI 2D rules).
+
+    python scripts/tune_kitti.py --cls Car --preset kitti_car [--set association.p_assn=0.6 ...]
+    python scripts/tune_kitti.py --cls Car --preset kitti_car --ablation
+
+Prints one JSON line per run: the overrides and HOTA / DetA / AssA / MOTA / IDSW / IDF1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from tracking.config import load_preset  # noqa: E402
+from tracking.runners.kitti import KittiRunnerConfig, run_kitti  # noqa: E402
+
+DEFAULT_DATA = Path(
+    os.environ.get("JRMOT_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
+
+ABLATIONS = {
+    "full": {},
+    "no_2d_update": {"association.update_2d": False},
+    "no_2d_only_round": {"association.second_round_2d": False},
+    "no_rrc": "no_rrc",
+    "iou_cost_only": {"association.cost": "iou"},
+    "mbest_everywhere": {"association.method": "mbest", "association.m_best": 10},
+    "no_heading_flip": {"kalman.heading_flip": False},
+    "output_unconfirmed": {"output.confirmed_only": False},
+    "projected_2d_boxes": {"output.box2d": "projected"},
+}
+
+
+def trackeval_kitti_2d(data_root: Path, tracker_data: Path, cls: str, split: str = "train") -> dict:
+    """HOTA/CLEAR/Identity of the result files in ``tracker_data`` (trackeval's Kitti2DBox)."""
+    import trackeval
+
+    with tempfile.TemporaryDirectory() as tmp:
+        gt = Path(tmp) / "gt"
+        gt.mkdir()
+        (gt / "label_02").symlink_to(data_root / "kitti_tracking" / "label_02")
+        shutil.copy(
+            data_root / "kitti_tracking" / "seqmaps" / f"{split}.seqmap",
+            gt / f"evaluate_tracking.seqmap.{split}",
+        )
+        trk = Path(tmp) / "trackers" / "jrmot" / "data"
+        trk.parent.mkdir(parents=True)
+        trk.symlink_to(tracker_data.resolve())
+        ev_cfg = trackeval.Evaluator.get_default_eval_config()
+        ev_cfg.update(
+            PRINT_RESULTS=False, PRINT_CONFIG=False, TIME_PROGRESS=False, OUTPUT_SUMMARY=False,
+            OUTPUT_DETAILED=False, PLOT_CURVES=False, DISPLAY_LESS_PROGRESS=True,
+        )  # fmt: skip
+        ds_cfg = trackeval.datasets.Kitti2DBox.get_default_dataset_config()
+        ds_cfg.update(
+            GT_FOLDER=str(gt), TRACKERS_FOLDER=str(Path(tmp) / "trackers"), SPLIT_TO_EVAL=split,
+            CLASSES_TO_EVAL=[cls.lower()], PRINT_CONFIG=False, OUTPUT_FOLDER=str(Path(tmp) / "out"),
+        )  # fmt: skip
+        metrics = [
+            trackeval.metrics.HOTA(),
+            trackeval.metrics.CLEAR(),
+            trackeval.metrics.Identity(),
+        ]
+        with contextlib.redirect_stdout(io.StringIO()):
+            res, _ = trackeval.Evaluator(ev_cfg).evaluate(
+                [trackeval.datasets.Kitti2DBox(ds_cfg)], metrics
+            )
+    r = res["Kitti2DBox"]["jrmot"]["COMBINED_SEQ"][cls.lower()]
+    return {
+        "HOTA": round(100 * float(r["HOTA"]["HOTA"].mean()), 2),
+        "DetA": round(100 * float(r["HOTA"]["DetA"].mean()), 2),
+        "AssA": round(100 * float(r["HOTA"]["AssA"].mean()), 2),
+        "LocA": round(100 * float(r["HOTA"]["LocA"].mean()), 2),
+        "MOTA": round(100 * float(r["CLEAR"]["MOTA"]), 2),
+        "IDSW": int(r["CLEAR"]["IDSW"]),
+        "Frag": int(r["CLEAR"]["Frag"]),
+        "IDF1": round(100 * float(r["Identity"]["IDF1"]), 2),
+    }
+
+
+def run_and_score(
+    data_root: Path, cls: str, preset: str, overrides: dict, no_rrc: bool = False
+) -> dict:
+    cfg = load_preset(preset).override(overrides)
+    rc = KittiRunnerConfig(use_rrc=not no_rrc)
+    with tempfile.TemporaryDirectory() as tmp:
+        run_kitti(data_root / "kitti_tracking", tmp, cls, cfg, rc)
+        return trackeval_kitti_2d(data_root, Path(tmp), cls)
+
+
+def parse_set(items: list[str]) -> dict:
+    out = {}
+    for it in items:
+        key, _, value = it.partition("=")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--cls", default="Car", choices=["Car", "Pedestrian"])
+    ap.add_argument("--preset", default="kitti")
+    ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    ap.add_argument("--set", nargs="*", default=[], help="dotted overrides key=value")
+    ap.add_argument("--grid", nargs="*", default=[], help="key=v1,v2,... one run per value")
+    ap.add_argument("--ablation", action="store_true", help="each switch off in turn")
+    args = ap.parse_args()
+    base = parse_set(args.set)
+    runs: list[tuple[str, dict, bool]] = []
+    if args.ablation:
+        for name, ov in ABLATIONS.items():
+            if ov == "no_rrc":
+                runs.append((name, base, True))
+            else:
+                runs.append((name, {**base, **ov}, False))
+    elif args.grid:
+        for g in args.grid:
+            key, _, values = g.partition("=")
+            for v in values.split(","):
+                runs.append((f"{key}={v}", {**base, key: yaml.safe_load(v)}, False))
+    else:
+        runs.append(("run", base, False))
+    for name, ov, no_rrc in runs:
+        scores = run_and_score(args.data, args.cls, args.preset, ov, no_rrc)
+        print(
+            json.dumps(
+                {"name": name, "cls": args.cls, "preset": args.preset, "overrides": ov, **scores}
+            ),
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Batch runners: precomputed detections of a dataset layout -> tracker -> result files."""

@@ -1,0 +1,179 @@
+"""Batch runner over KITTI precomputed detections: PointRCNN 3D + RRC 2D -> KITTI result files.
+
+Per frame, each PointRCNN detection is paired with an RRC box by 2D IoU (Hungarian on the
+PointRCNN box's own projection; IoU >= ``iou_2d3d_min``): the pair is a 3D detection with a 2D
+box for the dual update. RRC boxes left unpaired become 2D-only detections. Boxes move from the
+rectified camera frame to the KITTI ground frame on input and back on output.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from datamodules.kitti.calib import KittiCalib, read_kitti_calib
+from datamodules.kitti.detections import (
+    Detections2DTable,
+    Detections3DTable,
+    read_pointrcnn_detections,
+    read_rrc_detections,
+)
+from datamodules.kitti.labels import KittiObjects, write_tracking_file
+from datamodules.kitti.layout import KittiTrackingLayout
+from scipy.optimize import linear_sum_assignment
+
+from tracking.box_models import PinholeBoxModel
+from tracking.config import TrackerConfig
+from tracking.costs import _iou2d_pairs
+from tracking.geometry.boxes import ground_to_kitti_camera
+from tracking.tracker import Tracker
+from tracking.types import Detections2D, Detections3D, FrameInput, TrackSet
+
+log = logging.getLogger(__name__)
+
+KITTI_CLASSES = ("Car", "Pedestrian", "Cyclist")
+
+
+@dataclass
+class KittiRunnerConfig:
+    """How KITTI detection files become tracker frames."""
+
+    iou_2d3d_min: float = 0.5  # PointRCNN-RRC pairing threshold on 2D IoU
+    rrc_min_score: float = 0.5  # unpaired RRC boxes below this are not used as 2D-only detections
+    use_rrc: bool = True  # False: PointRCNN only (no dual update, no 2D-only round)
+    # KITTI images are 1224-1242 x 370-376 and calib files do not say which: clipping only
+    image_width: int = 1242
+    image_height: int = 375
+
+
+def iou2d_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N, M) IoU of [x1, y1, x2, y2] boxes."""
+    ia, ib = np.divmod(np.arange(len(a) * len(b)), max(len(b), 1))
+    return _iou2d_pairs(a[ia], b[ib]).reshape(len(a), len(b))
+
+
+def pair_2d_3d(
+    boxes2d_of_3d: np.ndarray, rrc: np.ndarray, iou_min: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (3D row, RRC row) with maximal total IoU, each pair's IoU >= ``iou_min``."""
+    if not len(boxes2d_of_3d) or not len(rrc):
+        e = np.zeros(0, dtype=np.int64)
+        return e, e
+    iou = iou2d_matrix(boxes2d_of_3d, rrc)
+    r, c = linear_sum_assignment(iou, maximize=True)
+    ok = iou[r, c] >= iou_min
+    return r[ok], c[ok]
+
+
+def kitti_frames(
+    d3: Detections3DTable, d2: Detections2DTable | None, n_frames: int, rc: KittiRunnerConfig
+) -> list[FrameInput]:
+    """One ``FrameInput`` per frame 0..n_frames-1 (ground-frame boxes, camera-2 pixels)."""
+    boxes3d = d3.boxes3d()
+    idx3 = _group(d3.frame, n_frames)
+    idx2 = _group(d2.frame, n_frames) if d2 is not None else None
+    frames = []
+    for f in range(n_frames):
+        i3 = idx3[f]
+        b3, s3, p3 = boxes3d[i3], d3.score[i3], d3.boxes2d[i3]
+        b2d = np.full((len(i3), 4), np.nan)
+        dets2d = Detections2D()
+        if idx2 is not None and d2 is not None:
+            i2 = idx2[f]
+            rrc, rs = d2.boxes[i2], d2.score[i2]
+            r, c = pair_2d_3d(p3, rrc, rc.iou_2d3d_min)
+            b2d[r] = rrc[c]
+            free = np.ones(len(i2), dtype=bool)
+            free[c] = False
+            free &= rs >= rc.rrc_min_score
+            dets2d = Detections2D(rrc[free], rs[free])
+        frames.append(FrameInput(f, Detections3D(b3, s3, b2d), dets2d))
+    return frames
+
+
+def _group(frame: np.ndarray, n_frames: int) -> list[np.ndarray]:
+    order = np.argsort(frame, kind="stable")
+    bounds = np.searchsorted(frame[order], np.arange(n_frames + 1))
+    return [order[bounds[f] : bounds[f + 1]] for f in range(n_frames)]
+
+
+def kitti_box_model(calib: KittiCalib, rc: KittiRunnerConfig) -> PinholeBoxModel:
+    return PinholeBoxModel(calib.camera(2, width=rc.image_width, height=rc.image_height))
+
+
+def track_sequence(frames: list[FrameInput], tracker: Tracker) -> list[TrackSet]:
+    """Run a fresh pass of ``tracker`` over the frames (it is reset first)."""
+    tracker.reset()
+    return [tracker.step(fr) for fr in frames]
+
+
+def tracksets_to_kitti(tracksets: list[TrackSet], cls: str, source: str = "") -> KittiObjects:
+    """KITTI tracking rows (camera frame, 2D boxes in camera-2 pixels) for one class."""
+    rows = [t for t in tracksets if len(t)]
+    if not rows:
+        return KittiObjects.empty(source)
+    frame = np.concatenate([np.full(len(t), t.frame) for t in rows])
+    ids = np.concatenate([t.ids for t in rows])
+    boxes = np.concatenate([t.boxes for t in rows])
+    boxes2d = np.concatenate([t.boxes2d for t in rows])
+    scores = np.concatenate([t.scores for t in rows])
+    keep = ~np.isnan(boxes2d).any(axis=1)
+    k = ground_to_kitti_camera(boxes[keep])
+    n = len(k)
+    alpha = (k[:, 6] - np.arctan2(k[:, 3], k[:, 5]) + np.pi) % (2 * np.pi) - np.pi
+    return KittiObjects(
+        frame=frame[keep],
+        track_id=ids[keep],
+        type=np.full(n, cls, dtype="<U16"),
+        truncated=np.zeros(n),
+        occluded=np.zeros(n, dtype=np.int64),
+        alpha=alpha,
+        boxes2d=boxes2d[keep],
+        hwl_xyz_ry=k,
+        score=scores[keep],
+        source=source,
+    )
+
+
+def load_kitti_sequence(
+    root: Path, seq: str, cls: str, n_frames: int, rc: KittiRunnerConfig
+) -> tuple[PinholeBoxModel, list[FrameInput]]:
+    """Read calib + detections of one sequence and class into tracker frames."""
+    layout = KittiTrackingLayout(root)
+    calib = read_kitti_calib(layout.calib(seq))
+    d3 = read_pointrcnn_detections(layout.detections_3d(cls, seq))
+    d2 = None
+    if rc.use_rrc:
+        p2 = layout.detections_2d(cls, seq)
+        if p2.is_file():
+            d2 = read_rrc_detections(p2)
+        else:
+            log.warning("no RRC detections at %s: 3D only", p2)
+    return kitti_box_model(calib, rc), kitti_frames(d3, d2, n_frames, rc)
+
+
+def run_kitti(
+    root: str | Path,
+    out_dir: str | Path,
+    cls: str,
+    config: TrackerConfig,
+    rc: KittiRunnerConfig | None = None,
+    split: str = "train",
+    sequences: list[str] | None = None,
+) -> list[Path]:
+    """Track every sequence of ``split`` for one class; write ``out_dir/SSSS.txt``; return paths."""
+    rc = rc or KittiRunnerConfig()
+    root, out = Path(root), Path(out_dir)
+    written = []
+    for entry in KittiTrackingLayout(root).sequences(split):
+        if sequences is not None and entry.name not in sequences:
+            continue
+        model, frames = load_kitti_sequence(root, entry.name, cls, entry.n_frames, rc)
+        tracker = Tracker(config, model)
+        objs = tracksets_to_kitti(track_sequence(frames, tracker), cls, entry.name)
+        path = out / f"{entry.name}.txt"
+        write_tracking_file(path, objs)
+        written.append(path)
+    return written
