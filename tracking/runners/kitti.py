@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
+
 from datamodules.kitti.calib import KittiCalib, read_kitti_calib
 from datamodules.kitti.detections import (
     Detections2DTable,
@@ -22,8 +24,6 @@ from datamodules.kitti.detections import (
 )
 from datamodules.kitti.labels import KittiObjects, write_tracking_file
 from datamodules.kitti.layout import KittiTrackingLayout
-from scipy.optimize import linear_sum_assignment
-
 from tracking.box_models import PinholeBoxModel
 from tracking.config import TrackerConfig
 from tracking.costs import _iou2d_pairs
