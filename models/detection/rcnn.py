@@ -19,7 +19,9 @@ from torch import Tensor, nn
 from torchvision.models import detection as tvd
 from torchvision.models.detection.backbone_utils import mobilenet_backbone
 from torchvision.models.detection.faster_rcnn import FastRCNNPredictor
+from torchvision.models.detection.anchor_utils import AnchorGenerator
 from torchvision.models.detection.mask_rcnn import MaskRCNNPredictor
+from torchvision.ops import MultiScaleRoIAlign
 
 from models.detection.weights import load_state_dict_file
 
@@ -125,7 +127,17 @@ def build_rcnn(
             trainable_layers=trainable_backbone_layers if trainable_backbone_layers else 6,
         )
         kwargs.pop("trainable_backbone_layers", None)
-        model = tvd.MaskRCNN(body, num_classes=num_classes, **kwargs)
+        # the MobileNet FPN gives two levels plus a pooled one; anchors as torchvision's
+        # MobileNet Faster R-CNN, RoI pooling over the two real levels
+        anchors = AnchorGenerator(((32, 64, 128, 256, 512),) * 3, ((0.5, 1.0, 2.0),) * 3)
+        model = tvd.MaskRCNN(
+            body,
+            num_classes=num_classes,
+            rpn_anchor_generator=anchors,
+            box_roi_pool=MultiScaleRoIAlign(["0", "1"], 7, 2),
+            mask_roi_pool=MultiScaleRoIAlign(["0", "1"], 14, 2),
+            **kwargs,
+        )
     if weights_backbone is not None and named_bb is None:
         state = load_state_dict_file(weights_backbone)
         missing, _ = model.backbone.body.load_state_dict(state, strict=False)
