@@ -47,10 +47,10 @@ def test_local_weights_path_round_trip(tmp_path) -> None:
         build_detector(family="rcnn", weights=str(tmp_path / "missing.pt"), **SMALL)
 
 
-def test_named_release_goes_to_torchvision(monkeypatch, tmp_path) -> None:
+def test_named_release_goes_to_torchvision() -> None:
     # a named release is handed to torchvision's weight enums (unknown names fail there)
-    with pytest.raises((ValueError, KeyError)):
-        build_detector(family="rcnn", weights="NO_SUCH_RELEASE", **SMALL)
+    with pytest.raises((ValueError, KeyError), match="NO_SUCH_RELEASE"):
+        build_detector(family="rcnn", weights="torchvision:NO_SUCH_RELEASE", **SMALL)
 
 
 def test_box_masks_fill_boxes() -> None:

@@ -1,9 +1,10 @@
 """torchvision Faster R-CNN / Mask R-CNN person detectors with selectable backbones.
 
 Weights: ``weights=None`` builds offline (random heads); a local file path loads a state dict of
-this detector (or of the bare torchvision model); any other string is a named torchvision
-release ("DEFAULT", "COCO_V1", ...), fetched through torchvision's cache (needs the file there or
-internet). ``weights_backbone`` works the same way for the backbone alone (ImageNet releases).
+this detector (or of the bare torchvision model); ``"torchvision:<Enum>.<NAME>"`` (or
+``"torchvision:DEFAULT"``) is a named torchvision release, fetched through torch hub's cache (needs
+the file there or internet), its COCO heads replaced for ``num_classes``. ``weights_backbone``
+works the same way for the backbone alone (ImageNet releases).
 
 Mask R-CNN needs instance masks and our labels have none: ``RCNNDetector`` fills each box as its
 mask (``box_masks``), so the mask head learns box-shaped masks and the box branch trains as usual.
@@ -11,8 +12,6 @@ Only boxes are used downstream (the tracker's 2D measurement is the box).
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import torch
 from torch import Tensor, nn
@@ -23,7 +22,7 @@ from torchvision.models.detection.anchor_utils import AnchorGenerator
 from torchvision.models.detection.mask_rcnn import MaskRCNNPredictor
 from torchvision.ops import MultiScaleRoIAlign
 
-from models.detection.weights import load_state_dict_file
+from models.detection.weights import load_state_dict_file, resolve_weights
 
 _BUILDERS = {
     ("fasterrcnn", "mobilenet_v3_large_320"): tvd.fasterrcnn_mobilenet_v3_large_320_fpn,
@@ -37,8 +36,11 @@ ARCHS = ("fasterrcnn", "maskrcnn")
 BACKBONES = ("mobilenet_v3_large_320", "mobilenet_v3_large", "resnet50", "resnet50_v2")
 
 
-def _is_path(value: str | None) -> bool:
-    return value is not None and (Path(value).expanduser().exists() or "/" in str(value))
+def _release_name(value: str | None) -> str | None:
+    """``"torchvision:<Enum>.<NAME>"`` (or ``"torchvision:DEFAULT"``) -> the release name."""
+    if value is not None and str(value).startswith("torchvision:"):
+        return str(value).removeprefix("torchvision:")
+    return None
 
 
 def box_masks(boxes: Tensor, height: int, width: int) -> Tensor:
@@ -97,8 +99,8 @@ def build_rcnn(
         raise ValueError(
             f"unknown R-CNN {arch!r}/{backbone!r}: archs {ARCHS}, backbones {BACKBONES}"
         )
-    named = None if weights is None or _is_path(weights) else weights
-    named_bb = None if weights_backbone is None or _is_path(weights_backbone) else weights_backbone
+    named = _release_name(weights)
+    named_bb = _release_name(weights_backbone)
     kwargs = dict(
         min_size=min_size,
         max_size=max_size,
@@ -139,13 +141,13 @@ def build_rcnn(
             **kwargs,
         )
     if weights_backbone is not None and named_bb is None:
-        state = load_state_dict_file(weights_backbone)
+        state = load_state_dict_file(resolve_weights(weights_backbone))
         missing, _ = model.backbone.body.load_state_dict(state, strict=False)
         if len(missing) == len(model.backbone.body.state_dict()):
             raise ValueError(f"{weights_backbone}: no key matches the {backbone} backbone")
     detector = RCNNDetector(model, arch)
     if weights is not None and named is None:
-        state = load_state_dict_file(weights)
+        state = load_state_dict_file(resolve_weights(weights))
         if not any(k.startswith("model.") for k in state):
             state = {f"model.{k}": v for k, v in state.items()}
         detector.load_state_dict(state)
