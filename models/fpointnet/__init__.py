@@ -1,0 +1,58 @@
+"""Frustum PointNet v1: 3D boxes and 3D shape features from the LiDAR frustum of a 2D box."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from models.fpointnet.box_coder import box_corners, decode_heading, encode_heading
+from models.fpointnet.loss import FPointNetLossWeights, FPointNetTargets, fpointnet_loss
+from models.fpointnet.model import FPointNet, FPointNetOutput
+
+__all__ = [
+    "FPointNet",
+    "FPointNetLossWeights",
+    "FPointNetOutput",
+    "FPointNetTargets",
+    "box_corners",
+    "build_fpointnet",
+    "decode_heading",
+    "encode_heading",
+    "fpointnet_loss",
+]
+
+
+def build_fpointnet(
+    class_names: list[str],
+    size_clusters: list[list[float]],
+    in_channels: int = 4,
+    num_heading_bins: int = 12,
+    num_object_points: int = 512,
+    feature_dim: int = 256,
+    dropout: float = 0.5,
+    weights: str | Path | None = None,
+) -> FPointNet:
+    """Build F-PointNet; ``weights`` is None (random init) or a safetensors / state-dict path."""
+    model = FPointNet(
+        class_names=list(class_names),
+        size_clusters=[list(map(float, s)) for s in size_clusters],
+        in_channels=in_channels,
+        num_heading_bins=num_heading_bins,
+        num_object_points=num_object_points,
+        feature_dim=feature_dim,
+        dropout=dropout,
+    )
+    if weights is not None:
+        model.load_state_dict(_read_state_dict(Path(weights)))
+    return model
+
+
+def _read_state_dict(path: Path) -> dict[str, torch.Tensor]:
+    if not path.exists():
+        raise FileNotFoundError(f"F-PointNet weights not found: {path}")
+    if path.suffix == ".safetensors":
+        from safetensors.torch import load_file
+
+        return load_file(str(path))
+    return torch.load(path, map_location="cpu", weights_only=True)
