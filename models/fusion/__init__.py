@@ -1,0 +1,39 @@
+"""The fusion MLP: [2D appearance, 3D shape] features -> one L2-normalised embedding."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from models.fusion.metrics import RetrievalMetrics, cross_frame_retrieval
+from models.fusion.model import FusionMLP
+
+__all__ = ["FusionMLP", "RetrievalMetrics", "build_fusion", "cross_frame_retrieval"]
+
+
+def build_fusion(
+    dim_2d: int,
+    dim_3d: int,
+    hidden: list[int] | tuple[int, int] = (512, 256),
+    out_dim: int = 128,
+    dropout: float = 0.1,
+    normalize_inputs: bool = True,
+    weights: str | Path | None = None,
+) -> FusionMLP:
+    """Build the fusion MLP; ``weights`` is None (random init) or a safetensors / state-dict path."""
+    hidden = tuple(int(h) for h in hidden)
+    if len(hidden) != 2:
+        raise ValueError(f"build_fusion: hidden needs two sizes (three layers), got {hidden}")
+    model = FusionMLP(dim_2d, dim_3d, hidden, out_dim, dropout, normalize_inputs)
+    if weights is not None:
+        path = Path(weights)
+        if not path.exists():
+            raise FileNotFoundError(f"fusion weights not found: {path}")
+        if path.suffix == ".safetensors":
+            from safetensors.torch import load_file
+
+            model.load_state_dict(load_file(str(path)))
+        else:
+            model.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+    return model

@@ -1,0 +1,40 @@
+"""Fusion MLP and the cross-frame retrieval metric."""
+
+import numpy as np
+import pytest
+import torch
+
+from models.fusion import build_fusion, cross_frame_retrieval
+
+
+def test_fusion_embedding_is_unit_length_with_three_linear_layers(tmp_path):
+    torch.manual_seed(0)
+    model = build_fusion(dim_2d=8, dim_3d=5, hidden=[16, 12], out_dim=4).eval()
+    emb = model(torch.randn(6, 8), torch.randn(6, 5))
+    assert emb.shape == (6, 4)
+    np.testing.assert_allclose(emb.norm(dim=1).detach().numpy(), 1.0, atol=1e-6)
+    assert sum(isinstance(m, torch.nn.Linear) for m in model.modules()) == 3
+    with pytest.raises(ValueError, match=r"expected f2d \(B, 8\)"):
+        model(torch.randn(6, 7), torch.randn(6, 5))
+    torch.save(model.state_dict(), tmp_path / "w.pt")
+    again = build_fusion(8, 5, [16, 12], 4, weights=tmp_path / "w.pt").eval()
+    x2, x3 = torch.randn(2, 8), torch.randn(2, 5)
+    torch.testing.assert_close(again(x2, x3), model(x2, x3))
+    with pytest.raises(ValueError, match="two sizes"):
+        build_fusion(8, 5, hidden=[16])
+
+
+def test_cross_frame_retrieval_hand_example():
+    # frame 0: ids a, b; frame 1: ids a, b. 1D features.
+    f = np.array([[0.0], [1.0], [0.9], [0.1]])
+    ids = np.array(["a", "b", "a", "b"])
+    frames = np.array([0, 0, 1, 1])
+    m = cross_frame_retrieval(f, ids, frames)
+    # query 0 (a@0): gallery frame 1 -> [b(0.1), a(0.9)] -> rank1 miss, AP 1/2
+    # query 1 (b@0): gallery [a(0.1), b(0.9)] -> miss, AP 1/2 ; query 2, 3 symmetric
+    assert m.rank1 == 0.0 and m.mAP == pytest.approx(0.5) and m.num_queries == 4
+    perfect = cross_frame_retrieval(np.array([[0.0], [1.0], [0.05], [0.95]]), ids, frames)
+    assert perfect.rank1 == 1.0 and perfect.mAP == 1.0
+    # an identity seen in one frame only is skipped and counted
+    s = cross_frame_retrieval(f[:3], ids[:3], frames[:3])
+    assert s.num_skipped == 1 and s.num_queries == 2
