@@ -1,0 +1,276 @@
+"""F-PointNet's training data: one item per labelled object, the LiDAR frustum of its 2D box.
+
+A ``FrustumFrame`` is one sensor frame reduced to what frustums need (points, camera, matched
+2D/3D labels); adapters build them from the JRDB-format layout (``jrdb_frustum_frames``) and from
+KITTI object frames (``kitti_object_frustum_frames``). ``FrustumDataset`` keeps, per object, only
+the points inside a widened 2D box, so that training-time 2D box jitter can re-cut the frustum
+without holding whole clouds. Frustum geometry (mask, centre view, sampling) is
+``tracking.geometry.frustum``: the very code the inference-time detection block runs.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch.utils.data import Dataset, get_worker_info
+
+from tracking.geometry.boxes import as_boxes3d, points_in_boxes3d
+from tracking.geometry.frustum import Camera, extract_frustum, frustum_mask, rotate_boxes_z
+
+log = logging.getLogger(__name__)
+
+
+class FrustumDataError(ValueError):
+    """A frame whose labels or points cannot make frustums (names the frame and field)."""
+
+
+@dataclass
+class FrustumFrame:
+    """One frame's frustum inputs.
+
+    name: "<sequence>/<frame>" for messages. points: (P, C) float64, xyz + extra channels
+    (intensity in [0, 1]) in the camera's caller frame (JRDB base / KITTI ground).
+    boxes2d: (N, 4) [x1, y1, x2, y2] pixels (panorama: x2 may pass the width).
+    boxes3d: (N, 7) canonical boxes, same frame as the points. class_ids: (N,) int64.
+    identities: (N,) str track identities ("" when unknown). image: optional (H, W, 3) uint8 RGB.
+    """
+
+    name: str
+    points: NDArray
+    camera: Camera
+    boxes2d: NDArray
+    boxes3d: NDArray
+    class_ids: NDArray
+    identities: NDArray = field(default_factory=lambda: np.zeros(0, dtype=str))
+    image: NDArray | None = None
+
+    def __post_init__(self) -> None:
+        n = len(self.boxes2d)
+        self.boxes2d = np.asarray(self.boxes2d, dtype=np.float64).reshape(-1, 4)
+        self.boxes3d = as_boxes3d(self.boxes3d, f"{self.name}: boxes3d")
+        self.class_ids = np.asarray(self.class_ids, dtype=np.int64).reshape(-1)
+        if len(self.identities) == 0:
+            self.identities = np.full(n, "", dtype=object)
+        self.identities = np.asarray(self.identities, dtype=object)
+        for fname in ("boxes3d", "class_ids", "identities"):
+            if len(getattr(self, fname)) != n:
+                raise FrustumDataError(
+                    f"{self.name}: field '{fname}' has {len(getattr(self, fname))} rows, "
+                    f"boxes2d has {n}"
+                )
+        bad = ~np.isfinite(self.boxes2d).all(axis=1) | (self.boxes2d[:, 2] <= self.boxes2d[:, 0])
+        bad |= self.boxes2d[:, 3] <= self.boxes2d[:, 1]
+        if bad.any():
+            r = int(np.flatnonzero(bad)[0])
+            raise FrustumDataError(f"{self.name}: boxes2d row {r} is not a box: {self.boxes2d[r]}")
+        pts = np.asarray(self.points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] < 3:
+            raise FrustumDataError(f"{self.name}: points must be (P, C>=3), got {pts.shape}")
+        if not np.isfinite(pts).all():
+            r = int(np.argwhere(~np.isfinite(pts))[0, 0])
+            raise FrustumDataError(f"{self.name}: points row {r} is not finite")
+        self.points = pts
+
+
+@dataclass(frozen=True)
+class JitterConfig:
+    """Training-time 2D box jitter, F-PointNet style: centre shift and scale, as fractions of the
+    box size (uniform in +-shift, 1 +- scale)."""
+
+    shift: float = 0.1
+    scale: float = 0.1
+
+
+@dataclass
+class _Pool:
+    name: str
+    points: NDArray  # (Q, C) float32, inside the widened box
+    camera: Camera
+    box2d: NDArray
+    box3d: NDArray
+    class_id: int
+
+
+class FrustumDataset(Dataset):
+    """One item per object with at least ``min_points`` frustum points.
+
+    Items (dict of tensors): points (num_points, C) float32 frustum frame; one_hot (K,);
+    seg (num_points,) int64; box (7,) float32 frustum frame; size_class () int64;
+    angle () float64 (frustum frame -> caller frame is a +z rotation by it); index () int64.
+    ``skipped`` counts objects left out and why.
+    """
+
+    def __init__(
+        self,
+        frames: Iterable[FrustumFrame],
+        num_classes: int,
+        num_points: int = 1024,
+        in_channels: int = 4,
+        min_points: int = 5,
+        jitter: JitterConfig | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.num_classes = num_classes
+        self.num_points = num_points
+        self.in_channels = in_channels
+        self.min_points = min_points
+        self.jitter = jitter
+        self.seed = seed
+        self.skipped: dict[str, int] = {"too_few_frustum_points": 0, "no_points_in_box": 0}
+        self._pools: list[_Pool] = []
+        widen = 0.0 if jitter is None else jitter.shift + jitter.scale
+        for frame in frames:
+            self._add_frame(frame, widen)
+        if sum(self.skipped.values()):
+            log.info("FrustumDataset: skipped objects %s", self.skipped)
+        self._rng = np.random.default_rng(seed)
+        self._rng_worker: int | None = None
+
+    def _add_frame(self, frame: FrustumFrame, widen: float) -> None:
+        if frame.points.shape[1] < self.in_channels:
+            raise FrustumDataError(
+                f"{frame.name}: points have {frame.points.shape[1]} channels, "
+                f"in_channels={self.in_channels}"
+            )
+        pts = frame.points[:, : self.in_channels]
+        for k in range(len(frame.boxes2d)):
+            cid = int(frame.class_ids[k])
+            if not 0 <= cid < self.num_classes:
+                raise FrustumDataError(
+                    f"{frame.name}: object {k} field 'class_ids' is {cid}, "
+                    f"expected 0..{self.num_classes - 1}"
+                )
+            box = frame.boxes2d[k]
+            inside = frustum_mask(frame.camera, pts[:, :3], box)
+            if inside.sum() < self.min_points:
+                self.skipped["too_few_frustum_points"] += 1
+                continue
+            if not points_in_boxes3d(pts[inside, :3], frame.boxes3d[k : k + 1]).any():
+                self.skipped["no_points_in_box"] += 1
+                continue
+            pool = frustum_mask(frame.camera, pts[:, :3], _widen(box, widen)) if widen else inside
+            self._pools.append(
+                _Pool(
+                    f"{frame.name}#{k}",
+                    pts[pool].astype(np.float32),
+                    frame.camera,
+                    box.copy(),
+                    frame.boxes3d[k].copy(),
+                    cid,
+                )
+            )
+
+    def __len__(self) -> int:
+        return len(self._pools)
+
+    def class_ids(self) -> NDArray[np.int64]:
+        return np.array([p.class_id for p in self._pools], dtype=np.int64)
+
+    def _item_rng(self, index: int) -> np.random.Generator:
+        if self.jitter is None:
+            # evaluation items are the same every epoch
+            return np.random.default_rng([self.seed, index])
+        info = get_worker_info()
+        if info is not None and self._rng_worker != info.seed:
+            # each worker (and each epoch's fresh workers) draws its own stream
+            self._rng = np.random.default_rng([self.seed, info.seed % (2**32)])
+            self._rng_worker = info.seed
+        return self._rng
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        pool = self._pools[index]
+        rng = self._item_rng(index)
+        box = pool.box2d if self.jitter is None else _jitter(pool.box2d, self.jitter, rng)
+        pts = pool.points.astype(np.float64)
+        fr = extract_frustum(pool.camera, pts, box, self.num_points, rng, min_points=1)
+        if fr is None or fr.num_in_box < self.min_points:
+            # a jittered box that lost the object falls back to the labelled box
+            fr = extract_frustum(pool.camera, pts, pool.box2d, self.num_points, rng)
+        box3d = rotate_boxes_z(pool.box3d[None], -fr.angle)
+        seg = points_in_boxes3d(fr.points[:, :3], box3d)[0]
+        one_hot = np.zeros(self.num_classes, dtype=np.float32)
+        one_hot[pool.class_id] = 1.0
+        return {
+            "points": torch.from_numpy(fr.points.astype(np.float32)),
+            "one_hot": torch.from_numpy(one_hot),
+            "seg": torch.from_numpy(seg.astype(np.int64)),
+            "box": torch.from_numpy(box3d[0].astype(np.float32)),
+            "size_class": torch.tensor(pool.class_id, dtype=torch.int64),
+            "angle": torch.tensor(fr.angle, dtype=torch.float64),
+            "index": torch.tensor(index, dtype=torch.int64),
+        }
+
+
+def _widen(box: NDArray, frac: float) -> NDArray:
+    x1, y1, x2, y2 = box
+    dx, dy = (x2 - x1) * frac, (y2 - y1) * frac
+    return np.array([x1 - dx, y1 - dy, x2 + dx, y2 + dy])
+
+
+def _jitter(box: NDArray, cfg: JitterConfig, rng: np.random.Generator) -> NDArray:
+    x1, y1, x2, y2 = box
+    w, h = x2 - x1, y2 - y1
+    cx = (x1 + x2) / 2 + rng.uniform(-cfg.shift, cfg.shift) * w
+    cy = (y1 + y2) / 2 + rng.uniform(-cfg.shift, cfg.shift) * h
+    w *= 1 + rng.uniform(-cfg.scale, cfg.scale)
+    h *= 1 + rng.uniform(-cfg.scale, cfg.scale)
+    return np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
+
+
+# --- adapters -------------------------------------------------------------------------------
+
+
+def kitti_object_frustum_frames(
+    root: str | Path,
+    class_names: Sequence[str],
+    indices: Sequence[int] | None = None,
+    split: str = "training",
+) -> list[FrustumFrame]:
+    """KITTI object frames (velodyne + camera 2) -> frames in the KITTI ground frame.
+
+    Objects of ``class_names`` (KITTI types, e.g. "Pedestrian") with a 3D box are kept; the
+    reflectance channel is already in [0, 1].
+    """
+    import cv2
+
+    from datamodules.kitti import (
+        KittiObjectLayout,
+        read_kitti_calib,
+        read_object_label,
+        read_velodyne,
+    )
+
+    layout = KittiObjectLayout(root, split)
+    out = []
+    for idx in layout.indices() if indices is None else indices:
+        calib = read_kitti_calib(layout.calib(idx))
+        image = cv2.imread(str(layout.image(idx)), cv2.IMREAD_COLOR)
+        if image is None:
+            raise FrustumDataError(f"{layout.image(idx)}: cannot read the image")
+        h, w = image.shape[:2]
+        camera = calib.camera(2, width=w, height=h)
+        velo = read_velodyne(layout.velodyne(idx))
+        xyz = calib.velo_to_ground().apply(velo[:, :3])
+        points = np.column_stack([xyz, velo[:, 3]])
+        objs = read_object_label(layout.label(idx))
+        keep = np.isin(objs.type, list(class_names)) & objs.has_box3d()
+        objs = objs.select(np.flatnonzero(keep))
+        names = list(class_names)
+        out.append(
+            FrustumFrame(
+                name=f"{layout.label(idx)}",
+                points=points,
+                camera=camera,
+                boxes2d=objs.boxes2d,
+                boxes3d=objs.boxes3d(),
+                class_ids=np.array([names.index(t) for t in objs.type], dtype=np.int64),
+                image=image[:, :, ::-1].copy(),
+            )
+        )
+    return out
