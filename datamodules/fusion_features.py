@@ -1,0 +1,292 @@
+"""Cached [f2D, f3D] features of tracked detections, for training the fusion MLP in seconds.
+
+``cache_fusion_features`` runs a 2D appearance encoder (the trained re-id, or any
+``Callable[[list of (H, W, 3) uint8 RGB crops], (N, D2) features]``) and a 3D shape encoder (the
+trained F-PointNet through ``FPointNetShapeEncoder``, or any ``Callable[[FrustumFrame],
+(N, D3)]``) over labelled frames once and writes one npz. ``FusionFeatureDataset`` reads it and
+``IdentityBatchSampler`` builds P identities x K detections batches from different frames, as
+FaceNet-style triplet mining needs.
+"""
+
+from __future__ import annotations
+
+import logging
+import zlib
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch.utils.data import Dataset, Sampler
+
+from datamodules.frustum import FrustumFrame
+from tracking.geometry.frustum import extract_frustum
+from tracking.geometry.projection import CylindricalCamera
+
+log = logging.getLogger(__name__)
+
+CropEncoder = Callable[[list[NDArray]], NDArray]
+ShapeEncoder = Callable[[FrustumFrame], NDArray]
+CACHE_FIELDS = ("f2d", "f3d", "identity", "frame", "sequence", "has_3d")
+
+
+class FeatureCacheError(ValueError):
+    """A feature cache file that is missing a field or whose fields disagree in length."""
+
+
+def crop_box(image: NDArray, box_xyxy: NDArray, panorama: bool) -> NDArray:
+    """(h, w, 3) pixels of one box, clipped to the image rows; a panorama box wraps its columns
+    around the seam (x2 > width reads columns from the left edge)."""
+    h, w = image.shape[:2]
+    x1, y1, x2, y2 = (float(v) for v in box_xyxy)
+    r0, r1 = int(np.clip(np.floor(y1), 0, h - 1)), int(np.clip(np.ceil(y2), 1, h))
+    c0, c1 = int(np.floor(x1)), int(np.ceil(x2))
+    if panorama:
+        cols = np.mod(np.arange(c0, max(c1, c0 + 1)), w)
+    else:
+        c0, c1 = int(np.clip(c0, 0, w - 1)), int(np.clip(c1, c0 + 1, w))
+        cols = np.arange(c0, c1)
+    return image[r0 : max(r1, r0 + 1)][:, cols]
+
+
+def colour_histogram_encoder(bins: int = 8) -> CropEncoder:
+    """A fixed appearance feature (per-channel histograms, L1-normalised): a stand-in for the
+    re-id in tests and a baseline."""
+
+    def encode(crops: list[NDArray]) -> NDArray:
+        out = np.zeros((len(crops), 3 * bins), dtype=np.float32)
+        for i, crop in enumerate(crops):
+            for c in range(3):
+                hist, _ = np.histogram(crop[..., c], bins=bins, range=(0, 256))
+                out[i, c * bins : (c + 1) * bins] = hist / max(hist.sum(), 1)
+        return out
+
+    return encode
+
+
+class ReIDCropEncoder:
+    """Crops -> the re-id model's global feature. ``normalisation`` as the bundle stores it:
+    ``{"mean": [3], "std": [3], "input_hw": [H, W], "pixel_range": 255}`` (RGB)."""
+
+    def __init__(self, model: torch.nn.Module, normalisation: dict, batch_size: int = 64) -> None:
+        import cv2  # noqa: F401  (checked here so a missing OpenCV fails at construction)
+
+        self.model = model.eval()
+        self.mean = torch.tensor(normalisation.get("mean", [0.485, 0.456, 0.406]))[:, None, None]
+        self.std = torch.tensor(normalisation.get("std", [0.229, 0.224, 0.225]))[:, None, None]
+        self.hw = tuple(normalisation.get("input_hw", [256, 128]))
+        self.pixel_range = float(normalisation.get("pixel_range", 255))
+        self.batch_size = batch_size
+
+    @torch.no_grad()
+    def __call__(self, crops: list[NDArray]) -> NDArray:
+        import cv2
+
+        feats = []
+        for s in range(0, len(crops), self.batch_size):
+            chunk = [
+                cv2.resize(c, (self.hw[1], self.hw[0]), interpolation=cv2.INTER_LINEAR)
+                for c in crops[s : s + self.batch_size]
+            ]
+            x = torch.from_numpy(np.stack(chunk)).permute(0, 3, 1, 2).float() / self.pixel_range
+            out = self.model((x - self.mean) / self.std)
+            g = out.global_features if hasattr(out, "global_features") else out
+            feats.append(g.float().numpy())
+        return np.concatenate(feats) if feats else np.zeros((0, 0), dtype=np.float32)
+
+
+class FPointNetShapeEncoder:
+    """A frame's boxes -> F-PointNet's penultimate-layer shape features (N, F).
+
+    Frustums with fewer than ``min_points`` points get a zero feature (``has_3d`` False in the
+    cache). Sampling is seeded per frame so features are repeatable.
+    """
+
+    def __init__(
+        self, model: torch.nn.Module, num_points: int = 1024, min_points: int = 5, seed: int = 0
+    ) -> None:
+        self.model = model.eval()
+        self.num_points = num_points
+        self.min_points = min_points
+        self.seed = seed
+        self.last_has_3d: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+
+    @torch.no_grad()
+    def __call__(self, frame: FrustumFrame) -> NDArray:
+        rng = np.random.default_rng([self.seed, zlib.crc32(frame.name.encode())])
+        n = len(frame.boxes2d)
+        c = self.model.in_channels
+        feats = np.zeros((n, self.model.feature_dim), dtype=np.float32)
+        pts, hot, rows = [], [], []
+        for k in range(n):
+            fr = extract_frustum(
+                frame.camera, frame.points[:, :c], frame.boxes2d[k], self.num_points, rng,
+                self.min_points,
+            )  # fmt: skip
+            if fr is None:
+                continue
+            pts.append(fr.points.astype(np.float32))
+            one_hot = np.zeros(self.model.num_classes, dtype=np.float32)
+            one_hot[int(frame.class_ids[k])] = 1.0
+            hot.append(one_hot)
+            rows.append(k)
+        self.last_has_3d = np.isin(np.arange(n), rows)
+        if rows:
+            out = self.model(torch.from_numpy(np.stack(pts)), torch.from_numpy(np.stack(hot)))
+            feats[rows] = out.feature.numpy()
+        return feats
+
+
+@dataclass
+class FeatureCache:
+    """N cached detections. f2d: (N, D2) float32; f3d: (N, D3) float32; identity: (N,) str;
+    frame: (N,) str frame name; sequence: (N,) str; has_3d: (N,) bool (False: frustum empty)."""
+
+    f2d: NDArray
+    f3d: NDArray
+    identity: NDArray
+    frame: NDArray
+    sequence: NDArray
+    has_3d: NDArray
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, **{k: getattr(self, k) for k in CACHE_FIELDS})
+        tmp.replace(path)
+        return path
+
+    @staticmethod
+    def load(path: str | Path) -> FeatureCache:
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"fusion feature cache not found: {path}")
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in CACHE_FIELDS if k not in z]
+            if missing:
+                raise FeatureCacheError(f"{path}: missing field(s) {missing}")
+            cache = FeatureCache(**{k: z[k] for k in CACHE_FIELDS})
+        n = len(cache.f2d)
+        for k in CACHE_FIELDS:
+            if len(getattr(cache, k)) != n:
+                raise FeatureCacheError(
+                    f"{path}: field '{k}' has {len(getattr(cache, k))} rows, f2d {n}"
+                )
+        for k in ("f2d", "f3d"):
+            arr = getattr(cache, k)
+            if not np.isfinite(arr).all():
+                raise FeatureCacheError(
+                    f"{path}: field '{k}' row {int(np.argwhere(~np.isfinite(arr))[0, 0])} is not finite"
+                )
+        return cache
+
+
+def cache_fusion_features(
+    frames: Iterable[FrustumFrame], crop_encoder: CropEncoder, shape_encoder: ShapeEncoder
+) -> FeatureCache:
+    """Encode every labelled box with an identity; frames must carry their image."""
+    f2d, f3d, ident, frame_names, seqs, has3 = [], [], [], [], [], []
+    skipped = 0
+    for frame in frames:
+        if frame.image is None:
+            raise FeatureCacheError(f"{frame.name}: field 'image' is missing (needed for crops)")
+        keep = np.array([bool(i) for i in frame.identities], dtype=bool)
+        skipped += int((~keep).sum())
+        if not keep.any():
+            continue
+        panorama = isinstance(frame.camera, CylindricalCamera)
+        crops = [crop_box(frame.image, frame.boxes2d[k], panorama) for k in np.flatnonzero(keep)]
+        f2d.append(np.asarray(crop_encoder(crops), dtype=np.float32))
+        shape = np.asarray(shape_encoder(frame), dtype=np.float32)
+        f3d.append(shape[keep])
+        ok = getattr(shape_encoder, "last_has_3d", None)
+        has3.append(np.ones(keep.sum(), bool) if ok is None or len(ok) != len(keep) else ok[keep])
+        ident.append(frame.identities[keep].astype(str))
+        frame_names.append(np.full(keep.sum(), frame.name))
+        seqs.append(np.full(keep.sum(), frame.name.rsplit("/", 1)[0]))
+    if skipped:
+        log.info("cache_fusion_features: %d boxes without an identity skipped", skipped)
+    if not f2d:
+        raise FeatureCacheError("cache_fusion_features: no box with an identity in any frame")
+    return FeatureCache(
+        np.concatenate(f2d),
+        np.concatenate(f3d),
+        np.concatenate(ident),
+        np.concatenate(frame_names).astype(str),
+        np.concatenate(seqs).astype(str),
+        np.concatenate(has3),
+    )
+
+
+class FusionFeatureDataset(Dataset):
+    """Items: f2d (D2,) float32, f3d (D3,) float32, label () int64 (identity code, per sequence)."""
+
+    def __init__(self, cache: FeatureCache) -> None:
+        self.cache = cache
+        keys = np.char.add(np.char.add(cache.sequence.astype(str), "|"), cache.identity.astype(str))
+        _, self.labels = np.unique(keys, return_inverse=True)
+        self.labels = self.labels.astype(np.int64)
+        self._f2d = torch.from_numpy(np.ascontiguousarray(cache.f2d, dtype=np.float32))
+        self._f3d = torch.from_numpy(np.ascontiguousarray(cache.f3d, dtype=np.float32))
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        return {
+            "f2d": self._f2d[index],
+            "f3d": self._f3d[index],
+            "label": torch.tensor(self.labels[index]),
+        }
+
+
+class IdentityBatchSampler(Sampler[list[int]]):
+    """Batches of ``p`` identities x up to ``k`` detections each, drawn from different frames
+    where the identity has them; identities seen fewer than twice are never anchors.
+
+    One epoch visits every eligible identity once (in a fresh order per epoch, seeded).
+    """
+
+    def __init__(
+        self, labels: NDArray, frames: NDArray, p: int = 16, k: int = 4, seed: int = 0
+    ) -> None:
+        self.p, self.k, self.seed = p, k, seed
+        self.epoch = 0
+        labels = np.asarray(labels)
+        frames = np.asarray(frames)
+        self._groups: list[NDArray] = []
+        for lab in np.unique(labels):
+            rows = np.flatnonzero(labels == lab)
+            if len(rows) >= 2:
+                self._groups.append(rows)
+        self._frames = frames
+        if len(self._groups) < 2:
+            raise ValueError(
+                f"IdentityBatchSampler: need >= 2 identities seen twice, got {len(self._groups)}"
+            )
+
+    def __len__(self) -> int:
+        return max(1, len(self._groups) // self.p)
+
+    def __iter__(self) -> Iterator[list[int]]:
+        rng = np.random.default_rng([self.seed, self.epoch])
+        self.epoch += 1
+        order = rng.permutation(len(self._groups))
+        p = min(self.p, len(order))
+        for b in range(len(self)):
+            batch: list[int] = []
+            for g in order[b * p : (b + 1) * p]:
+                batch.extend(self._pick(self._groups[g], rng))
+            yield batch
+
+    def _pick(self, rows: NDArray, rng: np.random.Generator) -> list[int]:
+        # one row per distinct frame first, then repeats of frames if k exceeds them
+        rows = rng.permutation(rows)
+        _, first = np.unique(self._frames[rows], return_index=True)
+        distinct = rows[np.sort(first)]
+        rest = np.setdiff1d(rows, distinct, assume_unique=True)
+        chosen = np.concatenate([distinct, rest])[: self.k]
+        return chosen.tolist()
