@@ -15,10 +15,11 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import lightning as L
 import numpy as np
 import torch
 from numpy.typing import NDArray
-from torch.utils.data import Dataset, get_worker_info
+from torch.utils.data import DataLoader, Dataset, get_worker_info
 
 from tracking.geometry.boxes import as_boxes3d, points_in_boxes3d
 from tracking.geometry.frustum import Camera, extract_frustum, frustum_mask, rotate_boxes_z
@@ -273,4 +274,204 @@ def kitti_object_frustum_frames(
                 image=image[:, :, ::-1].copy(),
             )
         )
+    return out
+
+
+def jrdb_frustum_frames(
+    root: str | Path,
+    sequences: Sequence[str],
+    class_names: Sequence[str] = ("pedestrian",),
+    frame_stride: int = 1,
+    intensity_scale: float = 1.0 / 255.0,
+    with_images: bool = False,
+) -> list[FrustumFrame]:
+    """JRDB-format sequences -> frames in the base frame, stitched panorama camera.
+
+    2D and 3D labels correspond through their shared ``label_id`` ("pedestrian:12"); objects
+    with only one of the two, or of another category, are left out. Points are both velodynes
+    merged, [x, y, z, intensity * intensity_scale].
+    """
+    import cv2
+
+    from datamodules.jrdb import JRDBDataset
+
+    ds = JRDBDataset(root)
+    calib = ds.calibration()
+    camera = calib.stitched_camera()
+    names = list(class_names)
+    out = []
+    for seq_name in sequences:
+        seq = ds.sequence(seq_name)
+        labels3d, labels2d = seq.labels_3d(), seq.labels_2d()
+        for frame in seq.frame_ids[::frame_stride]:
+            l3, l2 = labels3d.get(frame), labels2d.get(frame)
+            if l3 is None or l2 is None:
+                continue
+            row3 = {str(lid): k for k, lid in enumerate(l3.label_id)}
+            pairs = [
+                (k2, row3[str(lid)], str(lid).split(":")[0])
+                for k2, lid in enumerate(l2.label_id)
+                if str(lid) in row3 and str(lid).split(":")[0] in names
+            ]
+            pts = seq.frame_points(frame, calib)[:, :4].copy()
+            pts[:, 3] *= intensity_scale
+            image = None
+            if with_images:
+                path = seq.image_path(frame)
+                bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+                if bgr is None:
+                    raise FrustumDataError(f"{path}: cannot read the stitched image")
+                image = bgr[:, :, ::-1].copy()
+            out.append(
+                FrustumFrame(
+                    name=f"{seq_name}/{frame:06d}",
+                    points=pts,
+                    camera=camera,
+                    boxes2d=l2.boxes[[p[0] for p in pairs]].reshape(-1, 4),
+                    boxes3d=l3.boxes[[p[1] for p in pairs]].reshape(-1, 7),
+                    class_ids=np.array([names.index(p[2]) for p in pairs], dtype=np.int64),
+                    identities=np.array([str(l2.label_id[p[0]]) for p in pairs], dtype=object),
+                    image=image,
+                )
+            )
+    return out
+
+
+def read_split(root: str | Path, split: str) -> list[str]:
+    """Sequence names of ``split`` from ``<root>/splits.json`` ({"train": [...], "val": [...]})."""
+    import json
+
+    path = Path(root) / "splits.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no splits file (generate the sample set first)")
+    splits = json.loads(path.read_text())
+    if split not in splits:
+        raise FrustumDataError(f"{path}: no split '{split}' (has {sorted(splits)})")
+    return [str(s) for s in splits[split]]
+
+
+class FrustumDataModule(L.LightningDataModule):
+    """Frustum items for the F-PointNet recipe.
+
+    source: "jrdb" (JRDB-format layout: generated sample set or JRDB; splits from splits.json)
+    or "kitti_object" (KITTI object frames; ``train_split`` / ``val_split`` are comma-separated
+    frame indices). size_clusters: null = the mean [l, w, h] of each class's training boxes.
+    jitter_shift / jitter_scale: training-time 2D box jitter (fractions of the box size).
+    max_frames: cap on frames per split (tiny test configs).
+    """
+
+    def __init__(
+        self,
+        root: str,
+        source: str = "jrdb",
+        class_names: Sequence[str] = ("pedestrian",),
+        train_split: str = "train",
+        val_split: str = "val",
+        size_clusters: Sequence[Sequence[float]] | None = None,
+        num_points: int = 1024,
+        in_channels: int = 4,
+        min_points: int = 5,
+        jitter_shift: float = 0.1,
+        jitter_scale: float = 0.1,
+        frame_stride: int = 1,
+        max_frames: int | None = None,
+        intensity_scale: float = 1.0 / 255.0,
+        batch_size: int = 32,
+        val_batch_size: int = 64,
+        num_workers: int = 0,
+        seed: int = 0,
+    ) -> None:
+        super().__init__()
+        if source not in ("jrdb", "kitti_object"):
+            raise ValueError(
+                f"FrustumDataModule: source must be jrdb or kitti_object, got {source}"
+            )
+        self.root, self.source = str(root), source
+        self.class_names = list(class_names)
+        self.splits = {"train": train_split, "val": val_split}
+        self.size_clusters = None if size_clusters is None else [list(s) for s in size_clusters]
+        self.num_points, self.in_channels, self.min_points = num_points, in_channels, min_points
+        self.jitter = JitterConfig(jitter_shift, jitter_scale)
+        self.frame_stride, self.max_frames = frame_stride, max_frames
+        self.intensity_scale = intensity_scale
+        self.batch_size, self.val_batch_size = batch_size, val_batch_size
+        self.num_workers, self.seed = num_workers, seed
+        self.datasets: dict[str, FrustumDataset] = {}
+
+    def frames(self, split: str) -> list[FrustumFrame]:
+        name = self.splits[split]
+        if self.source == "kitti_object":
+            idx = [int(i) for i in str(name).split(",") if str(i).strip()]
+            frames = kitti_object_frustum_frames(self.root, self.class_names, idx)
+        else:
+            frames = jrdb_frustum_frames(
+                self.root, read_split(self.root, name), self.class_names, self.frame_stride,
+                self.intensity_scale,
+            )  # fmt: skip
+        return frames if self.max_frames is None else frames[: self.max_frames]
+
+    def _prepare(self) -> None:
+        if self.datasets:
+            return
+        train_frames = self.frames("train")
+        self.datasets["train"] = FrustumDataset(
+            train_frames, len(self.class_names), self.num_points, self.in_channels,
+            self.min_points, self.jitter, self.seed,
+        )  # fmt: skip
+        self.datasets["val"] = FrustumDataset(
+            self.frames("val"), len(self.class_names), self.num_points, self.in_channels,
+            self.min_points, None, self.seed,
+        )  # fmt: skip
+        if self.size_clusters is None:
+            self.size_clusters = mean_sizes(train_frames, len(self.class_names), self.class_names)
+
+    def setup(self, stage: str | None = None) -> None:
+        self._prepare()
+
+    def model_config_overrides(self) -> dict:
+        self._prepare()
+        return {
+            "net": {
+                "class_names": self.class_names,
+                "size_clusters": self.size_clusters,
+                "in_channels": self.in_channels,
+            },
+            "num_points": self.num_points,
+            "normalisation": {
+                "channels": ["x", "y", "z", "intensity"][: self.in_channels],
+                "intensity_scale": self.intensity_scale,
+                "min_points": self.min_points,
+                "frame": "frustum frame (tracking.geometry.frustum.extract_frustum)",
+            },
+        }
+
+    def train_dataloader(self) -> DataLoader:
+        return DataLoader(
+            self.datasets["train"],
+            batch_size=self.batch_size,
+            shuffle=True,
+            drop_last=len(self.datasets["train"]) > self.batch_size,
+            num_workers=self.num_workers,
+            generator=torch.Generator().manual_seed(self.seed),
+        )
+
+    def val_dataloader(self) -> DataLoader:
+        return DataLoader(
+            self.datasets["val"], batch_size=self.val_batch_size, num_workers=self.num_workers
+        )
+
+
+def mean_sizes(
+    frames: Sequence[FrustumFrame], num_classes: int, class_names: Sequence[str]
+) -> list[list[float]]:
+    """(K, 3) mean [l, w, h] of each class's boxes; raises naming a class with no box."""
+    out = []
+    for k in range(num_classes):
+        sizes = [f.boxes3d[f.class_ids == k, 3:6] for f in frames]
+        sizes = np.concatenate(sizes) if sizes else np.zeros((0, 3))
+        if len(sizes) == 0:
+            raise FrustumDataError(
+                f"no training box of class '{class_names[k]}' for its size cluster"
+            )
+        out.append([float(v) for v in sizes.mean(axis=0)])
     return out

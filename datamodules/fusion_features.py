@@ -12,16 +12,17 @@ from __future__ import annotations
 
 import logging
 import zlib
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import lightning as L
 import numpy as np
 import torch
 from numpy.typing import NDArray
-from torch.utils.data import Dataset, Sampler
+from torch.utils.data import DataLoader, Dataset, Sampler
 
-from datamodules.frustum import FrustumFrame
+from datamodules.frustum import FrustumFrame, jrdb_frustum_frames, read_split
 from tracking.geometry.frustum import extract_frustum
 from tracking.geometry.projection import CylindricalCamera
 
@@ -222,13 +223,16 @@ def cache_fusion_features(
 
 
 class FusionFeatureDataset(Dataset):
-    """Items: f2d (D2,) float32, f3d (D3,) float32, label () int64 (identity code, per sequence)."""
+    """Items: f2d (D2,) float32, f3d (D3,) float32, label () int64 (identity code, per sequence),
+    frame () int64 and sequence () int64 codes (for cross-frame retrieval)."""
 
     def __init__(self, cache: FeatureCache) -> None:
         self.cache = cache
         keys = np.char.add(np.char.add(cache.sequence.astype(str), "|"), cache.identity.astype(str))
         _, self.labels = np.unique(keys, return_inverse=True)
         self.labels = self.labels.astype(np.int64)
+        self.frames = np.unique(cache.frame.astype(str), return_inverse=True)[1].astype(np.int64)
+        self.sequences = np.unique(cache.sequence.astype(str), return_inverse=True)[1]
         self._f2d = torch.from_numpy(np.ascontiguousarray(cache.f2d, dtype=np.float32))
         self._f3d = torch.from_numpy(np.ascontiguousarray(cache.f3d, dtype=np.float32))
 
@@ -240,6 +244,8 @@ class FusionFeatureDataset(Dataset):
             "f2d": self._f2d[index],
             "f3d": self._f3d[index],
             "label": torch.tensor(self.labels[index]),
+            "frame": torch.tensor(self.frames[index]),
+            "sequence": torch.tensor(int(self.sequences[index])),
         }
 
 
@@ -290,3 +296,104 @@ class IdentityBatchSampler(Sampler[list[int]]):
         rest = np.setdiff1d(rows, distinct, assume_unique=True)
         chosen = np.concatenate([distinct, rest])[: self.k]
         return chosen.tolist()
+
+
+class FusionDataModule(L.LightningDataModule):
+    """Cached features for the fusion recipe.
+
+    Caches live in ``cache_dir`` as ``<split>-<key>.npz``, the key naming the encoders (the
+    bundle's weight checksums), so retrained models never reuse stale features. Encoders:
+    ``crop_encoder`` "reid" (the bundle's ``reid`` model) or "colour_histogram" (no re-id needed);
+    the shape encoder is always the bundle's ``fpointnet``. ``root``/splits as the frustum data.
+    p x k: identities x detections per training batch.
+    """
+
+    def __init__(
+        self,
+        root: str,
+        bundle_dir: str,
+        cache_dir: str,
+        crop_encoder: str = "reid",
+        train_split: str = "train",
+        val_split: str = "val",
+        class_names: Sequence[str] = ("pedestrian",),
+        frame_stride: int = 1,
+        max_frames: int | None = None,
+        intensity_scale: float = 1.0 / 255.0,
+        p: int = 16,
+        k: int = 4,
+        val_batch_size: int = 256,
+        seed: int = 0,
+    ) -> None:
+        super().__init__()
+        if crop_encoder not in ("reid", "colour_histogram"):
+            raise ValueError(f"crop_encoder must be reid or colour_histogram, got {crop_encoder}")
+        self.root, self.bundle_dir, self.cache_dir = str(root), str(bundle_dir), str(cache_dir)
+        self.crop_encoder = crop_encoder
+        self.splits = {"train": train_split, "val": val_split}
+        self.class_names = list(class_names)
+        self.frame_stride, self.max_frames = frame_stride, max_frames
+        self.intensity_scale = intensity_scale
+        self.p, self.k, self.val_batch_size, self.seed = p, k, val_batch_size, seed
+        self.datasets: dict[str, FusionFeatureDataset] = {}
+
+    def cache_path(self, split: str) -> Path:
+        from tracking.bundle import load_bundle
+
+        entries = load_bundle(self.bundle_dir).entries
+        names = ["fpointnet"] + (["reid"] if self.crop_encoder == "reid" else [])
+        for n in names:
+            if n not in entries:
+                raise FeatureCacheError(f"{self.bundle_dir}: the bundle has no '{n}' model")
+        key = "-".join(entries[n].sha256[:10] for n in names)
+        if self.crop_encoder != "reid":
+            key += "-" + self.crop_encoder
+        stride = f"s{self.frame_stride}" + (f"m{self.max_frames}" if self.max_frames else "")
+        return Path(self.cache_dir) / f"{self.splits[split]}-{stride}-{key}.npz"
+
+    def build_cache(self, split: str) -> FeatureCache:
+        from tracking.bundle import load_bundle
+
+        bundle = load_bundle(self.bundle_dir)
+        fpn = bundle.model("fpointnet")
+        norm = bundle.entries["fpointnet"].normalisation
+        shape = FPointNetShapeEncoder(
+            fpn, int(norm.get("num_points", 1024)), int(norm.get("min_points", 5)), self.seed
+        )
+        if self.crop_encoder == "reid":
+            crops = ReIDCropEncoder(bundle.model("reid"), bundle.entries["reid"].normalisation)
+        else:
+            crops = colour_histogram_encoder()
+        seqs = read_split(self.root, self.splits[split])
+        frames = jrdb_frustum_frames(
+            self.root, seqs, self.class_names, self.frame_stride, self.intensity_scale, True
+        )
+        if self.max_frames is not None:
+            frames = frames[: self.max_frames]
+        return cache_fusion_features(frames, crops, shape)
+
+    def _prepare(self) -> None:
+        if self.datasets:
+            return
+        for split in ("train", "val"):
+            path = self.cache_path(split)
+            if not path.is_file():
+                log.info("building fusion feature cache %s", path)
+                self.build_cache(split).save(path)
+            self.datasets[split] = FusionFeatureDataset(FeatureCache.load(path))
+
+    def setup(self, stage: str | None = None) -> None:
+        self._prepare()
+
+    def model_config_overrides(self) -> dict:
+        self._prepare()
+        c = self.datasets["train"].cache
+        return {"net": {"dim_2d": int(c.f2d.shape[1]), "dim_3d": int(c.f3d.shape[1])}}
+
+    def train_dataloader(self) -> DataLoader:
+        ds = self.datasets["train"]
+        sampler = IdentityBatchSampler(ds.labels, ds.frames, self.p, self.k, self.seed)
+        return DataLoader(ds, batch_sampler=sampler)
+
+    def val_dataloader(self) -> DataLoader:
+        return DataLoader(self.datasets["val"], batch_size=self.val_batch_size)
