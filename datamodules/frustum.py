@@ -354,8 +354,8 @@ class FrustumDataModule(L.LightningDataModule):
     """Frustum items for the F-PointNet recipe.
 
     source: "jrdb" (JRDB-format layout: generated sample set or JRDB; splits from splits.json)
-    or "kitti_object" (KITTI object frames; ``train_split`` / ``val_split`` are comma-separated
-    frame indices). size_clusters: null = the mean [l, w, h] of each class's training boxes.
+    or "kitti_object" (KITTI object frames; ``train_split`` / ``val_split`` name a file of frame
+    indices, relative to ``root`` or absolute, or are comma-separated indices). size_clusters: null = the mean [l, w, h] of each class's training boxes.
     jitter_shift / jitter_scale: training-time 2D box jitter (fractions of the box size).
     max_frames: cap on frames per split (tiny test configs).
     """
@@ -401,8 +401,9 @@ class FrustumDataModule(L.LightningDataModule):
     def frames(self, split: str) -> list[FrustumFrame]:
         name = self.splits[split]
         if self.source == "kitti_object":
-            idx = [int(i) for i in str(name).split(",") if str(i).strip()]
-            frames = kitti_object_frustum_frames(self.root, self.class_names, idx)
+            frames = kitti_object_frustum_frames(
+                self.root, self.class_names, kitti_split_indices(self.root, str(name))
+            )
         else:
             frames = jrdb_frustum_frames(
                 self.root, read_split(self.root, name), self.class_names, self.frame_stride,
@@ -475,3 +476,22 @@ def mean_sizes(
             )
         out.append([float(v) for v in sizes.mean(axis=0)])
     return out
+
+
+def kitti_split_indices(root: str | Path, split: str) -> list[int]:
+    """Frame indices from a split file (one index per line, e.g. KITTI's val.txt) or "0,5,7"."""
+    for path in (Path(split), Path(root) / split):
+        if path.is_file():
+            rows = [r.strip() for r in path.read_text().splitlines() if r.strip()]
+            try:
+                return [int(r) for r in rows]
+            except ValueError as err:
+                raise FrustumDataError(
+                    f"{path}: expected one frame index per line ({err})"
+                ) from err
+    try:
+        return [int(i) for i in split.split(",") if i.strip()]
+    except ValueError as err:
+        raise FrustumDataError(
+            f"KITTI split '{split}': neither a file under {root} nor comma-separated indices"
+        ) from err

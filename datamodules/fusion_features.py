@@ -323,6 +323,7 @@ class FusionDataModule(L.LightningDataModule):
         p: int = 16,
         k: int = 4,
         val_batch_size: int = 256,
+        num_workers: int = 0,
         seed: int = 0,
     ) -> None:
         super().__init__()
@@ -335,6 +336,7 @@ class FusionDataModule(L.LightningDataModule):
         self.frame_stride, self.max_frames = frame_stride, max_frames
         self.intensity_scale = intensity_scale
         self.p, self.k, self.val_batch_size, self.seed = p, k, val_batch_size, seed
+        self.num_workers = num_workers
         self.datasets: dict[str, FusionFeatureDataset] = {}
 
     def cache_path(self, split: str) -> Path:
@@ -393,7 +395,9 @@ class FusionDataModule(L.LightningDataModule):
     def train_dataloader(self) -> DataLoader:
         ds = self.datasets["train"]
         sampler = IdentityBatchSampler(ds.labels, ds.frames, self.p, self.k, self.seed)
-        return DataLoader(ds, batch_sampler=sampler)
+        return DataLoader(ds, batch_sampler=sampler, num_workers=self.num_workers)
 
     def val_dataloader(self) -> DataLoader:
-        return DataLoader(self.datasets["val"], batch_size=self.val_batch_size)
+        return DataLoader(
+            self.datasets["val"], batch_size=self.val_batch_size, num_workers=self.num_workers
+        )

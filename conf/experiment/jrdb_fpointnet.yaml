@@ -1,0 +1,15 @@
+# @package _global_
+# F-PointNet on JRDB (GPU): python -m jrmot_train.train experiment=jrdb_fpointnet trainer=gpu
+defaults:
+  - override /data: jrdb_frustum
+  - override /model: fpointnet
+task_name: jrdb_fpointnet
+tags: [jrdb, fpointnet]
+seed: 0
+optimized_metric: val/ap3d_50
+trainer:
+  max_epochs: 100
+callbacks:
+  model_checkpoint:
+    monitor: val/ap3d_50
+    mode: max

@@ -1,0 +1,16 @@
+# @package _global_
+# The fusion MLP on cached JRDB features: python -m jrmot_train.train experiment=jrdb_fusion
+defaults:
+  - override /data: jrdb_fusion
+  - override /model: fusion
+task_name: jrdb_fusion
+tags: [jrdb, fusion]
+seed: 0
+optimized_metric: val/mAP
+trainer:
+  max_epochs: 60
+  use_distributed_sampler: false
+callbacks:
+  model_checkpoint:
+    monitor: val/mAP
+    mode: max

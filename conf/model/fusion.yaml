@@ -1,0 +1,21 @@
+# JRMOT's fusion MLP: three fully connected layers on [f2D, f3D], unit-length embedding,
+# FaceNet triplet loss with semi-hard negatives.
+_target_: jrmot_train.lit_fusion.FusionModule
+net:
+  dim_2d: 0  # set from the data (the re-id feature size)
+  dim_3d: 0  # set from the data (F-PointNet's feature_dim)
+  hidden: [512, 256]
+  out_dim: 128
+  dropout: 0.1
+  normalize_inputs: true  # deviation: L2-normalise each input first (their scales differ a lot)
+  weights: null
+optimizer:
+  _target_: torch.optim.Adam
+  _partial_: true
+  lr: 1.0e-3
+  weight_decay: 1.0e-5
+scheduler: null
+loss:
+  margin: 0.2  # FaceNet (tf-addons' TripletSemiHardLoss defaults to 1.0)
+  squared: true  # FaceNet compares squared Euclidean distances
+export_name: fusion
