@@ -1,0 +1,87 @@
+"""A JRDB-format sequence folder (real JRDB or the generated sample set) as a frame source.
+
+Reads through the data engineer's readers (``datamodules.jrdb``): the stitched panorama's file
+(decoded here, so a bag made from the same bytes decodes alike), both LiDAR scans in their own
+frames, the frame timestamps and the calibration (``<root>/calibration``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Literal
+
+from tracking.sources.frame import LIDARS, SensorFrame, SkipCounter, SourceError
+from tracking.sources.images import decode_image
+
+DEFAULT_FPS = 15.0  # JRDB's frame rate, used when a sequence has no timestamps
+
+
+class JrdbFolderSource:
+    """Frames of sequence ``sequence`` under JRDB-format ``root``.
+
+    on_bad_frame: "skip" (counted, logged) or "raise" for a frame whose image does not decode
+    or whose point cloud cannot be read. A frame with no point cloud file at all is kept with
+    no clouds (its detections stay 2D-only) and counted as ``no_pointcloud``.
+    calibration_dir: defaults to ``<root>/calibration``.
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        sequence: str,
+        *,
+        calibration_dir: str | Path | None = None,
+        on_bad_frame: Literal["skip", "raise"] = "skip",
+        frames: list[int] | None = None,
+    ) -> None:
+        from datamodules.jrdb import JRDBCalibration, JRDBDataset
+
+        self.root = Path(root)
+        self.name = sequence
+        self.dataset = JRDBDataset(self.root)
+        self.seq = self.dataset.sequence(sequence)
+        calib = Path(calibration_dir) if calibration_dir else self.root / "calibration"
+        if not calib.is_dir():
+            raise SourceError(
+                f"{calib}: field 'calibration': folder not found (cameras.yaml, lidars.yaml)"
+            )
+        self.calibration = JRDBCalibration.from_dir(calib)
+        self.camera = self.calibration.stitched_camera()
+        self.lidar_to_base = {k: self.calibration.lidar_to_base(k) for k in LIDARS}
+        self.on_bad_frame = on_bad_frame
+        self.frame_ids = list(self.seq.frame_ids) if frames is None else list(frames)
+        self.skips = SkipCounter()
+
+    def _timestamp(self, index: int, frame: int) -> float:
+        try:
+            t = self.seq.timestamp(frame)
+        except (KeyError, ValueError, FileNotFoundError):
+            t = None
+        return float(t) if t is not None else index / DEFAULT_FPS
+
+    def _clouds(self, frame: int, where: str) -> dict:
+        clouds = {}
+        for lidar in LIDARS:
+            try:
+                clouds[lidar] = self.seq.pointcloud(frame, lidar).points
+            except FileNotFoundError:
+                self.skips.skip("no_pointcloud", f"{where}: no {lidar} point cloud")
+        return clouds
+
+    def __iter__(self) -> Iterator[SensorFrame]:
+        for index, frame in enumerate(self.frame_ids):
+            path = Path(self.seq.image_path(frame, "stitched"))
+            where = f"{path}: frame {frame}"
+            try:
+                if not path.exists():
+                    raise SourceError(f"{where}: field 'image': file not found")
+                data = path.read_bytes()
+                image = decode_image(data, where)
+                clouds = self._clouds(frame, f"{self.root}/{self.name}: frame {frame}")
+            except ValueError as err:  # SourceError and the readers' JRDBError
+                if self.on_bad_frame == "raise":
+                    raise
+                self.skips.skip("bad_frame", str(err))
+                continue
+            yield SensorFrame(self.name, frame, self._timestamp(index, frame), image, clouds, data)
