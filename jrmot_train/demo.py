@@ -1,15 +1,320 @@
-"""The README's main job: generate the sample set, train, export, track, evaluate, print results."""
+"""The README's main job: generate the sample set, train the four models, export, track, evaluate.
+
+    jrmot-demo                      # fresh run into outputs/demo/<timestamp>/
+    jrmot-demo --resume DIR         # continue DIR, skipping stages whose outputs exist
+    jrmot-demo --only track,evaluate --resume DIR
+
+Stages (budgets in conf/demo/default.yaml, ~9-10 minutes on 2 CPU cores): generate -> train
+detector, re-id, F-PointNet, fusion (the real Hydra recipes with short overrides) -> export the
+bundle -> track the held-out (test split) sequences with the full pipeline and its ablations ->
+evaluate (JRDB 3D mode) -> a results table. A stage that fails or cannot run says why; the stages
+that need its outputs are skipped with a message, the others still run.
+"""
 
 from __future__ import annotations
 
 import argparse
+import datetime as dt
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "demo" / "default.yaml"
+MODELS = ("detector", "reid", "fpointnet", "fusion")
+
+
+class StageFailed(RuntimeError):
+    """A stage could not produce its outputs; the message says why and where its log is."""
+
+
+@dataclass
+class Demo:
+    """One demo run: its folder, its config and what each stage produced."""
+
+    out: Path
+    cfg: dict
+    python: str = sys.executable
+    results: dict = field(default_factory=dict)
+    status: dict = field(default_factory=dict)  # stage -> "ok" | "skipped (...)" | "failed: ..."
+    seconds: dict = field(default_factory=dict)
+
+    @property
+    def data(self) -> Path:
+        return self.out / "data" / "sample_jrdb"
+
+    @property
+    def bundle(self) -> Path:
+        return self.out / "bundle"
+
+    def log_path(self, stage: str) -> Path:
+        return self.out / "logs" / f"{stage}.log"
+
+    def fmt(self, text: str, **extra) -> str:
+        return text.format(python=self.python, out=self.out, data=self.data, **extra)
+
+    def run_cmd(self, stage: str, argv: list[str], budget_s: float) -> None:
+        """Run ``argv`` with its output in logs/<stage>.log; a hard limit of 3x the budget."""
+        log = self.log_path(stage)
+        log.parent.mkdir(parents=True, exist_ok=True)
+        env = dict(os.environ, JRMOT_DATA=str(self.data.parent), JRMOT_LOGS=str(self.out / "tb"))
+        env.setdefault("OMP_NUM_THREADS", "2")
+        with open(log, "w") as fh:
+            fh.write("$ " + " ".join(argv) + "\n")
+            fh.flush()
+            try:
+                proc = subprocess.run(argv, stdout=fh, stderr=subprocess.STDOUT, env=env, timeout=3 * budget_s + 60)
+            except subprocess.TimeoutExpired as err:
+                raise StageFailed(f"timed out after {err.timeout:.0f} s; log: {log}") from err
+        if proc.returncode != 0:
+            tail = "".join(log.read_text().splitlines(keepends=True)[-8:])
+            raise StageFailed(f"exit code {proc.returncode}; log: {log}\n{tail}")
+
+
+# ----------------------------------------------------------------------------------- stages
+
+
+def _missing_module(name: str) -> str | None:
+    import importlib.util
+
+    try:
+        return None if importlib.util.find_spec(name) is not None else f"module {name} is not installed yet"
+    except ModuleNotFoundError:
+        return f"module {name} is not installed yet"
+
+
+def stage_generate(d: Demo) -> None:
+    c = d.cfg["generate"]
+    d.run_cmd("generate", [d.fmt(a) for a in c["argv"]], c["budget_s"])
+    if not (d.data / "splits.json").exists():
+        raise StageFailed(f"the generator wrote no {d.data / 'splits.json'}")
+
+
+def _find_checkpoint(run_dir: Path) -> Path | None:
+    cks = sorted(run_dir.rglob("*.ckpt"), key=lambda p: (p.name != "last.ckpt", p.stat().st_mtime))
+    best = [p for p in cks if p.name != "last.ckpt"]
+    return (best or cks or [None])[-1] if cks else None
+
+
+def train_stage(model: str) -> Callable[[Demo], None]:
+    def run(d: Demo) -> None:
+        c = d.cfg["train"][model]
+        run_dir = d.out / "train" / model
+        argv = [d.python, "-m", "jrmot_train.train", f"experiment={c['experiment']}",
+                f"paths.data_dir={d.data.parent}", f"hydra.run.dir={run_dir}",
+                *[d.fmt(o, run_dir=run_dir) for o in c.get("overrides", [])]]
+        if model == "fusion":  # the fusion MLP learns on features of the two models trained above
+            argv += [f"data.reid_checkpoint={d.results['ckpt_reid']}", f"data.fpointnet_checkpoint={d.results['ckpt_fpointnet']}"]
+        d.run_cmd(f"train_{model}", argv, c["budget_s"])
+        ck = _find_checkpoint(run_dir)
+        if ck is None:
+            raise StageFailed(f"no checkpoint under {run_dir}; log: {d.log_path('train_' + model)}")
+        d.results[f"ckpt_{model}"] = str(ck)
+
+    return run
+
+
+def stage_export(d: Demo) -> None:
+    cks = [d.results[f"ckpt_{m}"] for m in MODELS if f"ckpt_{m}" in d.results]
+    d.run_cmd("export", [d.python, "-m", "jrmot_train.export", f"ckpt_paths=[{','.join(cks)}]",
+                         f"bundle_dir={d.bundle}"], d.cfg["export"]["budget_s"])
+    from tracking.bundle import load_bundle
+
+    d.results["bundle_models"] = load_bundle(d.bundle).names
+
+
+def stage_track(d: Demo) -> None:
+    from jrmot_train import track_raw
+
+    c = d.cfg["track"]
+    for name, overrides in c["variants"].items():
+        argv = ["--root", str(d.data), "--split", c["split"], "--bundle", str(d.bundle),
+                "--out", str(d.out / "tracks" / name), "--preset", c["preset"]]
+        for k, v in (overrides or {}).items():
+            argv += ["--set", f"{k}={json.dumps(v)}"]
+        if name == "jrmot":
+            argv += ["--bev", "--panorama", "--mp4"]
+        if track_raw.main(argv) != 0:
+            raise StageFailed(f"tracking variant {name} failed")
+
+
+def stage_evaluate(d: Demo) -> None:
+    from tracking.pipeline.evaluate import evaluate_run
+
+    c = d.cfg["track"]
+    d.results["tracking"] = {
+        name: evaluate_run(d.data, d.out / "tracks" / name, split=c["split"]) for name in c["variants"]
+    }
+    (d.out / "metrics.json").write_text(json.dumps(d.results["tracking"], indent=2))
+
+
+@dataclass
+class Stage:
+    name: str
+    run: Callable[[Demo], None]
+    needs: tuple[str, ...]
+    modules: tuple[str, ...]
+    done: Callable[[Demo], bool]
+
+
+def _ckpt_done(model: str) -> Callable[[Demo], bool]:
+    def done(d: Demo) -> bool:
+        ck = _find_checkpoint(d.out / "train" / model)
+        if ck is not None:
+            d.results[f"ckpt_{model}"] = str(ck)
+        return ck is not None
+
+    return done
+
+
+STAGES = [
+    Stage("generate", stage_generate, (), ("datamodules.sample.cli",), lambda d: (d.data / "splits.json").exists()),
+    Stage("train_detector", train_stage("detector"), ("generate",), ("models.detection",), _ckpt_done("detector")),
+    Stage("train_reid", train_stage("reid"), ("generate",), ("models.reid",), _ckpt_done("reid")),
+    Stage("train_fpointnet", train_stage("fpointnet"), ("generate",), ("models.fpointnet",), _ckpt_done("fpointnet")),
+    Stage("train_fusion", train_stage("fusion"), ("train_reid", "train_fpointnet"), ("models.fusion",), _ckpt_done("fusion")),
+    Stage("export", stage_export, ("train_detector", "train_reid", "train_fpointnet", "train_fusion"),
+          ("jrmot_train.export", "tracking.bundle"), lambda d: (d.bundle / "manifest.json").exists()),
+    Stage("track", stage_track, ("export",), ("tracking.tracker",), lambda d: (d.out / "tracks" / "jrmot" / "timings.json").exists()),
+    Stage("evaluate", stage_evaluate, ("track",), ("tracking.evaluation",), lambda d: False),
+]
+
+
+def run_stages(d: Demo, only: set[str] | None, resume: bool, console) -> None:
+    for st in STAGES:
+        blocked = [n for n in st.needs if not d.status.get(n, "").startswith("ok")]
+        if only is not None and st.name not in only:
+            if st.done(d):
+                d.status[st.name] = "ok (exists)"
+            else:
+                d.status[st.name] = "skipped (not selected)"
+            continue
+        if resume and st.done(d):
+            d.status[st.name] = "ok (exists, --resume)"
+            console.print(f"[dim]{st.name}: outputs exist, skipped (--resume)[/dim]")
+            continue
+        if blocked:
+            d.status[st.name] = f"skipped (needs {', '.join(blocked)})"
+            console.print(f"[yellow]{st.name}: skipped, needs {', '.join(blocked)}[/yellow]")
+            continue
+        missing = [m for m in map(_missing_module, st.modules) if m]
+        if missing:
+            d.status[st.name] = f"unavailable: {'; '.join(missing)}"
+            console.print(f"[yellow]{st.name}: cannot run yet: {'; '.join(missing)}[/yellow]")
+            continue
+        console.print(f"[bold]{st.name}[/bold] ...")
+        t0 = time.perf_counter()
+        try:
+            st.run(d)
+        except (StageFailed, ImportError, ValueError, OSError) as err:
+            d.status[st.name] = f"failed: {str(err).splitlines()[0]}"
+            console.print(f"[red]{st.name} failed:[/red] {err}")
+        else:
+            d.status[st.name] = "ok"
+        d.seconds[st.name] = time.perf_counter() - t0
+        console.print(f"  {st.name}: {d.status[st.name]} ({d.seconds[st.name]:.0f} s)")
+
+
+# ----------------------------------------------------------------------------------- report
+
+
+def _bundle_metrics(d: Demo) -> dict[str, dict]:
+    try:
+        from tracking.bundle import load_bundle
+
+        b = load_bundle(d.bundle)
+        return {n: dict(b.entry(n).metrics) for n in b.names}
+    except Exception:  # no bundle yet: the table says so
+        return {}
+
+
+def print_report(d: Demo, console) -> None:
+    from rich.table import Table
+
+    t = Table(title="stages")
+    for col in ("stage", "status", "seconds"):
+        t.add_column(col)
+    for st in STAGES:
+        t.add_row(st.name, d.status.get(st.name, "-"), f"{d.seconds[st.name]:.0f}" if st.name in d.seconds else "")
+    console.print(t)
+    metrics = _bundle_metrics(d)
+    if metrics:
+        t = Table(title="models (validation metrics from the bundle)")
+        t.add_column("model")
+        t.add_column("metrics")
+        for name, m in metrics.items():
+            t.add_row(name, ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in m.items()))
+        console.print(t)
+    tracking = d.results.get("tracking")
+    if tracking:
+        cols = ("HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW")
+        t = Table(title=f"tracking, {d.cfg['track']['split']} split, JRDB 3D mode")
+        t.add_column("variant")
+        for c in cols:
+            t.add_column(c, justify="right")
+        for name, m in tracking.items():
+            t.add_row(name, *(f"{m[c]:.2f}" if isinstance(m.get(c), float) else str(m.get(c, "")) for c in cols))
+        console.print(t)
+    timings = d.out / "tracks" / "jrmot" / "timings.json"
+    if timings.exists():
+        body = json.loads(timings.read_text())
+        t = Table(title="latency per frame (ms, full pipeline)")
+        t.add_column("stage")
+        t.add_column("mean", justify="right")
+        t.add_column("median", justify="right")
+        seqs = body["sequences"]
+        stages = sorted({s for r in seqs for s in r["latency_ms"]})
+        for s in stages:
+            vals = [r["latency_ms"][s] for r in seqs if s in r["latency_ms"]]
+            mean = sum(v["mean_ms"] * v["calls"] for v in vals) / max(sum(v["calls"] for v in vals), 1)
+            med = sorted(v["median_ms"] for v in vals)[len(vals) // 2]
+            t.add_row(s, f"{mean:.1f}", f"{med:.1f}")
+        console.print(t)
+        console.print(f"end to end: {body['total']['fps']:.2f} frames/s over {body['total']['frames']} frames")
+    console.print(f"TensorBoard: tensorboard --logdir {d.out / 'train'}")
+    pics = d.out / "tracks" / "jrmot" / "pictures"
+    if pics.exists():
+        console.print(f"pictures: {pics}")
+    console.print(f"everything: {d.out}")
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="jrmot-demo", description=__doc__)
-    parser.parse_args(argv)
-    print("jrmot-demo: the pipeline stages land with the readers, the generator and the models.")
-    return 0
+    from rich.console import Console
+
+    p = argparse.ArgumentParser(prog="jrmot-demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", type=Path, default=None, help="run folder (default outputs/demo/<timestamp>)")
+    p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue DIR, skipping stages whose outputs exist")
+    p.add_argument("--only", default=None, help="comma list of stages to run (others: reuse outputs if present)")
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
+    args = p.parse_args(argv)
+    console = Console()
+    if args.resume is not None:
+        out = args.resume
+        if not out.is_dir():
+            raise SystemExit(f"--resume {out}: no such run folder")
+    else:
+        out = args.out or Path("outputs") / "demo" / dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+        if out.exists() and any(out.iterdir()):
+            raise SystemExit(f"{out} exists and is not empty: pass --resume {out} to continue it")
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = yaml.safe_load(args.config.read_text())
+    d = Demo(out.resolve(), cfg)
+    only = None if args.only is None else {s.strip() for s in args.only.split(",")}
+    if only is not None and (unknown := only - {s.name for s in STAGES}):
+        raise SystemExit(f"--only: unknown stages {sorted(unknown)}; known: {[s.name for s in STAGES]}")
+    console.print(f"jrmot-demo: run folder {d.out}")
+    t0 = time.perf_counter()
+    run_stages(d, only, args.resume is not None, console)
+    print_report(d, console)
+    console.print(f"total {time.perf_counter() - t0:.0f} s")
+    (d.out / "demo_status.json").write_text(json.dumps({"status": d.status, "seconds": d.seconds}, indent=2))
+    return 0 if all(s.startswith("ok") for s in d.status.values()) else 1
 
 
 if __name__ == "__main__":

@@ -24,8 +24,8 @@ def _frames(n: int = 3, seed: int = 0) -> list[SensorFrame]:
     for i in range(n):
         img = rng.integers(0, 255, (40, 200, 3), dtype=np.uint8)
         clouds = {
-            "upper": rng.normal(size=(50, 3)).astype(np.float32).astype(np.float64),
-            "lower": rng.normal(size=(30, 3)).astype(np.float32).astype(np.float64),
+            "upper": rng.normal(size=(50, 4)).astype(np.float32).astype(np.float64),
+            "lower": rng.normal(size=(30, 4)).astype(np.float32).astype(np.float64),
         }
         out.append(SensorFrame("s", i, 1000.0 + i / 15.0, img, clouds, encode_jpeg(img)))
     return out

@@ -49,7 +49,7 @@ def test_picture_writer_writes_pngs_and_an_mp4(tmp_path):
             boxes=np.array([[1.0 + 0.2 * f, 0.0, 0.0, 0.5, 0.5, 1.7, 0.0]]),
             boxes2d=np.array([[10.0, 5.0, 30.0, 40.0]]),
         )
-        pw(f, img, np.random.default_rng(f).normal(size=(100, 3)), ts)
+        pw(f, img, np.random.default_rng(f).normal(size=(100, 4)), ts)
     videos = pw.close()
     assert sorted(p.name for p in (tmp_path / "bev").iterdir()) == [
         "000000.png",

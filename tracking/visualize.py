@@ -71,13 +71,14 @@ def render_bev(
     view: BevView | None = None,
     title: str = "",
 ) -> NDArray[np.uint8]:
-    """Points (P, 3) and track boxes (K, 7), both base frame, -> (S, S, 3) uint8 RGB."""
+    """Points (P, C>=3, xyz first) and track boxes (K, 7), both base frame, -> (S, S, 3) uint8 RGB."""
     view = view or BevView()
     s = view.size
     img = np.full((s, s, 3), 18, np.uint8)
     for r in range(5, int(view.extent_m) + 1, 5):  # range rings every 5 m
         cv2.circle(img, (s // 2, s // 2), int(r * view.px_per_m), (45, 45, 45), 1, cv2.LINE_AA)
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pts = np.asarray(points, dtype=np.float64)
+    pts = pts[:, :3] if pts.ndim == 2 else pts.reshape(-1, 3)
     if len(pts):
         px = view.to_px(pts[:, :2])
         ok = (px >= 0).all(axis=1) & (px < s).all(axis=1)

@@ -41,7 +41,8 @@ class FrustumCentroidEstimator:
         boxes = np.full((n, 7), np.nan)
         feats = np.zeros((n, self.feature_dim), np.float32)
         valid = np.zeros(n, bool)
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        pts = np.asarray(points, dtype=np.float64)
+        pts = pts[:, :3] if pts.ndim == 2 else pts.reshape(-1, 3)
         for i, box in enumerate(np.asarray(boxes2d, dtype=np.float64).reshape(-1, 4)):
             p = pts[cylindrical_frustum_mask(camera, pts, box)]
             if len(p) < self.min_points:

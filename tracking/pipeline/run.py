@@ -141,12 +141,16 @@ def run_sequence(
     *,
     pictures: Callable | None = None,
     timer: StageTimer | None = None,
-) -> tuple[SequenceTracks, SequenceReport]:
-    """Detect and track every frame of ``source``; ``pictures(frame, image, points, trackset)`` per frame."""
+    keep_detections: bool = False,
+) -> tuple[SequenceTracks, SequenceReport, list | None]:
+    """Detect and track every frame of ``source``; ``pictures(frame, image, points, trackset)`` per frame.
+
+    Returns the tracks, the report and (with ``keep_detections``) each frame's ``FrameDetections``.
+    """
     import time
 
     timer = timer or StageTimer()
-    tracksets, frame_ids = [], []
+    tracksets, frame_ids, kept = [], [], []
     n_det = n_det3 = 0
     t0 = time.perf_counter()
     for sf in source:
@@ -160,6 +164,8 @@ def run_sequence(
         n_det3 += int(dets.has3d.sum())
         tracksets.append(ts)
         frame_ids.append(sf.frame)
+        if keep_detections:
+            kept.append(dets)
         if pictures is not None:
             pictures(sf.frame, sf.image, points, ts)
     seconds = time.perf_counter() - t0
@@ -182,7 +188,7 @@ def run_sequence(
         n_det3,
         report.frames / max(seconds, 1e-9),
     )
-    return tracks, report
+    return tracks, report, (kept if keep_detections else None)
 
 
 def write_report(path: Path, reports: list[SequenceReport], extra: dict | None = None) -> None:

@@ -37,8 +37,8 @@ class SensorFrame:
 
     sequence: sequence (or bag) name. frame: 0-based frame index, strictly increasing.
     timestamp: seconds (sensor clock). image: (H, W, 3) uint8 RGB stitched panorama.
-    clouds: per-LiDAR (N_k, 3) float64 xyz in that LiDAR's own frame (keys from ``LIDARS``);
-    a LiDAR missing from the frame is absent from the mapping.
+    clouds: per-LiDAR (N_k, 4) float64 [x, y, z, intensity] in that LiDAR's own frame (keys from
+    ``LIDARS``; intensity as the sensor/file gives it); a LiDAR missing from the frame is absent.
     image_bytes: the encoded file the image was decoded from (JPEG/PNG), when the source has it,
     so that re-recording it (e.g. into a bag) reproduces the very same pixels.
     """
@@ -51,10 +51,15 @@ class SensorFrame:
     image_bytes: bytes | None = None
 
     def points_base(self, lidar_to_base: Mapping[str, RigidTransform]) -> FloatArray:
-        """(N, 3) float64 xyz of all scans moved to the base frame (upper first, then lower)."""
-        parts = [lidar_to_base[k].apply(self.clouds[k]) for k in LIDARS if k in self.clouds]
+        """(N, 4) float64 [x, y, z, intensity] of all scans, xyz moved to the base frame
+        (upper scan first, then lower)."""
+        parts = []
+        for k in LIDARS:
+            if k in self.clouds:
+                c = np.asarray(self.clouds[k], dtype=np.float64).reshape(-1, 4)
+                parts.append(np.column_stack([lidar_to_base[k].apply(c[:, :3]), c[:, 3]]))
         if not parts:
-            return np.zeros((0, 3))
+            return np.zeros((0, 4))
         return np.concatenate(parts, axis=0)
 
 

@@ -11,6 +11,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
+
 from tracking.sources.frame import LIDARS, SensorFrame, SkipCounter, SourceError
 from tracking.sources.images import decode_image
 
@@ -21,8 +23,8 @@ class JrdbFolderSource:
     """Frames of sequence ``sequence`` under JRDB-format ``root``.
 
     on_bad_frame: "skip" (counted, logged) or "raise" for a frame whose image does not decode
-    or whose point cloud cannot be read. A frame with no point cloud file at all is kept with
-    no clouds (its detections stay 2D-only) and counted as ``no_pointcloud``.
+    or whose point cloud cannot be read. A frame whose point cloud file is missing is kept
+    without that scan (its detections may stay 2D-only) and counted as ``no_pointcloud``.
     calibration_dir: defaults to ``<root>/calibration``.
     """
 
@@ -35,18 +37,20 @@ class JrdbFolderSource:
         on_bad_frame: Literal["skip", "raise"] = "skip",
         frames: list[int] | None = None,
     ) -> None:
-        from datamodules.jrdb import JRDBCalibration, JRDBDataset
+        from datamodules.jrdb import JRDBDataset, read_jrdb_calibration
 
         self.root = Path(root)
         self.name = sequence
         self.dataset = JRDBDataset(self.root)
-        self.seq = self.dataset.sequence(sequence)
-        calib = Path(calibration_dir) if calibration_dir else self.root / "calibration"
+        try:
+            self.seq = self.dataset.sequence(sequence)
+        except FileNotFoundError as err:
+            known = ", ".join(self.dataset.sequences()) if self.root.is_dir() else "none"
+            raise SourceError(f"{self.root}: field 'sequence': {err}; sequences: {known}") from err
+        calib = Path(calibration_dir) if calibration_dir else self.dataset.calibration_dir
         if not calib.is_dir():
-            raise SourceError(
-                f"{calib}: field 'calibration': folder not found (cameras.yaml, lidars.yaml)"
-            )
-        self.calibration = JRDBCalibration.from_dir(calib)
+            raise SourceError(f"{calib}: field 'calibration': folder not found")
+        self.calibration = read_jrdb_calibration(calib)
         self.camera = self.calibration.stitched_camera()
         self.lidar_to_base = {k: self.calibration.lidar_to_base(k) for k in LIDARS}
         self.on_bad_frame = on_bad_frame
@@ -56,17 +60,22 @@ class JrdbFolderSource:
     def _timestamp(self, index: int, frame: int) -> float:
         try:
             t = self.seq.timestamp(frame)
-        except (KeyError, ValueError, FileNotFoundError):
+        except KeyError:
             t = None
         return float(t) if t is not None else index / DEFAULT_FPS
 
     def _clouds(self, frame: int, where: str) -> dict:
         clouds = {}
         for lidar in LIDARS:
-            try:
-                clouds[lidar] = self.seq.pointcloud(frame, lidar).points
-            except FileNotFoundError:
-                self.skips.skip("no_pointcloud", f"{where}: no {lidar} point cloud")
+            path = self.seq.pointcloud_path(frame, lidar)
+            if not path.exists():
+                self.skips.skip("no_pointcloud", f"{where}: no {lidar} scan ({path})")
+                continue
+            cloud = self.seq.pointcloud(frame, lidar)
+            inten = cloud.columns.get("intensity")
+            inten = np.zeros(len(cloud)) if inten is None else np.asarray(inten, np.float64).reshape(-1)
+            pts = np.column_stack([cloud.xyz(), inten])
+            clouds[lidar] = pts[np.isfinite(pts[:, :3]).all(axis=1)]
         return clouds
 
     def __iter__(self) -> Iterator[SensorFrame]:

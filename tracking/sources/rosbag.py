@@ -52,8 +52,11 @@ def _stamp_seconds(header) -> float:
 # ----------------------------------------------------------------------------------- decoding
 
 
-def pointcloud2_to_xyz(msg, where: str) -> FloatArray:
-    """A ``sensor_msgs/PointCloud2`` -> (N, 3) float64 xyz in its header frame; NaN points dropped."""
+def pointcloud2_to_xyzi(msg, where: str) -> FloatArray:
+    """A ``sensor_msgs/PointCloud2`` -> (N, 4) float64 [x, y, z, intensity] in its header frame.
+
+    Points with a non-finite coordinate (no return) are dropped; intensity is 0 when absent.
+    """
     fields = {f.name: f for f in msg.fields}
     missing = [k for k in "xyz" if k not in fields]
     if missing:
@@ -62,7 +65,8 @@ def pointcloud2_to_xyz(msg, where: str) -> FloatArray:
         )
     order = ">" if msg.is_bigendian else "<"
     names, formats, offsets = [], [], []
-    for k in "xyz":
+    channels = [k for k in ("x", "y", "z", "intensity") if k in fields]
+    for k in channels:
         f = fields[k]
         if f.datatype not in _POINTFIELD_DTYPES:
             raise SourceError(f"{where}: field '{k}': unknown PointField datatype {f.datatype}")
@@ -82,8 +86,9 @@ def pointcloud2_to_xyz(msg, where: str) -> FloatArray:
         row = data[r * int(msg.row_step) : r * int(msg.row_step) + int(msg.width) * step]
         rows.append(np.frombuffer(row.tobytes(), dtype=dtype))
     rec = np.concatenate(rows) if rows else np.zeros(0, dtype=dtype)
-    xyz = np.stack([rec["x"], rec["y"], rec["z"]], axis=1).astype(np.float64)
-    return xyz[np.isfinite(xyz).all(axis=1)]
+    inten = rec["intensity"] if "intensity" in channels else np.zeros(len(rec))
+    pts = np.stack([rec["x"], rec["y"], rec["z"], inten], axis=1).astype(np.float64)
+    return pts[np.isfinite(pts[:, :3]).all(axis=1)]
 
 
 def image_msg_to_rgb(msg, msgtype: str, where: str) -> NDArray[np.uint8]:
@@ -219,7 +224,7 @@ class RosbagSource:
                             f"{where}: no {lidar} scan within {self.sync_tolerance_s}s",
                         )
                         continue
-                    clouds[lidar] = pointcloud2_to_xyz(msgs_k[j].raw, f"{where}: {lidar} scan")
+                    clouds[lidar] = pointcloud2_to_xyzi(msgs_k[j].raw, f"{where}: {lidar} scan")
             except SourceError as err:
                 if self.on_bad_frame == "raise":
                     raise
@@ -251,18 +256,19 @@ def _header(store, t: float, frame_id: str, seq: int):
     return cls(stamp=_time(store, t), frame_id=frame_id)
 
 
-def _cloud_msg(store, xyz: FloatArray, t: float, frame_id: str, seq: int):
+def _cloud_msg(store, xyzi: FloatArray, t: float, frame_id: str, seq: int):
     pf = store.types["sensor_msgs/msg/PointField"]
-    pts = np.ascontiguousarray(np.asarray(xyz, dtype="<f4").reshape(-1, 3))
-    fields = [pf(name=k, offset=4 * i, datatype=7, count=1) for i, k in enumerate("xyz")]
+    pts = np.ascontiguousarray(np.asarray(xyzi, dtype="<f4").reshape(-1, 4))
+    names = ("x", "y", "z", "intensity")
+    fields = [pf(name=k, offset=4 * i, datatype=7, count=1) for i, k in enumerate(names)]
     return store.types["sensor_msgs/msg/PointCloud2"](
         header=_header(store, t, frame_id, seq),
         height=1,
         width=len(pts),
         fields=fields,
         is_bigendian=False,
-        point_step=12,
-        row_step=12 * len(pts),
+        point_step=16,
+        row_step=16 * len(pts),
         data=pts.view(np.uint8).reshape(-1),
         is_dense=True,
     )
@@ -298,7 +304,7 @@ def write_rosbag(
 ) -> int:
     """Record frames as a bag (ROS1 ``.bag`` file or ROS2 folder); returns the number of frames.
 
-    Clouds are written in their LiDAR frames (``velodyne_<name>``), float32 x, y, z. With
+    Clouds are written in their LiDAR frames (``velodyne_<name>``), float32 x, y, z, intensity. With
     ``compressed`` the panorama is a ``CompressedImage`` holding the frame's ``image_bytes`` when it
     has them (so the bag decodes to exactly the source's pixels), else a fresh JPEG.
     """

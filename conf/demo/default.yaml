@@ -1,0 +1,46 @@
+# jrmot-demo: what each stage runs and its time budget (seconds on 2 CPU cores, no GPU).
+# The whole demo is sized for ~9-10 minutes after installation. {out} is the run folder,
+# {data} the generated sample set, {python} this interpreter. Edit a copy and pass --config.
+generate:
+  budget_s: 60
+  argv: ["{python}", "-m", "datamodules.sample.cli", "--out", "{data}"]
+train:
+  # one Hydra recipe per model, shortened by overrides; {run_dir} is the recipe's output folder
+  detector:
+    budget_s: 150
+    experiment: sample_detector
+    overrides: ["trainer.max_epochs=2"]
+  reid:
+    budget_s: 90
+    experiment: sample_reid
+    overrides: ["trainer.max_epochs=3"]
+  fpointnet:
+    budget_s: 120
+    experiment: sample_fpointnet
+    overrides: ["trainer.max_epochs=3"]
+  fusion:
+    budget_s: 45
+    experiment: sample_fusion
+    # the fusion MLP trains on features of the re-id and F-PointNet models trained above
+    overrides: ["trainer.max_epochs=5"]
+export:
+  budget_s: 20
+track:
+  budget_s: 90
+  split: test
+  preset: jrdb
+  # the tracker reduced to AB3DMOT-style association (the acceptance baseline) and ablations:
+  # name -> tracker config overrides (tracking/config.py), plus pipeline switches
+  variants:
+    jrmot: {}
+    ab3dmot_style:
+      association.cost: iou
+      association.use_appearance: false
+      association.update_2d: false
+      association.second_round_2d: false
+    no_2d_update:
+      association.update_2d: false
+    no_appearance:
+      association.use_appearance: false
+    no_second_round:
+      association.second_round_2d: false

@@ -1,0 +1,180 @@
+"""``jrmot-track raw``: raw JRDB-format sensor data (folder or rosbag) + an exported bundle -> 3D tracks.
+
+Runs the detection block (detector -> re-id -> F-PointNet -> fusion) and the JPDA tracker on every
+frame, and writes, per sequence, atomically once the sequence is done:
+
+    OUT/tracks/<seq>.npz      every output track row (base frame), reloadable
+    OUT/jrdb/<seq>.txt        JRDB tracking results (3D, base frame)      [--formats jrdb]
+    OUT/kitti/<seq>.txt       KITTI tracking result format                [--formats kitti]
+    OUT/detections/<seq>.npz  the detection block's output, for `jrmot-track npz` [--save-detections]
+    OUT/pictures/<seq>/       bird's-eye view / panorama PNGs (+ mp4)     [--bev --panorama --mp4]
+    OUT/timings.json          per-stage latency (ms per frame) and frames per second
+
+Bring-your-own-detector: precomputed detections go through `jrmot-track npz|jrdb|kitti` instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+log = logging.getLogger("jrmot.track_raw")
+
+
+def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = p.add_argument_group("input (a JRDB-format root, or a rosbag)")
+    src.add_argument("--root", type=Path, help="JRDB-format dataset root (images/, pointclouds/, calibration/)")
+    src.add_argument("--sequences", nargs="*", default=None, help="sequence names (default: --split, else all)")
+    src.add_argument("--split", default=None, help="a split of <root>/splits.json, e.g. test")
+    src.add_argument("--rosbag", type=Path, help="a ROS1 .bag file or a ROS2 bag folder")
+    src.add_argument("--calibration", type=Path, help="JRDB calibration folder for --rosbag")
+    src.add_argument("--image-topic", default=None, help="panorama topic (Image or CompressedImage)")
+    src.add_argument(
+        "--cloud-topic", action="append", default=None, metavar="LIDAR=TOPIC",
+        help="PointCloud2 topic per LiDAR, e.g. upper=/upper_velodyne/velodyne_points (repeat)",
+    )
+    src.add_argument("--max-frames", type=int, default=None, help="only the first N frames of each sequence")
+    src.add_argument("--on-bad-frame", choices=("skip", "raise"), default="skip")
+    mdl = p.add_argument_group("models")
+    mdl.add_argument("--bundle", type=Path, required=True, help="exported bundle (jrmot-export)")
+    mdl.add_argument("--device", default="auto", help="auto (GPU when present), cpu, cuda, cuda:1")
+    mdl.add_argument("--score-threshold", type=float, default=None, help="2D detection score threshold")
+    mdl.add_argument(
+        "--box3d", choices=("fpointnet", "centroid"), default="fpointnet",
+        help="3D stage: the bundle's F-PointNet, or the model-free frustum centroid (ablation)",
+    )
+    mdl.add_argument(
+        "--appearance", choices=("fused", "reid", "f3d"), default="fused",
+        help="feature of 3D detections: fused MLP (paper), 2D re-id only, 3D only (ablations)",
+    )
+    trk = p.add_argument_group("tracker")
+    trk.add_argument("--preset", default="jrdb", help="tracker preset (tracking/presets) or YAML path")
+    trk.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="tracker config override (repeat)")
+    out = p.add_argument_group("outputs")
+    out.add_argument("--out", type=Path, required=True)
+    out.add_argument("--formats", default="jrdb,kitti", help="comma list of jrdb, kitti (npz is always written)")
+    out.add_argument("--save-detections", action="store_true")
+    out.add_argument("--bev", action="store_true", help="bird's-eye-view PNGs with ids and trails")
+    out.add_argument("--panorama", action="store_true", help="panorama PNGs with 2D boxes and ids")
+    out.add_argument("--mp4", action="store_true", help="also mp4 videos of the pictures")
+    p.add_argument("-v", "--verbose", action="store_true")
+    return p
+
+
+def _parse_value(text: str):
+    import yaml
+
+    return yaml.safe_load(text)
+
+
+def parse_overrides(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--set {item!r}: expected KEY=VALUE")
+        out[key.strip()] = _parse_value(value)
+    return out
+
+
+def _sequences(args) -> list[str]:
+    if args.sequences:
+        return list(args.sequences)
+    from datamodules.jrdb import JRDBDataset
+
+    if args.split:
+        splits_path = args.root / "splits.json"
+        if not splits_path.exists():
+            raise SystemExit(f"{splits_path}: not found (needed by --split {args.split})")
+        splits = json.loads(splits_path.read_text())
+        if args.split not in splits:
+            raise SystemExit(f"{splits_path}: no split {args.split!r}; it has {sorted(splits)}")
+        return list(splits[args.split])
+    return JRDBDataset(args.root).sequences()
+
+
+def make_sources(args):
+    """Yield one frame source per sequence (folder) or the single bag."""
+    from tracking.sources.jrdb_folder import JrdbFolderSource
+
+    if args.rosbag is not None:
+        from tracking.sources.frame import LIDARS
+        from tracking.sources.rosbag import DEFAULT_CLOUD_TOPICS, DEFAULT_IMAGE_TOPIC, RosbagSource
+
+        if args.calibration is None:
+            raise SystemExit("--rosbag needs --calibration (a JRDB calibration folder)")
+        from datamodules.jrdb import JRDBCalibration
+
+        calib = JRDBCalibration.from_dir(args.calibration)
+        topics = dict(DEFAULT_CLOUD_TOPICS)
+        if args.cloud_topic:
+            topics = {}
+            for item in args.cloud_topic:
+                lidar, sep, topic = item.partition("=")
+                if not sep or lidar not in LIDARS:
+                    raise SystemExit(f"--cloud-topic {item!r}: expected LIDAR=TOPIC with LIDAR in {LIDARS}")
+                topics[lidar] = topic
+        yield RosbagSource(
+            args.rosbag, camera=calib.stitched_camera(),
+            lidar_to_base={k: calib.lidar_to_base(k) for k in LIDARS},
+            image_topic=args.image_topic or DEFAULT_IMAGE_TOPIC, cloud_topics=topics,
+            on_bad_frame=args.on_bad_frame,
+        )
+        return
+    if args.root is None:
+        raise SystemExit("give --root (a JRDB-format folder) or --rosbag")
+    for name in _sequences(args):
+        src = JrdbFolderSource(args.root, name, on_bad_frame=args.on_bad_frame)
+        if args.max_frames is not None:
+            src.frame_ids = src.frame_ids[: args.max_frames]
+        yield src
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    from tracking.pipeline.bundle_stages import build_block, resolve_device
+    from tracking.pipeline.results import write_sequence_outputs
+    from tracking.pipeline.run import run_sequence, write_report
+    from tracking.pipeline.stages import StageTimer
+    from tracking.pipeline.tracker_setup import make_tracker
+    from tracking.visualize import PictureWriter
+
+    formats = [f for f in args.formats.split(",") if f]
+    bad = sorted(set(formats) - {"jrdb", "kitti"})
+    if bad:
+        raise SystemExit(f"--formats: unknown {bad}; known: jrdb, kitti")
+    overrides = parse_overrides(args.set)
+    device = resolve_device(args.device)
+    block = build_block(
+        args.bundle, device=device, box3d=args.box3d, appearance=args.appearance,
+        score_threshold=args.score_threshold,
+    )
+    reports = []
+    args.out.mkdir(parents=True, exist_ok=True)
+    for source in make_sources(args):
+        tracker = make_tracker(source.camera, args.preset, overrides)
+        pictures = None
+        if args.bev or args.panorama:
+            pictures = PictureWriter(args.out / "pictures" / source.name, bev=args.bev, panorama=args.panorama, mp4=args.mp4)
+        timer = StageTimer()
+        tracks, report, dets = run_sequence(source, block, tracker, pictures=pictures, timer=timer, keep_detections=args.save_detections)
+        if pictures is not None:
+            pictures.close()
+        write_sequence_outputs(args.out, tracks, source.camera, formats, detections=dets if args.save_detections else None)
+        reports.append(report)
+        # the report is rewritten after every sequence: a later failure keeps what is done
+        write_report(args.out / "timings.json", reports, {"device": str(device), "bundle": str(args.bundle)})
+        print(f"{source.name}: {report.frames} frames, {report.detections} detections "
+              f"({report.detections_3d} with 3D), {report.frames / max(report.seconds, 1e-9):.1f} fps"
+              + (f", skipped {report.skips}" if report.skips else ""))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

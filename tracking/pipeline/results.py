@@ -1,0 +1,104 @@
+"""Write one sequence's tracks in the project's npz, JRDB and KITTI result formats (atomically).
+
+JRDB rows use JRDB's KITTI-like 3D columns (``datamodules.jrdb.kitti_like``, what JRDB's own
+tools read); KITTI rows take the base frame as KITTI's z-up ground frame (both x forward, y left,
+z up) and convert through ``tracking.geometry.boxes.ground_to_kitti_camera``. 2D boxes are
+panorama pixels in both.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from tracking.geometry.boxes import ground_to_kitti_camera
+from tracking.geometry.projection import CylindricalCamera
+from tracking.pipeline.run import SequenceTracks, atomic_write, atomic_write_text
+
+log = logging.getLogger(__name__)
+
+CLASS_NAME = "Pedestrian"
+
+
+def kitti_objects(tracks: SequenceTracks, jrdb_columns: bool = False):
+    """The tracks as ``datamodules.kitti.KittiObjects`` rows (class Pedestrian).
+
+    jrdb_columns: the 3D columns in JRDB's KITTI-like convention (``datamodules.jrdb.kitti_like``,
+    what JRDB's tools read) instead of KITTI's own camera convention.
+    """
+    from datamodules.kitti.labels import KittiObjects
+
+    n = len(tracks.ids)
+    if jrdb_columns:
+        from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like
+
+        hwl = boxes_to_jrdb_kitti_like(tracks.boxes) if n else np.zeros((0, 7))
+    else:
+        hwl = ground_to_kitti_camera(tracks.boxes)
+    # observation angle alpha = ry - atan2(x, z) in the camera frame (KITTI's definition)
+    alpha = np.arctan2(np.sin(hwl[:, 6] - np.arctan2(hwl[:, 3], hwl[:, 5])), np.cos(hwl[:, 6] - np.arctan2(hwl[:, 3], hwl[:, 5])))
+    b2 = np.where(np.isfinite(tracks.boxes2d), tracks.boxes2d, -1.0)
+    return KittiObjects(
+        frame=tracks.frames.astype(np.int64), track_id=tracks.ids.astype(np.int64),
+        type=np.full(n, CLASS_NAME), truncated=np.zeros(n), occluded=np.zeros(n, np.int64),
+        alpha=alpha, boxes2d=b2, hwl_xyz_ry=hwl, score=tracks.scores.astype(np.float64),
+        source=tracks.sequence,
+    )
+
+
+def write_kitti(path: Path, tracks: SequenceTracks) -> None:
+    """KITTI tracking result file; 3D boxes in KITTI's camera convention (base frame as ground)."""
+    from datamodules.kitti.labels import format_tracking_file
+
+    atomic_write_text(path, format_tracking_file(kitti_objects(tracks)))
+
+
+def write_jrdb(path: Path, tracks: SequenceTracks) -> None:
+    """JRDB tracking result file: KITTI-like rows with JRDB's 3D column convention."""
+    from datamodules.kitti.labels import format_tracking_file
+
+    atomic_write_text(path, format_tracking_file(kitti_objects(tracks, jrdb_columns=True)))
+
+
+def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: list) -> None:
+    """The detection block's per-frame output, concatenated with a ``frame`` column."""
+    rows = {k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f2d", "f3d", "features")}
+    for f, d in zip(frame_ids, dets, strict=True):
+        rows["frame"].append(np.full(len(d), f, np.int64))
+        for k in list(rows)[1:]:
+            rows[k].append(getattr(d, k))
+
+    def cat(k):
+        parts = [p for p in rows[k] if len(p)]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def write(p: Path) -> None:
+        with open(p, "wb") as fh:
+            np.savez(fh, sequence=sequence, **{k: cat(k) for k in rows})
+
+    atomic_write(path, write)
+
+
+def write_sequence_outputs(
+    out_dir: Path,
+    tracks: SequenceTracks,
+    camera: CylindricalCamera,
+    formats: list[str],
+    detections: list | None = None,
+) -> dict[str, Path]:
+    """npz always, then each format; each file appears whole or not at all."""
+    out_dir = Path(out_dir)
+    written = {"npz": out_dir / "tracks" / f"{tracks.sequence}.npz"}
+    tracks.save_npz(written["npz"])
+    if "kitti" in formats:
+        written["kitti"] = out_dir / "kitti" / f"{tracks.sequence}.txt"
+        write_kitti(written["kitti"], tracks)
+    if "jrdb" in formats:
+        written["jrdb"] = out_dir / "jrdb" / f"{tracks.sequence}.txt"
+        write_jrdb(written["jrdb"], tracks)
+    if detections is not None:
+        written["detections"] = out_dir / "detections" / f"{tracks.sequence}.npz"
+        write_detections_npz(written["detections"], tracks.sequence, tracks.frame_ids, detections)
+    return written
