@@ -69,7 +69,9 @@ class Demo:
             fh.write("$ " + " ".join(argv) + "\n")
             fh.flush()
             try:
-                proc = subprocess.run(argv, stdout=fh, stderr=subprocess.STDOUT, env=env, timeout=3 * budget_s + 60)
+                proc = subprocess.run(
+                    argv, stdout=fh, stderr=subprocess.STDOUT, env=env, timeout=3 * budget_s + 60
+                )
             except subprocess.TimeoutExpired as err:
                 raise StageFailed(f"timed out after {err.timeout:.0f} s; log: {log}") from err
         if proc.returncode != 0:
@@ -84,7 +86,11 @@ def _missing_module(name: str) -> str | None:
     import importlib.util
 
     try:
-        return None if importlib.util.find_spec(name) is not None else f"module {name} is not installed yet"
+        return (
+            None
+            if importlib.util.find_spec(name) is not None
+            else f"module {name} is not installed yet"
+        )
     except ModuleNotFoundError:
         return f"module {name} is not installed yet"
 
@@ -106,11 +112,20 @@ def train_stage(model: str) -> Callable[[Demo], None]:
     def run(d: Demo) -> None:
         c = d.cfg["train"][model]
         run_dir = d.out / "train" / model
-        argv = [d.python, "-m", "jrmot_train.train", f"experiment={c['experiment']}",
-                f"paths.data_dir={d.data.parent}", f"hydra.run.dir={run_dir}",
-                *[d.fmt(o, run_dir=run_dir) for o in c.get("overrides", [])]]
+        argv = [
+            d.python,
+            "-m",
+            "jrmot_train.train",
+            f"experiment={c['experiment']}",
+            f"paths.data_dir={d.data.parent}",
+            f"hydra.run.dir={run_dir}",
+            *[d.fmt(o, run_dir=run_dir) for o in c.get("overrides", [])],
+        ]
         if model == "fusion":  # the fusion MLP learns on features of the two models trained above
-            argv += [f"data.reid_checkpoint={d.results['ckpt_reid']}", f"data.fpointnet_checkpoint={d.results['ckpt_fpointnet']}"]
+            argv += [
+                f"data.reid_checkpoint={d.results['ckpt_reid']}",
+                f"data.fpointnet_checkpoint={d.results['ckpt_fpointnet']}",
+            ]
         d.run_cmd(f"train_{model}", argv, c["budget_s"])
         ck = _find_checkpoint(run_dir)
         if ck is None:
@@ -122,8 +137,17 @@ def train_stage(model: str) -> Callable[[Demo], None]:
 
 def stage_export(d: Demo) -> None:
     cks = [d.results[f"ckpt_{m}"] for m in MODELS if f"ckpt_{m}" in d.results]
-    d.run_cmd("export", [d.python, "-m", "jrmot_train.export", f"ckpt_paths=[{','.join(cks)}]",
-                         f"bundle_dir={d.bundle}"], d.cfg["export"]["budget_s"])
+    d.run_cmd(
+        "export",
+        [
+            d.python,
+            "-m",
+            "jrmot_train.export",
+            f"ckpt_paths=[{','.join(cks)}]",
+            f"bundle_dir={d.bundle}",
+        ],
+        d.cfg["export"]["budget_s"],
+    )
     from tracking.bundle import load_bundle
 
     d.results["bundle_models"] = load_bundle(d.bundle).names
@@ -134,8 +158,18 @@ def stage_track(d: Demo) -> None:
 
     c = d.cfg["track"]
     for name, overrides in c["variants"].items():
-        argv = ["--root", str(d.data), "--split", c["split"], "--bundle", str(d.bundle),
-                "--out", str(d.out / "tracks" / name), "--preset", c["preset"]]
+        argv = [
+            "--root",
+            str(d.data),
+            "--split",
+            c["split"],
+            "--bundle",
+            str(d.bundle),
+            "--out",
+            str(d.out / "tracks" / name),
+            "--preset",
+            c["preset"],
+        ]
         for k, v in (overrides or {}).items():
             argv += ["--set", f"{k}={json.dumps(v)}"]
         if name == "jrmot":
@@ -149,7 +183,8 @@ def stage_evaluate(d: Demo) -> None:
 
     c = d.cfg["track"]
     d.results["tracking"] = {
-        name: evaluate_run(d.data, d.out / "tracks" / name, split=c["split"]) for name in c["variants"]
+        name: evaluate_run(d.data, d.out / "tracks" / name, split=c["split"])
+        for name in c["variants"]
     }
     (d.out / "metrics.json").write_text(json.dumps(d.results["tracking"], indent=2))
 
@@ -174,14 +209,49 @@ def _ckpt_done(model: str) -> Callable[[Demo], bool]:
 
 
 STAGES = [
-    Stage("generate", stage_generate, (), ("datamodules.sample.cli",), lambda d: (d.data / "splits.json").exists()),
-    Stage("train_detector", train_stage("detector"), ("generate",), ("models.detection",), _ckpt_done("detector")),
+    Stage(
+        "generate",
+        stage_generate,
+        (),
+        ("datamodules.sample.cli",),
+        lambda d: (d.data / "splits.json").exists(),
+    ),
+    Stage(
+        "train_detector",
+        train_stage("detector"),
+        ("generate",),
+        ("models.detection",),
+        _ckpt_done("detector"),
+    ),
     Stage("train_reid", train_stage("reid"), ("generate",), ("models.reid",), _ckpt_done("reid")),
-    Stage("train_fpointnet", train_stage("fpointnet"), ("generate",), ("models.fpointnet",), _ckpt_done("fpointnet")),
-    Stage("train_fusion", train_stage("fusion"), ("train_reid", "train_fpointnet"), ("models.fusion",), _ckpt_done("fusion")),
-    Stage("export", stage_export, ("train_detector", "train_reid", "train_fpointnet", "train_fusion"),
-          ("jrmot_train.export", "tracking.bundle"), lambda d: (d.bundle / "manifest.json").exists()),
-    Stage("track", stage_track, ("export",), ("tracking.tracker",), lambda d: (d.out / "tracks" / "jrmot" / "timings.json").exists()),
+    Stage(
+        "train_fpointnet",
+        train_stage("fpointnet"),
+        ("generate",),
+        ("models.fpointnet",),
+        _ckpt_done("fpointnet"),
+    ),
+    Stage(
+        "train_fusion",
+        train_stage("fusion"),
+        ("train_reid", "train_fpointnet"),
+        ("models.fusion",),
+        _ckpt_done("fusion"),
+    ),
+    Stage(
+        "export",
+        stage_export,
+        ("train_detector", "train_reid", "train_fpointnet", "train_fusion"),
+        ("jrmot_train.export", "tracking.bundle"),
+        lambda d: (d.bundle / "manifest.json").exists(),
+    ),
+    Stage(
+        "track",
+        stage_track,
+        ("export",),
+        ("tracking.tracker",),
+        lambda d: (d.out / "tracks" / "jrmot" / "timings.json").exists(),
+    ),
     Stage("evaluate", stage_evaluate, ("track",), ("tracking.evaluation",), lambda d: False),
 ]
 
@@ -241,7 +311,11 @@ def print_report(d: Demo, console) -> None:
     for col in ("stage", "status", "seconds"):
         t.add_column(col)
     for st in STAGES:
-        t.add_row(st.name, d.status.get(st.name, "-"), f"{d.seconds[st.name]:.0f}" if st.name in d.seconds else "")
+        t.add_row(
+            st.name,
+            d.status.get(st.name, "-"),
+            f"{d.seconds[st.name]:.0f}" if st.name in d.seconds else "",
+        )
     console.print(t)
     metrics = _bundle_metrics(d)
     if metrics:
@@ -249,7 +323,12 @@ def print_report(d: Demo, console) -> None:
         t.add_column("model")
         t.add_column("metrics")
         for name, m in metrics.items():
-            t.add_row(name, ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in m.items()))
+            t.add_row(
+                name,
+                ", ".join(
+                    f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in m.items()
+                ),
+            )
         console.print(t)
     tracking = d.results.get("tracking")
     if tracking:
@@ -259,7 +338,13 @@ def print_report(d: Demo, console) -> None:
         for c in cols:
             t.add_column(c, justify="right")
         for name, m in tracking.items():
-            t.add_row(name, *(f"{m[c]:.2f}" if isinstance(m.get(c), float) else str(m.get(c, "")) for c in cols))
+            t.add_row(
+                name,
+                *(
+                    f"{m[c]:.2f}" if isinstance(m.get(c), float) else str(m.get(c, ""))
+                    for c in cols
+                ),
+            )
         console.print(t)
     timings = d.out / "tracks" / "jrmot" / "timings.json"
     if timings.exists():
@@ -272,11 +357,15 @@ def print_report(d: Demo, console) -> None:
         stages = sorted({s for r in seqs for s in r["latency_ms"]})
         for s in stages:
             vals = [r["latency_ms"][s] for r in seqs if s in r["latency_ms"]]
-            mean = sum(v["mean_ms"] * v["calls"] for v in vals) / max(sum(v["calls"] for v in vals), 1)
+            mean = sum(v["mean_ms"] * v["calls"] for v in vals) / max(
+                sum(v["calls"] for v in vals), 1
+            )
             med = sorted(v["median_ms"] for v in vals)[len(vals) // 2]
             t.add_row(s, f"{mean:.1f}", f"{med:.1f}")
         console.print(t)
-        console.print(f"end to end: {body['total']['fps']:.2f} frames/s over {body['total']['frames']} frames")
+        console.print(
+            f"end to end: {body['total']['fps']:.2f} frames/s over {body['total']['frames']} frames"
+        )
     console.print(f"TensorBoard: tensorboard --logdir {d.out / 'train'}")
     pics = d.out / "tracks" / "jrmot" / "pictures"
     if pics.exists():
@@ -287,10 +376,24 @@ def print_report(d: Demo, console) -> None:
 def main(argv: list[str] | None = None) -> int:
     from rich.console import Console
 
-    p = argparse.ArgumentParser(prog="jrmot-demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=Path, default=None, help="run folder (default outputs/demo/<timestamp>)")
-    p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue DIR, skipping stages whose outputs exist")
-    p.add_argument("--only", default=None, help="comma list of stages to run (others: reuse outputs if present)")
+    p = argparse.ArgumentParser(
+        prog="jrmot-demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--out", type=Path, default=None, help="run folder (default outputs/demo/<timestamp>)"
+    )
+    p.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="continue DIR, skipping stages whose outputs exist",
+    )
+    p.add_argument(
+        "--only",
+        default=None,
+        help="comma list of stages to run (others: reuse outputs if present)",
+    )
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
     args = p.parse_args(argv)
     console = Console()
@@ -307,13 +410,17 @@ def main(argv: list[str] | None = None) -> int:
     d = Demo(out.resolve(), cfg)
     only = None if args.only is None else {s.strip() for s in args.only.split(",")}
     if only is not None and (unknown := only - {s.name for s in STAGES}):
-        raise SystemExit(f"--only: unknown stages {sorted(unknown)}; known: {[s.name for s in STAGES]}")
+        raise SystemExit(
+            f"--only: unknown stages {sorted(unknown)}; known: {[s.name for s in STAGES]}"
+        )
     console.print(f"jrmot-demo: run folder {d.out}")
     t0 = time.perf_counter()
     run_stages(d, only, args.resume is not None, console)
     print_report(d, console)
     console.print(f"total {time.perf_counter() - t0:.0f} s")
-    (d.out / "demo_status.json").write_text(json.dumps({"status": d.status, "seconds": d.seconds}, indent=2))
+    (d.out / "demo_status.json").write_text(
+        json.dumps({"status": d.status, "seconds": d.seconds}, indent=2)
+    )
     return 0 if all(s.startswith("ok") for s in d.status.values()) else 1
 
 

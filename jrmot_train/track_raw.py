@@ -25,38 +25,67 @@ log = logging.getLogger("jrmot.track_raw")
 
 
 def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     src = p.add_argument_group("input (a JRDB-format root, or a rosbag)")
-    src.add_argument("--root", type=Path, help="JRDB-format dataset root (images/, pointclouds/, calibration/)")
-    src.add_argument("--sequences", nargs="*", default=None, help="sequence names (default: --split, else all)")
+    src.add_argument(
+        "--root", type=Path, help="JRDB-format dataset root (images/, pointclouds/, calibration/)"
+    )
+    src.add_argument(
+        "--sequences", nargs="*", default=None, help="sequence names (default: --split, else all)"
+    )
     src.add_argument("--split", default=None, help="a split of <root>/splits.json, e.g. test")
     src.add_argument("--rosbag", type=Path, help="a ROS1 .bag file or a ROS2 bag folder")
     src.add_argument("--calibration", type=Path, help="JRDB calibration folder for --rosbag")
-    src.add_argument("--image-topic", default=None, help="panorama topic (Image or CompressedImage)")
     src.add_argument(
-        "--cloud-topic", action="append", default=None, metavar="LIDAR=TOPIC",
+        "--image-topic", default=None, help="panorama topic (Image or CompressedImage)"
+    )
+    src.add_argument(
+        "--cloud-topic",
+        action="append",
+        default=None,
+        metavar="LIDAR=TOPIC",
         help="PointCloud2 topic per LiDAR, e.g. upper=/upper_velodyne/velodyne_points (repeat)",
     )
-    src.add_argument("--max-frames", type=int, default=None, help="only the first N frames of each sequence")
+    src.add_argument(
+        "--max-frames", type=int, default=None, help="only the first N frames of each sequence"
+    )
     src.add_argument("--on-bad-frame", choices=("skip", "raise"), default="skip")
     mdl = p.add_argument_group("models")
     mdl.add_argument("--bundle", type=Path, required=True, help="exported bundle (jrmot-export)")
     mdl.add_argument("--device", default="auto", help="auto (GPU when present), cpu, cuda, cuda:1")
-    mdl.add_argument("--score-threshold", type=float, default=None, help="2D detection score threshold")
     mdl.add_argument(
-        "--box3d", choices=("fpointnet", "centroid"), default="fpointnet",
+        "--score-threshold", type=float, default=None, help="2D detection score threshold"
+    )
+    mdl.add_argument(
+        "--box3d",
+        choices=("fpointnet", "centroid"),
+        default="fpointnet",
         help="3D stage: the bundle's F-PointNet, or the model-free frustum centroid (ablation)",
     )
     mdl.add_argument(
-        "--appearance", choices=("fused", "reid", "f3d"), default="fused",
+        "--appearance",
+        choices=("fused", "reid", "f3d"),
+        default="fused",
         help="feature of 3D detections: fused MLP (paper), 2D re-id only, 3D only (ablations)",
     )
     trk = p.add_argument_group("tracker")
-    trk.add_argument("--preset", default="jrdb", help="tracker preset (tracking/presets) or YAML path")
-    trk.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="tracker config override (repeat)")
+    trk.add_argument(
+        "--preset", default="jrdb", help="tracker preset (tracking/presets) or YAML path"
+    )
+    trk.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="tracker config override (repeat)",
+    )
     out = p.add_argument_group("outputs")
     out.add_argument("--out", type=Path, required=True)
-    out.add_argument("--formats", default="jrdb,kitti", help="comma list of jrdb, kitti (npz is always written)")
+    out.add_argument(
+        "--formats", default="jrdb,kitti", help="comma list of jrdb, kitti (npz is always written)"
+    )
     out.add_argument("--save-detections", action="store_true")
     out.add_argument("--bev", action="store_true", help="bird's-eye-view PNGs with ids and trails")
     out.add_argument("--panorama", action="store_true", help="panorama PNGs with 2D boxes and ids")
@@ -116,12 +145,16 @@ def make_sources(args):
             for item in args.cloud_topic:
                 lidar, sep, topic = item.partition("=")
                 if not sep or lidar not in LIDARS:
-                    raise SystemExit(f"--cloud-topic {item!r}: expected LIDAR=TOPIC with LIDAR in {LIDARS}")
+                    raise SystemExit(
+                        f"--cloud-topic {item!r}: expected LIDAR=TOPIC with LIDAR in {LIDARS}"
+                    )
                 topics[lidar] = topic
         yield RosbagSource(
-            args.rosbag, camera=calib.stitched_camera(),
+            args.rosbag,
+            camera=calib.stitched_camera(),
             lidar_to_base={k: calib.lidar_to_base(k) for k in LIDARS},
-            image_topic=args.image_topic or DEFAULT_IMAGE_TOPIC, cloud_topics=topics,
+            image_topic=args.image_topic or DEFAULT_IMAGE_TOPIC,
+            cloud_topics=topics,
             on_bad_frame=args.on_bad_frame,
         )
         return
@@ -136,7 +169,10 @@ def make_sources(args):
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
     from tracking.pipeline.bundle_stages import build_block, resolve_device
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import run_sequence, write_report
@@ -151,7 +187,10 @@ def main(argv: list[str] | None = None) -> int:
     overrides = parse_overrides(args.set)
     device = resolve_device(args.device)
     block = build_block(
-        args.bundle, device=device, box3d=args.box3d, appearance=args.appearance,
+        args.bundle,
+        device=device,
+        box3d=args.box3d,
+        appearance=args.appearance,
         score_threshold=args.score_threshold,
     )
     reports = []
@@ -160,18 +199,40 @@ def main(argv: list[str] | None = None) -> int:
         tracker = make_tracker(source.camera, args.preset, overrides)
         pictures = None
         if args.bev or args.panorama:
-            pictures = PictureWriter(args.out / "pictures" / source.name, bev=args.bev, panorama=args.panorama, mp4=args.mp4)
+            pictures = PictureWriter(
+                args.out / "pictures" / source.name,
+                bev=args.bev,
+                panorama=args.panorama,
+                mp4=args.mp4,
+            )
         timer = StageTimer()
-        tracks, report, dets = run_sequence(source, block, tracker, pictures=pictures, timer=timer, keep_detections=args.save_detections)
+        tracks, report, dets = run_sequence(
+            source,
+            block,
+            tracker,
+            pictures=pictures,
+            timer=timer,
+            keep_detections=args.save_detections,
+        )
         if pictures is not None:
             pictures.close()
-        write_sequence_outputs(args.out, tracks, source.camera, formats, detections=dets if args.save_detections else None)
+        write_sequence_outputs(
+            args.out,
+            tracks,
+            source.camera,
+            formats,
+            detections=dets if args.save_detections else None,
+        )
         reports.append(report)
         # the report is rewritten after every sequence: a later failure keeps what is done
-        write_report(args.out / "timings.json", reports, {"device": str(device), "bundle": str(args.bundle)})
-        print(f"{source.name}: {report.frames} frames, {report.detections} detections "
-              f"({report.detections_3d} with 3D), {report.frames / max(report.seconds, 1e-9):.1f} fps"
-              + (f", skipped {report.skips}" if report.skips else ""))
+        write_report(
+            args.out / "timings.json", reports, {"device": str(device), "bundle": str(args.bundle)}
+        )
+        print(
+            f"{source.name}: {report.frames} frames, {report.detections} detections "
+            f"({report.detections_3d} with 3D), {report.frames / max(report.seconds, 1e-9):.1f} fps"
+            + (f", skipped {report.skips}" if report.skips else "")
+        )
     print(f"wrote {args.out}")
     return 0
 

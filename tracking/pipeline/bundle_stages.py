@@ -28,7 +28,7 @@ DEFAULT_INTENSITY_SCALE = 1.0 / 255.0
 
 
 def resolve_device(name: str = "auto") -> torch.device:
-    """"auto": the GPU when torch sees one, else the CPU; otherwise the named device."""
+    """ "auto": the GPU when torch sees one, else the CPU; otherwise the named device."""
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     dev = torch.device(name)
@@ -83,7 +83,13 @@ class BundleReid:
 
     @torch.no_grad()
     def __call__(self, crops: NDArray[np.uint8]) -> NDArray[np.float32]:
-        x = torch.from_numpy(np.ascontiguousarray(crops)).to(self.device).permute(0, 3, 1, 2).float() / 255.0
+        x = (
+            torch.from_numpy(np.ascontiguousarray(crops))
+            .to(self.device)
+            .permute(0, 3, 1, 2)
+            .float()
+            / 255.0
+        )
         x = (x - torch.as_tensor(self.mean, device=self.device)[:, None, None]) / torch.as_tensor(
             self.std, device=self.device
         )[:, None, None]
@@ -124,7 +130,10 @@ class BundleFPointNet:
         pts = pts[:, :c].copy()
         if c > 3:
             pts[:, 3] *= self.intensity_scale
-        frustums = [extract_frustum(camera, pts, b, self.num_points, self.rng, self.min_points) for b in boxes2d]
+        frustums = [
+            extract_frustum(camera, pts, b, self.num_points, self.rng, self.min_points)
+            for b in boxes2d
+        ]
         valid = np.array([f is not None for f in frustums], bool)
         boxes = np.full((n, 7), np.nan)
         feats = np.zeros((n, self.model.feature_dim), np.float32)
@@ -136,7 +145,9 @@ class BundleFPointNet:
         out = self.model(torch.from_numpy(batch).to(self.device), one_hot)
         local = decode_fpointnet_boxes(self.model, out)  # (B, 7) frustum frame
         angles = [f.angle for f in frustums if f is not None]
-        boxes[valid] = np.concatenate([rotate_boxes_z(b[None], a) for b, a in zip(local, angles, strict=True)])
+        boxes[valid] = np.concatenate(
+            [rotate_boxes_z(b[None], a) for b, a in zip(local, angles, strict=True)]
+        )
         feats[valid] = out.feature.float().cpu().numpy()
         return boxes, feats, valid
 
@@ -150,7 +161,9 @@ def decode_fpointnet_boxes(model, out) -> FloatArray:
     from models.fpointnet.box_coder import decode_heading
 
     hb = out.heading_scores.argmax(dim=1)
-    yaw = decode_heading(hb, out.heading_residuals.gather(1, hb[:, None])[:, 0], model.num_heading_bins)
+    yaw = decode_heading(
+        hb, out.heading_residuals.gather(1, hb[:, None])[:, 0], model.num_heading_bins
+    )
     sc = out.size_scores.argmax(dim=1)
     size = model.size_clusters[sc] + out.size_residuals[torch.arange(len(sc)), sc]
     return torch.cat([out.center, size, yaw[:, None]], dim=1).double().cpu().numpy()
@@ -192,9 +205,11 @@ def build_block(
     reid_name = _entry_by_kind(bundle, "reid")
     norm = bundle.entry(reid_name).normalisation
     reid = BundleReid(
-        bundle.model(reid_name, device), tuple(norm.get("input_hw", (256, 128))),
+        bundle.model(reid_name, device),
+        tuple(norm.get("input_hw", (256, 128))),
         np.asarray(norm.get("mean", (0.485, 0.456, 0.406)), np.float32),
-        np.asarray(norm.get("std", (0.229, 0.224, 0.225)), np.float32), device,
+        np.asarray(norm.get("std", (0.229, 0.224, 0.225)), np.float32),
+        device,
     )
     if box3d == "fpointnet":
         fp_name = _entry_by_kind(bundle, "fpointnet")
@@ -203,7 +218,9 @@ def build_block(
         classes = [c.lower() for c in (fp_entry.class_names or model.class_names)]
         fnorm = fp_entry.normalisation
         estimator = BundleFPointNet(
-            model, device, num_points=int(fnorm.get("num_points", 1024)),
+            model,
+            device,
+            num_points=int(fnorm.get("num_points", 1024)),
             min_points=int(fnorm.get("min_points", 5)),
             intensity_scale=float(fnorm.get("intensity_scale", DEFAULT_INTENSITY_SCALE)),
             class_index=classes.index(PERSON) if PERSON in classes else 0,

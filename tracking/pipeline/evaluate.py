@@ -34,14 +34,20 @@ def sequence_data(seq, tracks: SequenceTracks):
     return SequenceData(gt_ids, trk_ids, sims, name=seq.name)
 
 
-def evaluate_run(data_root: Path, tracks_dir: Path, split: str | None = None, sequences: list[str] | None = None) -> dict:
+def evaluate_run(
+    data_root: Path, tracks_dir: Path, split: str | None = None, sequences: list[str] | None = None
+) -> dict:
     """Metrics over the sequences of ``split`` (or ``sequences``) whose tracks exist in ``tracks_dir``."""
     from datamodules.jrdb import JRDBDataset
     from tracking.evaluation import evaluate_sequences
 
     ds = JRDBDataset(data_root)
     if sequences is None:
-        sequences = json.loads((Path(data_root) / "splits.json").read_text())[split] if split else ds.sequences()
+        sequences = (
+            json.loads((Path(data_root) / "splits.json").read_text())[split]
+            if split
+            else ds.sequences()
+        )
     data = []
     for name in sequences:
         path = Path(tracks_dir) / "tracks" / f"{name}.npz"

@@ -38,12 +38,21 @@ def kitti_objects(tracks: SequenceTracks, jrdb_columns: bool = False):
     else:
         hwl = ground_to_kitti_camera(tracks.boxes)
     # observation angle alpha = ry - atan2(x, z) in the camera frame (KITTI's definition)
-    alpha = np.arctan2(np.sin(hwl[:, 6] - np.arctan2(hwl[:, 3], hwl[:, 5])), np.cos(hwl[:, 6] - np.arctan2(hwl[:, 3], hwl[:, 5])))
+    alpha = np.arctan2(
+        np.sin(hwl[:, 6] - np.arctan2(hwl[:, 3], hwl[:, 5])),
+        np.cos(hwl[:, 6] - np.arctan2(hwl[:, 3], hwl[:, 5])),
+    )
     b2 = np.where(np.isfinite(tracks.boxes2d), tracks.boxes2d, -1.0)
     return KittiObjects(
-        frame=tracks.frames.astype(np.int64), track_id=tracks.ids.astype(np.int64),
-        type=np.full(n, CLASS_NAME), truncated=np.zeros(n), occluded=np.zeros(n, np.int64),
-        alpha=alpha, boxes2d=b2, hwl_xyz_ry=hwl, score=tracks.scores.astype(np.float64),
+        frame=tracks.frames.astype(np.int64),
+        track_id=tracks.ids.astype(np.int64),
+        type=np.full(n, CLASS_NAME),
+        truncated=np.zeros(n),
+        occluded=np.zeros(n, np.int64),
+        alpha=alpha,
+        boxes2d=b2,
+        hwl_xyz_ry=hwl,
+        score=tracks.scores.astype(np.float64),
         source=tracks.sequence,
     )
 
@@ -64,7 +73,9 @@ def write_jrdb(path: Path, tracks: SequenceTracks) -> None:
 
 def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: list) -> None:
     """The detection block's per-frame output, concatenated with a ``frame`` column."""
-    rows = {k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f2d", "f3d", "features")}
+    rows = {
+        k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f2d", "f3d", "features")
+    }
     for f, d in zip(frame_ids, dets, strict=True):
         rows["frame"].append(np.full(len(d), f, np.int64))
         for k in list(rows)[1:]:

@@ -73,7 +73,9 @@ class JrdbFolderSource:
                 continue
             cloud = self.seq.pointcloud(frame, lidar)
             inten = cloud.columns.get("intensity")
-            inten = np.zeros(len(cloud)) if inten is None else np.asarray(inten, np.float64).reshape(-1)
+            inten = (
+                np.zeros(len(cloud)) if inten is None else np.asarray(inten, np.float64).reshape(-1)
+            )
             pts = np.column_stack([cloud.xyz(), inten])
             clouds[lidar] = pts[np.isfinite(pts[:, :3]).all(axis=1)]
         return clouds
