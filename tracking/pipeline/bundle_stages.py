@@ -25,6 +25,7 @@ log = logging.getLogger(__name__)
 PERSON = "pedestrian"
 # JRDB's Velodyne intensity is 0..255; the frustum training data feeds it in [0, 1]
 DEFAULT_INTENSITY_SCALE = 1.0 / 255.0
+DEFAULT_SCORE_THRESHOLD = 0.3  # 2D detections kept for the later stages
 
 
 def resolve_device(name: str = "auto") -> torch.device:
@@ -61,7 +62,7 @@ class BundleDetector:
     model: torch.nn.Module
     tiling: object
     device: torch.device
-    min_score: float = 0.05
+    min_score: float = DEFAULT_SCORE_THRESHOLD
 
     def __call__(self, image: NDArray[np.uint8]) -> tuple[FloatArray, FloatArray]:
         from models.detection.predict import predict_panorama
@@ -73,13 +74,18 @@ class BundleDetector:
 
 @dataclass
 class BundleReid:
-    """Aligned-ReID global features of (N, h, w, 3) uint8 RGB crops, normalised as in training."""
+    """Aligned-ReID global features of (N, h, w, 3) uint8 RGB crops, normalised as in training.
+
+    The global feature (before any normalisation) is what the fusion MLP was trained on
+    (``datamodules.fusion_features.ReIDCropEncoder``), so the tracker sees the same thing.
+    """
 
     model: torch.nn.Module
     input_hw: tuple[int, int]
     mean: NDArray[np.float32]
     std: NDArray[np.float32]
     device: torch.device
+    pixel_range: float = 255.0
 
     @torch.no_grad()
     def __call__(self, crops: NDArray[np.uint8]) -> NDArray[np.float32]:
@@ -88,13 +94,12 @@ class BundleReid:
             .to(self.device)
             .permute(0, 3, 1, 2)
             .float()
-            / 255.0
         )
-        x = (x - torch.as_tensor(self.mean, device=self.device)[:, None, None]) / torch.as_tensor(
-            self.std, device=self.device
-        )[:, None, None]
-        f = self.model.embed(x)
-        return f.float().cpu().numpy()
+        mean = torch.as_tensor(self.mean, device=self.device)[:, None, None]
+        std = torch.as_tensor(self.std, device=self.device)[:, None, None]
+        out = self.model((x / self.pixel_range - mean) / std)
+        g = out.global_features if hasattr(out, "global_features") else out
+        return g.float().cpu().numpy()
 
 
 @dataclass
@@ -200,7 +205,8 @@ def build_block(
     det_name = _entry_by_kind(bundle, "detector")
     det_entry = bundle.entry(det_name)
     tiling = TilingConfig(**dict(det_entry.normalisation.get("tiling", {})))
-    detector = BundleDetector(bundle.model(det_name, device), tiling, device)
+    threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)
+    detector = BundleDetector(bundle.model(det_name, device), tiling, device, min_score=threshold)
 
     reid_name = _entry_by_kind(bundle, "reid")
     norm = bundle.entry(reid_name).normalisation
@@ -232,5 +238,6 @@ def build_block(
     fusion = None
     if appearance == "fused":
         fusion = BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
-    kw = {} if score_threshold is None else {"score_threshold": score_threshold}
-    return DetectionBlock(detector, reid, estimator, fusion, appearance=appearance, **kw)
+    return DetectionBlock(
+        detector, reid, estimator, fusion, score_threshold=threshold, appearance=appearance
+    )

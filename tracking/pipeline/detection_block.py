@@ -62,9 +62,10 @@ class FrameDetections:
             boxes2d=self.boxes2d[m],
             features=self.features[m].astype(np.float64),
         )
-        d2 = Detections2D(
-            boxes=self.boxes2d[~m], scores=self.scores[~m], features=self.f2d[~m].astype(np.float64)
-        )
+        # the 2D-only round compares re-id features by L2 distance: unit length, as re-id embeds
+        f2 = self.f2d[~m].astype(np.float64)
+        f2 = f2 / np.maximum(np.linalg.norm(f2, axis=1, keepdims=True), 1e-12)
+        d2 = Detections2D(boxes=self.boxes2d[~m], scores=self.scores[~m], features=f2)
         return FrameInput(frame=frame, dets3d=d3, dets2d=d2)
 
 
@@ -112,7 +113,12 @@ class DetectionBlock:
             scores = _check(
                 np.asarray(scores, dtype=np.float64).reshape(-1), (len(boxes),), "detect", where
             )
-            keep = scores >= self.score_threshold
+            # a box without area has no crop and no frustum: drop it with the low scores
+            keep = (
+                (scores >= self.score_threshold)
+                & (boxes[:, 2] > boxes[:, 0])
+                & (boxes[:, 3] > boxes[:, 1])
+            )
             boxes, scores = boxes[keep], scores[keep]
         n = len(boxes)
         with timer.time("crop"):
