@@ -289,3 +289,44 @@ def test_a_bundle_of_another_schema_version_is_refused(world, tmp_path):
                 str(tmp_path / "o"),
             ]
         )
+
+
+def test_saved_detections_retrack_to_the_same_tracks(world, tmp_path):
+    """Raw mode's --save-detections is the npz format of `jrmot-track npz`: same tracks again."""
+    npz = pytest.importorskip(
+        "tracking.runners.npz", reason="the npz runner is not on this branch yet"
+    )
+    from tracking.pipeline.tracker_setup import make_tracker
+    from tracking.sources.jrdb_folder import JrdbFolderSource
+
+    root, bundle = world
+    out = tmp_path / "out"
+    assert (
+        track_raw.main(
+            [
+                "--root",
+                str(root),
+                "--sequences",
+                SEQ,
+                "--bundle",
+                str(bundle),
+                "--out",
+                str(out),
+                "--device",
+                "cpu",
+                "--formats",
+                "kitti",
+                "--save-detections",
+                "--score-threshold",
+                "0",
+            ]
+        )
+        == 0
+    )
+    name, frames = npz.read_detections_npz(out / "detections" / f"{SEQ}.npz", n_frames=6)
+    assert name == SEQ and sum(len(f.dets3d) + len(f.dets2d) for f in frames) > 0
+    tracker = make_tracker(JrdbFolderSource(root, SEQ).camera, "jrdb")
+    again = SequenceTracks.from_tracksets(SEQ, [tracker.step(f) for f in frames], list(range(6)))
+    raw = SequenceTracks.load_npz(out / "tracks" / f"{SEQ}.npz")
+    np.testing.assert_array_equal(again.ids, raw.ids)
+    np.testing.assert_array_equal(again.boxes, raw.boxes)

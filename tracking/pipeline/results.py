@@ -72,7 +72,11 @@ def write_jrdb(path: Path, tracks: SequenceTracks) -> None:
 
 
 def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: list) -> None:
-    """The detection block's per-frame output, concatenated with a ``frame`` column."""
+    """The detection block's per-frame output, concatenated with a ``frame`` column.
+
+    The format of ``tracking.runners.npz`` (``jrmot-track npz``), holding exactly what the tracker
+    was given: ``f2d`` L2-normalised as ``FrameDetections.to_frame_input`` hands it over.
+    """
     rows = {
         k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f2d", "f3d", "features")
     }
@@ -80,6 +84,12 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
         rows["frame"].append(np.full(len(d), f, np.int64))
         for k in list(rows)[1:]:
             rows[k].append(getattr(d, k))
+
+    if rows["f2d"]:
+        unit = [f.astype(np.float64) for f in rows["f2d"]]
+        rows["f2d"] = [
+            f / np.maximum(np.linalg.norm(f, axis=1, keepdims=True), 1e-12) for f in unit
+        ]
 
     def cat(k):
         parts = [p for p in rows[k] if len(p)]
