@@ -177,11 +177,25 @@ def stage_weights(d: Demo) -> None:
     d.results["coco_weights"] = True
 
 
+def variant_argv(spec: dict | None) -> list[str]:
+    """``jrmot-track raw`` flags of a variant: {"tracker": {key: value}, "pipeline": {flag: value}}."""
+    spec = spec or {}
+    unknown = set(spec) - {"tracker", "pipeline"}
+    if unknown:
+        raise ValueError(f"variant keys {sorted(unknown)}: expected 'tracker' and/or 'pipeline'")
+    argv = []
+    for k, v in (spec.get("tracker") or {}).items():
+        argv += ["--set", f"{k}={json.dumps(v)}"]
+    for k, v in (spec.get("pipeline") or {}).items():
+        argv += [f"--{k.replace('_', '-')}", str(v)]
+    return argv
+
+
 def stage_track(d: Demo) -> None:
     from jrmot_train import track_raw
 
     c = d.cfg["track"]
-    for name, overrides in c["variants"].items():
+    for name, spec in c["variants"].items():
         argv = [
             "--root",
             str(d.data),
@@ -193,9 +207,8 @@ def stage_track(d: Demo) -> None:
             str(d.out / "tracks" / name),
             "--preset",
             c["preset"],
+            *variant_argv(spec),
         ]
-        for k, v in (overrides or {}).items():
-            argv += ["--set", f"{k}={json.dumps(v)}"]
         if name == "jrmot":
             argv += ["--bev", "--panorama", "--mp4"]
         if track_raw.main(argv) != 0:

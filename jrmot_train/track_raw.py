@@ -52,23 +52,41 @@ def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
         "--max-frames", type=int, default=None, help="only the first N frames of each sequence"
     )
     src.add_argument("--on-bad-frame", choices=("skip", "raise"), default="skip")
-    mdl = p.add_argument_group("models")
-    mdl.add_argument("--bundle", type=Path, required=True, help="exported bundle (jrmot-export)")
+    mdl = p.add_argument_group("models (each stage from the bundle, or model-free for ablations)")
+    mdl.add_argument("--bundle", type=Path, default=None, help="exported bundle (jrmot-export)")
     mdl.add_argument("--device", default="auto", help="auto (GPU when present), cpu, cuda, cuda:1")
     mdl.add_argument(
-        "--score-threshold", type=float, default=None, help="2D detection score threshold"
+        "--score-threshold", type=float, default=None, help="2D detection score threshold (0.3)"
+    )
+    mdl.add_argument(
+        "--detector",
+        choices=("bundle", "labels"),
+        default="bundle",
+        help="labels: the sequence's 2D labels as detections (oracle; folders only)",
+    )
+    mdl.add_argument(
+        "--reid",
+        choices=("bundle", "histogram"),
+        default="bundle",
+        help="histogram: stripe colour histograms instead of Aligned-ReID",
     )
     mdl.add_argument(
         "--box3d",
         choices=("fpointnet", "centroid"),
         default="fpointnet",
-        help="3D stage: the bundle's F-PointNet, or the model-free frustum centroid (ablation)",
+        help="centroid: a fixed-size box at the frustum's nearest cluster instead of F-PointNet",
+    )
+    mdl.add_argument(
+        "--fusion",
+        choices=("bundle", "concat"),
+        default="bundle",
+        help="concat: [f2D, f3D] concatenated instead of the fusion MLP",
     )
     mdl.add_argument(
         "--appearance",
         choices=("fused", "reid", "f3d"),
         default="fused",
-        help="feature of 3D detections: fused MLP (paper), 2D re-id only, 3D only (ablations)",
+        help="feature of 3D detections: fused (paper), 2D re-id only, 3D only (ablations)",
     )
     trk = p.add_argument_group("tracker")
     trk.add_argument(
@@ -174,6 +192,7 @@ def main(argv: list[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     from tracking.pipeline.bundle_stages import build_block, resolve_device
+    from tracking.pipeline.reference import LabelDetector
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import run_sequence, write_report
     from tracking.pipeline.stages import StageTimer
@@ -189,13 +208,22 @@ def main(argv: list[str] | None = None) -> int:
     block = build_block(
         args.bundle,
         device=device,
+        detector=args.detector,
+        reid=args.reid,
         box3d=args.box3d,
+        fusion=args.fusion,
         appearance=args.appearance,
         score_threshold=args.score_threshold,
     )
     reports = []
     args.out.mkdir(parents=True, exist_ok=True)
     for source in make_sources(args):
+        if args.detector == "labels":
+            if not hasattr(source, "seq"):
+                raise SystemExit(
+                    "--detector labels needs a JRDB-format folder with labels (not a bag)"
+                )
+            block.detector = LabelDetector(source.seq.labels_2d())
         tracker = make_tracker(source.camera, args.preset, overrides)
         pictures = None
         if args.bev or args.panorama:

@@ -31,18 +31,26 @@ track:
   budget_s: 90
   split: test
   preset: jrdb
-  # the tracker reduced to AB3DMOT-style association (the acceptance baseline) and ablations:
-  # name -> tracker config overrides (tracking/config.py), plus pipeline switches
+  # the full pipeline ("jrmot") and its variants: tracker config overrides (tracking/config.py)
+  # and pipeline switches (jrmot-track raw flags). ab3dmot_style is the acceptance baseline:
+  # 3D IoU association only, no appearance, no 2D update, no 2D-only round.
   variants:
     jrmot: {}
     ab3dmot_style:
-      association.cost: iou
-      association.use_appearance: false
-      association.update_2d: false
-      association.second_round_2d: false
+      tracker:
+        association.cost: iou
+        association.use_appearance: false
+        association.update_2d: false
+        association.second_round_2d: false
     no_2d_update:
-      association.update_2d: false
+      tracker: {association.update_2d: false}
     no_appearance:
-      association.use_appearance: false
+      tracker: {association.use_appearance: false}
     no_second_round:
-      association.second_round_2d: false
+      tracker: {association.second_round_2d: false}
+    reid_feature_only:
+      pipeline: {appearance: reid}
+    centroid_3d:
+      pipeline: {box3d: centroid}
+    oracle_2d:
+      pipeline: {detector: labels}

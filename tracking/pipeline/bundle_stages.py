@@ -189,34 +189,68 @@ class BundleFusion:
 
 
 def build_block(
-    bundle_dir: str | Path,
+    bundle_dir: str | Path | None,
     *,
     device: torch.device | str = "cpu",
+    detector: str = "bundle",
+    reid: str = "bundle",
     box3d: str = "fpointnet",
+    fusion: str = "bundle",
     appearance: str = "fused",
     score_threshold: float | None = None,
 ) -> DetectionBlock:
-    """A ``DetectionBlock`` from the bundle's detector, re-id, F-PointNet and fusion models."""
-    from models.detection.tiling import TilingConfig
-    from tracking.bundle import load_bundle
+    """A ``DetectionBlock`` from the bundle's detector, re-id, F-PointNet and fusion models.
 
+    Each stage can instead be model-free (ablations, or a first run before any training):
+    detector "labels" (``LabelDetector``; the caller sets its labels per sequence), reid
+    "histogram", box3d "centroid", fusion "concat". ``bundle_dir`` may be None when no stage
+    reads it.
+    """
+    from tracking.pipeline.reference import ColourHistogramEncoder, ConcatFusion, LabelDetector
+
+    choices = {
+        "detector": (detector, ("bundle", "labels")),
+        "reid": (reid, ("bundle", "histogram")),
+        "box3d": (box3d, ("fpointnet", "centroid")),
+        "fusion": (fusion, ("bundle", "concat")),
+    }
+    for key, (value, allowed) in choices.items():
+        if value not in allowed:
+            raise PipelineError(f"{key}: {value!r} is not one of {allowed}")
     device = torch.device(device) if isinstance(device, str) else device
-    bundle = load_bundle(bundle_dir)
-    det_name = _entry_by_kind(bundle, "detector")
-    det_entry = bundle.entry(det_name)
-    tiling = TilingConfig(**dict(det_entry.normalisation.get("tiling", {})))
-    threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)
-    detector = BundleDetector(bundle.model(det_name, device), tiling, device, min_score=threshold)
+    uses_bundle = "bundle" in (detector, reid, fusion) or box3d == "fpointnet"
+    if uses_bundle and bundle_dir is None:
+        raise PipelineError("a bundle is needed (--bundle) unless every stage is model-free")
+    bundle = None
+    if uses_bundle:
+        from tracking.bundle import load_bundle
 
-    reid_name = _entry_by_kind(bundle, "reid")
-    norm = bundle.entry(reid_name).normalisation
-    reid = BundleReid(
-        bundle.model(reid_name, device),
-        tuple(norm.get("input_hw", (256, 128))),
-        np.asarray(norm.get("mean", (0.485, 0.456, 0.406)), np.float32),
-        np.asarray(norm.get("std", (0.229, 0.224, 0.225)), np.float32),
-        device,
-    )
+        bundle = load_bundle(bundle_dir)
+    threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)
+
+    if detector == "bundle":
+        from models.detection.tiling import TilingConfig
+
+        det_name = _entry_by_kind(bundle, "detector")
+        tiling = TilingConfig(**dict(bundle.entry(det_name).normalisation.get("tiling", {})))
+        det = BundleDetector(bundle.model(det_name, device), tiling, device, min_score=threshold)
+    else:
+        det = LabelDetector({})
+
+    if reid == "bundle":
+        reid_name = _entry_by_kind(bundle, "reid")
+        norm = bundle.entry(reid_name).normalisation
+        encoder = BundleReid(
+            bundle.model(reid_name, device),
+            tuple(norm.get("input_hw", (256, 128))),
+            np.asarray(norm.get("mean", (0.485, 0.456, 0.406)), np.float32),
+            np.asarray(norm.get("std", (0.229, 0.224, 0.225)), np.float32),
+            device,
+            float(norm.get("pixel_range", 255.0)),
+        )
+    else:
+        encoder = ColourHistogramEncoder()
+
     if box3d == "fpointnet":
         fp_name = _entry_by_kind(bundle, "fpointnet")
         fp_entry = bundle.entry(fp_name)
@@ -231,13 +265,15 @@ def build_block(
             intensity_scale=float(fnorm.get("intensity_scale", DEFAULT_INTENSITY_SCALE)),
             class_index=classes.index(PERSON) if PERSON in classes else 0,
         )
-    elif box3d == "centroid":
-        estimator = FrustumCentroidEstimator()
     else:
-        raise PipelineError(f"box3d: {box3d!r} is not 'fpointnet' or 'centroid'")
-    fusion = None
+        estimator = FrustumCentroidEstimator()
+
+    fuse = None
     if appearance == "fused":
-        fusion = BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
+        if fusion == "bundle":
+            fuse = BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
+        else:
+            fuse = ConcatFusion()
     return DetectionBlock(
-        detector, reid, estimator, fusion, score_threshold=threshold, appearance=appearance
+        det, encoder, estimator, fuse, score_threshold=threshold, appearance=appearance
     )

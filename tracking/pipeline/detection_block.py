@@ -104,9 +104,14 @@ class DetectionBlock:
         camera: CylindricalCamera,
         timer: StageTimer,
         where: str = "frame",
+        frame: int | None = None,
     ) -> FrameDetections:
         with timer.time("detect"):
-            boxes, scores = self.detector(image)
+            # an oracle (labels) detector needs to know which frame it is looking at
+            if getattr(self.detector, "needs_frame", False):
+                boxes, scores = self.detector(image, frame=frame)
+            else:
+                boxes, scores = self.detector(image)
             boxes = _check(
                 np.asarray(boxes, dtype=np.float64).reshape(-1, 4), (None, 4), "detect", where
             )

@@ -1,7 +1,8 @@
 """Score a folder of ``jrmot-track raw`` outputs against JRDB-format 3D labels (JRDB 3D mode).
 
-Similarity is 3D IoU in the base frame (vertical extents intersected, not JRDB's union bug);
-metrics come from ``tracking.evaluation.evaluate_sequences`` (HOTA, CLEAR-MOT, identity).
+Thin wrapper over the eval engineer's ``tracking.evaluation.jrdb`` protocol: pedestrians within
+25 m, rotated 3D IoU with the vertical extents intersected (not the toolkit's union bug), CLEAR at
+IoU 0.3, identity at 0.5, HOTA over its alphas. Results are the ``jrdb/<seq>.txt`` files.
 """
 
 from __future__ import annotations
@@ -9,49 +10,24 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
-from tracking.pipeline.run import SequenceTracks
-
-
-def sequence_data(seq, tracks: SequenceTracks):
-    """GT of a ``JRDBSequence`` and the tracks of the same frames -> ``SequenceData`` (3D IoU)."""
-    from tracking.evaluation import SequenceData
-    from tracking.geometry.iou import iou3d
-
-    gt_ids, trk_ids, sims = [], [], []
-    names: dict[str, int] = {}
-    for f in seq.frame_ids:
-        lab = seq.labels_3d(f)
-        g = np.array([names.setdefault(i, len(names)) for i in lab.ids], np.int64)
-        rows = tracks.at(f)
-        gt_ids.append(g)
-        trk_ids.append(tracks.ids[rows])
-        if len(g) and len(rows):
-            sims.append(np.clip(iou3d(lab.boxes, tracks.boxes[rows]), 0.0, 1.0))
-        else:
-            sims.append(np.zeros((len(g), len(rows))))
-    return SequenceData(gt_ids, trk_ids, sims, name=seq.name)
-
 
 def evaluate_run(
     data_root: Path, tracks_dir: Path, split: str | None = None, sequences: list[str] | None = None
-) -> dict:
-    """Metrics over the sequences of ``split`` (or ``sequences``) whose tracks exist in ``tracks_dir``."""
+) -> dict[str, float]:
+    """Pedestrian metrics (HOTA, DetA, AssA, MOTA, IDF1, IDSW, ...) over ``split``'s sequences."""
     from datamodules.jrdb import JRDBDataset
-    from tracking.evaluation import evaluate_sequences
+    from tracking.evaluation.jrdb import evaluate_jrdb_tracks, read_jrdb_layout
 
-    ds = JRDBDataset(data_root)
     if sequences is None:
-        sequences = (
-            json.loads((Path(data_root) / "splits.json").read_text())[split]
-            if split
-            else ds.sequences()
-        )
-    data = []
-    for name in sequences:
-        path = Path(tracks_dir) / "tracks" / f"{name}.npz"
-        if not path.exists():
-            raise FileNotFoundError(f"{path}: no tracks for sequence {name} (was it tracked?)")
-        data.append(sequence_data(ds.sequence(name), SequenceTracks.load_npz(path)))
-    return evaluate_sequences(data)
+        if split is not None:
+            splits = json.loads((Path(data_root) / "splits.json").read_text())
+            if split not in splits:
+                raise KeyError(
+                    f"{data_root}/splits.json: no split {split!r}; it has {sorted(splits)}"
+                )
+            sequences = list(splits[split])
+        else:
+            sequences = JRDBDataset(data_root).sequences()
+    n_frames = {s: len(JRDBDataset(data_root).sequence(s).frame_ids) for s in sequences}
+    gt, res, _ = read_jrdb_layout(data_root, Path(tracks_dir) / "jrdb", sequences=sequences)
+    return evaluate_jrdb_tracks(gt, res, n_frames)["pedestrian"]

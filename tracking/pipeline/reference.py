@@ -2,7 +2,8 @@
 
 ``FrustumCentroidEstimator`` places a fixed-size upright box at the robust centre of the nearest
 depth cluster in a 2D box's frustum; ``ColourHistogramEncoder`` describes a crop by stripe colour
-histograms; ``ConcatFusion`` joins two L2-normalised features. None of them learns anything.
+histograms; ``ConcatFusion`` joins two L2-normalised features; ``LabelDetector`` returns a sequence's 2D
+labels (an oracle, to separate detection errors from the rest). None of them learns anything.
 """
 
 from __future__ import annotations
@@ -88,3 +89,23 @@ class ConcatFusion:
 
     def __call__(self, f2d: NDArray[np.float32], f3d: NDArray[np.float32]) -> NDArray[np.float32]:
         return _l2n(np.concatenate([_l2n(f2d), _l2n(f3d)], axis=1).astype(np.float64))
+
+
+@dataclass
+class LabelDetector:
+    """The ground-truth 2D boxes of each frame as detections (score 1): an oracle detector.
+
+    labels: {frame: object with ``boxes (N, 4)`` xyxy panorama pixels} (``JRDBSequence.labels_2d()``).
+    """
+
+    labels: dict
+    needs_frame: bool = True
+
+    def __call__(
+        self, image: NDArray[np.uint8], frame: int | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        lab = self.labels.get(frame)
+        if lab is None or len(lab.boxes) == 0:
+            return np.zeros((0, 4)), np.zeros(0)
+        boxes = np.asarray(lab.boxes, dtype=np.float64).reshape(-1, 4)
+        return boxes, np.ones(len(boxes))

@@ -1,7 +1,7 @@
 """Write one sequence's tracks in the project's npz, JRDB and KITTI result formats (atomically).
 
-JRDB rows use JRDB's KITTI-like 3D columns (``datamodules.jrdb.kitti_like``, what JRDB's own
-tools read); KITTI rows take the base frame as KITTI's z-up ground frame (both x forward, y left,
+JRDB rows go through the eval engineer's ``datamodules.jrdb.results`` (JRDB's KITTI-like 3D
+columns, what JRDB's own tools read); KITTI rows take the base frame as KITTI's z-up ground frame (both x forward, y left,
 z up) and convert through ``tracking.geometry.boxes.ground_to_kitti_camera``. 2D boxes are
 panorama pixels in both.
 """
@@ -65,10 +65,11 @@ def write_kitti(path: Path, tracks: SequenceTracks) -> None:
 
 
 def write_jrdb(path: Path, tracks: SequenceTracks) -> None:
-    """JRDB tracking result file: KITTI-like rows with JRDB's 3D column convention."""
-    from datamodules.kitti.labels import format_tracking_file
+    """JRDB tracking result file (``datamodules.jrdb.results``, what JRDB's toolkit reads)."""
+    from datamodules.jrdb.results import JRDBTracks, format_jrdb_tracking_file
 
-    atomic_write_text(path, format_tracking_file(kitti_objects(tracks, jrdb_columns=True)))
+    rows = JRDBTracks.from_arrays(tracks.frames, tracks.ids, tracks.boxes, tracks.scores)
+    atomic_write_text(path, format_jrdb_tracking_file(rows))
 
 
 def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: list) -> None:

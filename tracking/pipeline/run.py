@@ -157,7 +157,7 @@ def run_sequence(
         where = f"{source.name}: frame {sf.frame}"
         with timer.time("frame"):
             points = sf.points_base(source.lidar_to_base)
-            dets = block(sf.image, points, source.camera, timer, where)
+            dets = block(sf.image, points, source.camera, timer, where, sf.frame)
             with timer.time("track"):
                 ts = tracker.step(dets.to_frame_input(sf.frame))
         n_det += len(dets)
