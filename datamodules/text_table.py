@@ -89,7 +89,7 @@ def read_text_table(
     rows: list[list[str]] = []
     lines: list[int] = []
     width = None
-    text = p.read_text(encoding="utf-8", errors="replace")
+    text = p.read_text(encoding="utf-8-sig", errors="replace")  # -sig: tolerate a BOM
     for number, raw in enumerate(text.splitlines(), start=1):
         stripped = raw.strip()
         if not stripped or stripped.startswith("#"):

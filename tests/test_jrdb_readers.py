@@ -106,6 +106,10 @@ def _body_at(blob: bytes) -> int:
             r"field 'SIZE': 5 entries for 6 FIELDS",
         ),
         (lambda b: b[:20], r"header ends before a DATA line"),
+        (
+            lambda b: b.replace(b"WIDTH 200", b"WIDTH 100"),
+            r"field 'POINTS': WIDTH x HEIGHT = 100 but POINTS = 200",
+        ),
     ],
 )
 def test_corrupt_pcd_names_file_and_field(tmp_path, transform, match):

@@ -76,6 +76,12 @@ def test_tracking_round_trip_keeps_values_and_sorts_by_frame(tmp_path):
     assert out.read_text().split("\n")[0].split()[3:5] == ["1", "2"]
 
 
+def test_bom_and_crlf_are_tolerated(tmp_path):
+    p = tmp_path / "w.txt"
+    p.write_bytes(b"\xef\xbb\xbf" + (PED + "\r\n" + DONTCARE + "\r\n").encode())
+    assert read_tracking_file(p).track_id.tolist() == [2, -1]
+
+
 def test_by_frame_and_iter_frames_fill_empty_frames(tmp_path):
     rows = (
         PED.replace("0 2 ", "2 2 ", 1) + "\n" + PED + "\n" + PED.replace("0 2 ", "2 5 ", 1) + "\n"

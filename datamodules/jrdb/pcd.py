@@ -136,6 +136,15 @@ def read_pcd(path: str | Path) -> PcdCloud:
     dtypes = [_dtype(src, t, s, f) for t, s, f in zip(header["TYPE"], sizes, names, strict=True)]
     if n_points < 0:
         raise DataFormatError(src, f"POINTS must be >= 0, got {n_points}", field="POINTS")
+    if "WIDTH" in header and "HEIGHT" in header:
+        try:
+            area = int(header["WIDTH"][0]) * int(header["HEIGHT"][0])
+        except (ValueError, IndexError):
+            raise DataFormatError(src, "WIDTH/HEIGHT are not integers", field="WIDTH") from None
+        if area != n_points:
+            raise DataFormatError(
+                src, f"WIDTH x HEIGHT = {area} but POINTS = {n_points}", field="POINTS"
+            )
     body = blob[offset:]
     if encoding == "ascii":
         columns = _read_ascii(src, body, names, dtypes, counts, n_points)

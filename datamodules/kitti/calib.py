@@ -120,7 +120,7 @@ def parse_kitti_calib(text: str, source: str = "<string>") -> KittiCalib:
 def read_kitti_calib(path: str | Path) -> KittiCalib:
     """Read a KITTI tracking or object calibration file (both key spellings accepted)."""
     p = require_file(path, "KITTI calibration")
-    return parse_kitti_calib(p.read_text(encoding="utf-8", errors="replace"), str(p))
+    return parse_kitti_calib(p.read_text(encoding="utf-8-sig", errors="replace"), str(p))
 
 
 def format_kitti_calib(calib: KittiCalib) -> str:

@@ -85,7 +85,9 @@ class KittiObjects:
     def has_box3d(self) -> NDArray[np.bool_]:
         """(N,) rows with a real 3D box (positive sizes, not the -1000 DontCare placeholder)."""
         k = self.hwl_xyz_ry
-        return (k[:, :3] > 0).all(axis=1) & (k[:, 3:6] > _NO_3D_LOCATION).all(axis=1)
+        sized = np.all(k[:, :3] > 0, axis=1)
+        placed = np.all(k[:, 3:6] > _NO_3D_LOCATION, axis=1)
+        return np.asarray(sized & placed, dtype=bool)
 
     def boxes3d(self) -> FloatArray:
         """Canonical (N, 7) [x, y, z, l, w, h, yaw] in the KITTI ground frame (z up, centre).
