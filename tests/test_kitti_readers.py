@@ -338,3 +338,49 @@ def test_real_sequence_counts(shared_data):
         sum(len(f.boxes3d) for f in frames) == 1054 and sum(len(f.boxes2d) for f in frames) == 513
     )
     assert len(seq.labels) == 1089
+
+
+def _trackeval_hota(tmp_path, gt_file, objs, n_frames):
+    import dataclasses
+    import shutil
+
+    trackeval = pytest.importorskip("trackeval")
+    gt = tmp_path / "gt"
+    (gt / "label_02").mkdir(parents=True)
+    shutil.copy(gt_file, gt / "label_02" / "0000.txt")
+    write_seqmap(gt / "evaluate_tracking.seqmap.train", [SeqmapEntry("0000", 0, n_frames)])
+    write_tracking_file(
+        tmp_path / "trk/ours/data/0000.txt", dataclasses.replace(objs, score=np.ones(len(objs)))
+    )
+    cfg = trackeval.Evaluator.get_default_eval_config()
+    quiet = dict(PRINT_RESULTS=False, PRINT_CONFIG=False, TIME_PROGRESS=False, OUTPUT_SUMMARY=False)
+    cfg.update(quiet, OUTPUT_DETAILED=False, PLOT_CURVES=False, DISPLAY_LESS_PROGRESS=True)
+    dcfg = trackeval.datasets.Kitti2DBox.get_default_dataset_config()
+    dcfg.update(
+        GT_FOLDER=str(gt),
+        TRACKERS_FOLDER=str(tmp_path / "trk"),
+        SPLIT_TO_EVAL="train",
+        PRINT_CONFIG=False,
+    )
+    res, _ = trackeval.Evaluator(cfg).evaluate(
+        [trackeval.datasets.Kitti2DBox(dcfg)], [trackeval.metrics.HOTA(), trackeval.metrics.CLEAR()]
+    )
+    r = res["Kitti2DBox"]["ours"]["COMBINED_SEQ"]
+    return {c: (float(np.mean(r[c]["HOTA"]["HOTA"])), int(r[c]["CLEAR"]["IDSW"])) for c in r}
+
+
+@pytest.mark.data
+def test_trackeval_reads_what_we_write(shared_data, tmp_path):
+    """The labels of 0000, rewritten by ``write_tracking_file`` as a tracker's output, score
+    perfectly in trackeval; with the ids changed half-way they do not."""
+    gt_file = shared_data / "kitti_tracking/label_02/0000.txt"
+    objs = read_tracking_file(gt_file)
+    objs = objs.select(objs.type != "DontCare")
+    assert _trackeval_hota(tmp_path / "a", gt_file, objs, 154) == {
+        "car": (1.0, 0),
+        "pedestrian": (1.0, 0),
+    }
+    switched = objs.select(np.arange(len(objs)))
+    switched.track_id[switched.frame >= 135] += 1000  # cars live in frames 109-153
+    hota = _trackeval_hota(tmp_path / "b", gt_file, switched, 154)
+    assert hota["car"][0] < 0.9 and hota["car"][1] > 0
