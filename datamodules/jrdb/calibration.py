@@ -10,13 +10,21 @@ The stitched 360 panorama is modelled as a cylinder around the base frame's z ax
 ``defaults.yaml``, its vertical focal length and centre row from ``cameras.yaml`` as the
 lower median of ``fy`` / ``cy`` over the panorama's source cameras (the JRDB toolkit takes a
 ``torch.median``, the lower of two middle values).
+
+Single cameras (``images/image_k``, 752x480, not rectified): ``cameras.yaml`` gives K and the
+plumb-bob D; the base -> camera extrinsics are the ``ego2cam`` matrices of ``lidars.yaml``
+(metres), one set per lidar, which JRDB's toolkit (branch ProjectionFix) fitted by hand per
+camera and lidar. ``cameras.yaml``'s own ``R``/``T`` (T in millimetres: the toolkit divides by
+1000, and the cameras then sit ~5 cm from the rig axis) are not used: they relate the cameras
+to the Occam rig, whose pose in the base frame JRDB does not publish, and its sensor numbering
+does not match the image folders (its sensor_1 points where image_2 looks).
 """
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +32,7 @@ import numpy as np
 import yaml
 
 from datamodules.errors import DataFormatError, require_file
-from tracking.geometry.projection import CylindricalCamera
+from tracking.geometry.projection import CylindricalCamera, DistortedPinholeCamera
 from tracking.geometry.transforms import FloatArray, RigidTransform, rot_z
 
 LIDARS = ("upper_velodyne", "lower_velodyne")
@@ -57,6 +65,8 @@ class JRDBCalibration:
     stitched: CylindricalCamera
     cameras: dict[str, JRDBCameraIntrinsics]
     source: str = ""
+    # {"upper_velodyne" | "lower_velodyne": {"sensor_k": base frame -> camera k frame}}
+    camera_extrinsics: dict[str, dict[str, RigidTransform]] = field(default_factory=dict)
 
     @classmethod
     def from_dir(
@@ -72,6 +82,39 @@ class JRDBCalibration:
     def stitched_camera(self) -> CylindricalCamera:
         """The stitched panorama as a cylinder, taking base-frame points."""
         return self.stitched
+
+    def camera(
+        self, index: int | str, lidar: str = "upper", *, distortion: str = "plumb_bob"
+    ) -> DistortedPinholeCamera:
+        """Single camera ``index`` (0, 2, 4, 6, 8 in JRDB; or "sensor_k") as a distorted pinhole
+        camera taking base-frame points and giving raw ``image_k`` pixels.
+
+        lidar: whose ``ego2cam`` fit to use; JRDB fitted one per lidar and they differ by up to
+        ~6 cm / 0.7 deg, so project each lidar's points with its own when that matters.
+        distortion: "plumb_bob" reads D as OpenCV/ROS ``(k1, k2, p1, p2, k3)``; "jrdb_toolkit"
+        reproduces the toolkit's projection_test.py, which takes ``D[2]`` as the r^6 coefficient
+        and drops the rest (on the sample frame neither matches the panorama clearly better).
+        """
+        sensor = index if isinstance(index, str) else f"sensor_{int(index)}"
+        full = lidar_name(lidar)
+        if sensor not in self.cameras:
+            raise KeyError(f"{self.source}: no camera {sensor!r} (have {sorted(self.cameras)})")
+        fits = self.camera_extrinsics.get(full, {})
+        if sensor not in fits:
+            raise KeyError(
+                f"{self.source}: no {full.split('_')[0]}.{sensor}.ego2cam in lidars.yaml "
+                f"(base -> camera known for {sorted(fits)})"
+            )
+        c = self.cameras[sensor]
+        if distortion == "plumb_bob":
+            D = c.D
+        elif distortion == "jrdb_toolkit":
+            D = np.array([c.D[0], c.D[1], 0.0, 0.0, c.D[2]])
+        else:
+            raise ValueError(
+                f"distortion must be 'plumb_bob' or 'jrdb_toolkit', got {distortion!r}"
+            )
+        return DistortedPinholeCamera(c.K, D, c.width, c.height, fits[sensor])
 
 
 def lidar_name(lidar: str) -> str:
@@ -138,6 +181,34 @@ def lidar_to_base_from_defaults(defaults: Any, path: Path) -> dict[str, RigidTra
     return out
 
 
+def _rigid(value: Any, path: Path, field: str) -> RigidTransform:
+    """A 4x4 rigid matrix (bottom row 0 0 0 1, rotation orthonormal to 1e-5)."""
+    m = _numbers(value, path, field, 16).reshape(4, 4)
+    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0]) or not np.allclose(
+        m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-5
+    ):
+        raise DataFormatError(path, f"not a rigid 4x4 transform: {m.tolist()}", field=field)
+    return RigidTransform.from_matrix(m)
+
+
+def camera_extrinsics_from_lidars_yaml(
+    lidars: Any, path: Path
+) -> dict[str, dict[str, RigidTransform]]:
+    """{lidar: {"sensor_k": base -> camera}} from the ``<lidar>.sensor_k.ego2cam`` matrices of a
+    parsed ``lidars.yaml`` (empty where a lidar lists none)."""
+    out: dict[str, dict[str, RigidTransform]] = {}
+    for lidar in LIDARS:
+        name = lidar.split("_")[0]
+        node = lidars.get(name) if isinstance(lidars, dict) else None
+        fits = {}
+        for key in node or {}:
+            if str(key).startswith("sensor_"):
+                ego2cam = _get(lidars, path, (name, str(key), "ego2cam"))
+                fits[str(key)] = _rigid(ego2cam, path, f"{name}.{key}.ego2cam")
+        out[lidar] = fits
+    return out
+
+
 def lidar_to_base_from_lidars_yaml(lidars: Any, path: Path) -> dict[str, RigidTransform]:
     """The ``lidar2ego`` matrices of a parsed JRDB 2022 ``lidars.yaml``."""
     out = {}
@@ -166,6 +237,12 @@ def read_jrdb_calibration(
     root = Path(calib_dir)
     cameras_path = require_file(root / "cameras.yaml", "JRDB calibration cameras.yaml")
     defaults_path, lidars_path = root / "defaults.yaml", root / "lidars.yaml"
+    lidars_tree = _load_yaml(lidars_path) if lidars_path.is_file() else None
+    extrinsics = (
+        camera_extrinsics_from_lidars_yaml(lidars_tree, lidars_path)
+        if lidars_tree is not None
+        else {}
+    )
     if defaults_path.is_file():
         defaults = _load_yaml(defaults_path)
         lidars = lidar_to_base_from_defaults(defaults, defaults_path)
@@ -186,7 +263,7 @@ def read_jrdb_calibration(
                 field="image.stitched_image_offset",
             )
     elif lidars_path.is_file():
-        lidars = lidar_to_base_from_lidars_yaml(_load_yaml(lidars_path), lidars_path)
+        lidars = lidar_to_base_from_lidars_yaml(lidars_tree, lidars_path)
         width, height = JRDB_PANORAMA_SIZE
         log.info("%s: no defaults.yaml, panorama size taken as %dx%d", root, width, height)
     else:
@@ -225,12 +302,12 @@ def read_jrdb_calibration(
         focal_v=_lower_median([cameras[s].K[1, 1] for s in stitched_sensors]),
         v0=_lower_median([cameras[s].K[1, 2] for s in stitched_sensors]),
     )
-    return JRDBCalibration(lidars, stitched, cameras, str(root))
+    return JRDBCalibration(lidars, stitched, cameras, str(root), extrinsics)
 
 
 def write_jrdb_calibration(calib_dir: str | Path, calib: JRDBCalibration) -> None:
-    """Write ``defaults.yaml``, ``lidars.yaml`` (``lidar2ego`` only) and ``cameras.yaml``, which
-    ``read_jrdb_calibration`` reads back.
+    """Write ``defaults.yaml``, ``lidars.yaml`` (``lidar2ego`` and each camera's ``ego2cam``) and
+    ``cameras.yaml``, which ``read_jrdb_calibration`` reads back.
 
     Lidar transforms must be rotations about z (JRDB's own convention); single cameras are
     written as given (a generator should make ``stitched`` their lower median fy/cy).
@@ -268,7 +345,13 @@ def write_jrdb_calibration(calib_dir: str | Path, calib: JRDBCalibration) -> Non
     }
     (root / "defaults.yaml").write_text(yaml.safe_dump(defaults, sort_keys=False), encoding="utf-8")
     lidars_yaml = {
-        lidar.split("_")[0]: {"lidar2ego": calib.lidars[lidar].matrix().tolist()}
+        lidar.split("_")[0]: {
+            "lidar2ego": calib.lidars[lidar].matrix().tolist(),
+            **{
+                sensor: {"ego2cam": tf.matrix().tolist()}
+                for sensor, tf in calib.camera_extrinsics.get(lidar, {}).items()
+            },
+        }
         for lidar in LIDARS
     }
     (root / "lidars.yaml").write_text(

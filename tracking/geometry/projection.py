@@ -51,6 +51,84 @@ class PinholeCamera:
         return j_cam @ self.to_camera.rotation
 
 
+def _plumb_bob_fold_radius2(D: NDArray) -> float:
+    """Largest squared undistorted radius up to which the radial map r -> r (1 + k1 r^2 + k2 r^4 +
+    k3 r^6) still grows; beyond it the polynomial folds points back into the image."""
+    k1, k2, k3 = float(D[0]), float(D[1]), float(D[4])
+    # d/dr of r * radial(r) = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3 with s = r^2
+    roots = np.roots([7.0 * k3, 5.0 * k2, 3.0 * k1, 1.0])
+    s = [r.real for r in roots if abs(r.imag) < 1e-12 and r.real > 0.0]
+    return min(s) if s else np.inf
+
+
+@dataclass(frozen=True)
+class DistortedPinholeCamera:
+    """Pinhole camera ``K (3, 3)`` with OpenCV plumb-bob distortion ``D = (k1, k2, p1, p2, k3)``,
+    as ``cv2.projectPoints`` applies it; output pixels are in the *distorted* (raw) image.
+
+    ``to_camera`` moves points from the caller's frame (JRDB: the base frame) into the camera frame
+    (x right, y down, z forward, metres). Points behind the camera, or so far off-axis that the
+    distortion polynomial folds them back (squared normalised radius > ``fold_radius2``), are
+    invalid: without that limit points at ~90 degrees from the axis land inside the image.
+    """
+
+    K: FloatArray
+    D: FloatArray
+    width: int
+    height: int
+    to_camera: RigidTransform = field(default_factory=RigidTransform.identity)
+
+    @property
+    def fold_radius2(self) -> float:
+        return _plumb_bob_fold_radius2(self.D)
+
+    def _normalised(self, points: NDArray) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+        pc = self.to_camera.apply(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+        depth = pc[:, 2]
+        front = depth > _EPS
+        safe = np.where(front, depth, 1.0)
+        return pc, pc[:, :2] / safe[:, None], front
+
+    def project(self, points: NDArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """(N, 3) points -> (N, 2) distorted uv pixels, (N,) mask (in front, before the fold)."""
+        _, xy, front = self._normalised(points)
+        x, y = xy[:, 0], xy[:, 1]
+        k1, k2, p1, p2, k3 = (float(v) for v in self.D)
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        K = self.K
+        u = K[0, 0] * xd + K[0, 1] * yd + K[0, 2]
+        v = K[1, 1] * yd + K[1, 2]
+        return np.stack([u, v], axis=1), front & (r2 <= self.fold_radius2)
+
+    def jacobian(self, points: NDArray) -> FloatArray:
+        """(N, 2, 3) d(u, v) / d(point) in the caller's frame."""
+        pc, xy, _ = self._normalised(points)
+        x, y = xy[:, 0], xy[:, 1]
+        z = pc[:, 2]
+        k1, k2, p1, p2, k3 = (float(v) for v in self.D)
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)  # d radial / d r2
+        dxd_dx = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
+        dxd_dy = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
+        dyd_dx = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
+        dyd_dy = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
+        d_dist = np.stack(
+            [np.stack([dxd_dx, dxd_dy], axis=1), np.stack([dyd_dx, dyd_dy], axis=1)], axis=1
+        )  # (N, 2, 2) d(xd, yd) / d(x, y)
+        K = self.K
+        d_pix = np.array([[K[0, 0], K[0, 1]], [0.0, K[1, 1]]]) @ d_dist
+        d_norm = np.zeros((len(pc), 2, 3))  # d(x, y) / d(camera point)
+        d_norm[:, 0, 0] = 1.0 / z
+        d_norm[:, 0, 2] = -x / z
+        d_norm[:, 1, 1] = 1.0 / z
+        d_norm[:, 1, 2] = -y / z
+        return d_pix @ d_norm @ self.to_camera.rotation
+
+
 @dataclass(frozen=True)
 class CylindricalCamera:
     """JRDB's stitched 360-degree panorama as a cylinder around a vertical axis.
