@@ -42,7 +42,7 @@ class SampleSetConfig:
     lidar_rings: int = 16  # beams per scanner, evenly spaced over ``lidar_elevation_deg``
     lidar_elevation_deg: tuple[float, float] = (-15.0, 15.0)  # VLP-16 vertical field of view
     # Coarser than the real 0.2 deg so the default set stays small; far people still get few points.
-    lidar_azimuth_step_deg: float = 0.8
+    lidar_azimuth_step_deg: float = 1.0
     lidar_max_range: float = 30.0  # metres; no return beyond
     lidar_min_range: float = 0.4  # metres; no return closer
     lidar_range_noise: float = 0.015  # metres, Gaussian range noise (sigma)
@@ -124,8 +124,11 @@ class SampleSetConfig:
             raise ValueError(f"SampleSetConfig.sequences must be >= 1, got {self.sequences}")
         if self.frames < 1:
             raise ValueError(f"SampleSetConfig.frames must be >= 1, got {self.frames}")
-        if self.width < 64:
-            raise ValueError(f"SampleSetConfig.width must be >= 64 pixels, got {self.width}")
+        if self.width < 64 or self.width % 2:
+            # JRDB's defaults.yaml puts straight ahead at column width / 2, an integer
+            raise ValueError(
+                f"SampleSetConfig.width must be even and >= 64 pixels, got {self.width}"
+            )
         if not 0 <= self.val_fraction + self.test_fraction < 1:
             raise ValueError("SampleSetConfig.val_fraction + test_fraction must lie in [0, 1)")
         if self.lidar_azimuth_step_deg <= 0:

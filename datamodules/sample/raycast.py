@@ -48,46 +48,71 @@ class RayHits:
     silhouettes: dict[int, Silhouette]
 
 
+def _bounding_radius(prims: Primitives) -> np.ndarray:
+    return np.where(
+        prims.kind == KIND_BOX, np.hypot(prims.half[:, 0], prims.half[:, 1]), prims.half.max(axis=1)
+    )
+
+
 def horizontal_intervals(
     prims: Primitives, origin_xy: np.ndarray, azimuth: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """(W, P) entry and exit horizontal distances of W rays from ``origin_xy`` (world, azimuth
-    about +z from +x) through P footprints; both inf where a ray misses (or the solid is behind)."""
-    az = np.asarray(azimuth, dtype=np.float64)
-    ca, sa = np.cos(az)[:, None], np.sin(az)[:, None]
-    dx = origin_xy[0] - prims.centre[:, 0]
-    dy = origin_xy[1] - prims.centre[:, 1]
-    c, s = np.cos(prims.yaw), np.sin(prims.yaw)
-    oa, ob = c * dx + s * dy, -s * dx + c * dy  # (P,) origin in each solid's own frame
-    da, db = c * ca + s * sa, -s * ca + c * sa  # (W, P) direction in each solid's own frame
-    ha, hb = prims.half[:, 0], prims.half[:, 1]
+    about +z from +x) through P footprints; both inf where a ray misses (or the solid is behind).
 
-    # elliptic cylinders: |(oa + t da) / ha, (ob + t db) / hb| = 1
-    ea, eb, fa, fb = oa / ha, ob / hb, da / ha, db / hb
+    Only (ray, solid) pairs within the solid's bounding circle's angular extent are solved.
+    """
+    az = np.asarray(azimuth, dtype=np.float64)
+    w, n = len(az), len(prims)
+    t_in = np.full((w, n), np.inf)
+    t_out = np.full((w, n), np.inf)
+    rel = prims.centre - np.asarray(origin_xy, dtype=np.float64)[None]
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    radius = _bounding_radius(prims)
+    half_angle = np.where(
+        dist > radius, np.arcsin(np.minimum(radius / np.maximum(dist, 1e-12), 1.0)), np.pi
+    )
+    centre_az = np.arctan2(rel[:, 1], rel[:, 0])
+    diff = np.abs((az[:, None] - centre_az[None] + np.pi) % (2.0 * np.pi) - np.pi)
+    rows, cols = np.nonzero(diff <= half_angle[None] + 1e-9)
+    if len(rows) == 0:
+        return t_in, t_out
+    a = az[rows]
+    ca, sa = np.cos(a), np.sin(a)
+    dx, dy = -rel[cols, 0], -rel[cols, 1]
+    yaw = prims.yaw[cols]
+    c, s = np.cos(yaw), np.sin(yaw)
+    oa, ob = c * dx + s * dy, -s * dx + c * dy  # origin in each solid's own frame
+    da, db = c * ca + s * sa, -s * ca + c * sa  # direction in each solid's own frame
+    ha, hb = prims.half[cols, 0], prims.half[cols, 1]
+    is_box = prims.kind[cols] == KIND_BOX
+    k_in = np.full(len(rows), np.inf)
+    k_out = np.full(len(rows), np.inf)
+
+    e = ~is_box  # elliptic cylinders: |(oa + t da) / ha, (ob + t db) / hb| = 1
+    ea, eb, fa, fb = oa[e] / ha[e], ob[e] / hb[e], da[e] / ha[e], db[e] / hb[e]
     qa = fa**2 + fb**2
     qb = 2.0 * (ea * fa + eb * fb)
     qc = ea**2 + eb**2 - 1.0
     disc = qb**2 - 4.0 * qa * qc
     root = np.sqrt(np.maximum(disc, 0.0))
-    e_in, e_out = (-qb - root) / (2.0 * qa), (-qb + root) / (2.0 * qa)
-    e_hit = disc > 0
+    k_in[e] = np.where(disc > 0, (-qb - root) / (2.0 * qa), np.inf)
+    k_out[e] = np.where(disc > 0, (-qb + root) / (2.0 * qa), np.inf)
 
-    # yawed boxes: slab intersection in the box frame
+    b = is_box  # yawed boxes: slab intersection in the box frame
     with np.errstate(divide="ignore", invalid="ignore"):
-        ia = 1.0 / np.where(np.abs(da) < _TINY, _TINY, da)
-        ib = 1.0 / np.where(np.abs(db) < _TINY, _TINY, db)
-        a1, a2 = (-ha - oa) * ia, (ha - oa) * ia
-        b1, b2 = (-hb - ob) * ib, (hb - ob) * ib
+        ia = 1.0 / np.where(np.abs(da[b]) < _TINY, _TINY, da[b])
+        ib = 1.0 / np.where(np.abs(db[b]) < _TINY, _TINY, db[b])
+        a1, a2 = (-ha[b] - oa[b]) * ia, (ha[b] - oa[b]) * ia
+        b1, b2 = (-hb[b] - ob[b]) * ib, (hb[b] - ob[b]) * ib
     b_in = np.maximum(np.minimum(a1, a2), np.minimum(b1, b2))
     b_out = np.minimum(np.maximum(a1, a2), np.maximum(b1, b2))
-    b_hit = b_in < b_out
+    k_in[b] = np.where(b_in < b_out, b_in, np.inf)
+    k_out[b] = np.where(b_in < b_out, b_out, np.inf)
 
-    is_box = prims.kind == KIND_BOX
-    t_in = np.where(is_box, b_in, e_in)
-    t_out = np.where(is_box, b_out, e_out)
-    hit = np.where(is_box, b_hit, e_hit) & (t_out > 0)
-    t_in = np.where(hit, np.maximum(t_in, 0.0), np.inf)
-    t_out = np.where(hit, t_out, np.inf)
+    hit = np.isfinite(k_in) & (k_out > 0)
+    t_in[rows[hit], cols[hit]] = np.maximum(k_in[hit], 0.0)
+    t_out[rows[hit], cols[hit]] = k_out[hit]
     return t_in, t_out
 
 
@@ -101,6 +126,17 @@ def _slab_z(z0: float, z1: float, oz: float, slope: np.ndarray) -> tuple[np.ndar
     lo = np.where(flat, -np.inf if inside else np.inf, lo)
     hi = np.where(flat, np.inf if inside else -np.inf, hi)
     return lo, hi
+
+
+def room_wall_distance(room: Room, origin: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
+    """(W,) horizontal distance from ``origin`` to the room's walls along each azimuth."""
+    ca, sa = np.cos(azimuth), np.sin(azimuth)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx = np.where(ca > 0, (room.half_x - origin[0]) / ca, (-room.half_x - origin[0]) / ca)
+        ty = np.where(sa > 0, (room.half_y - origin[1]) / sa, (-room.half_y - origin[1]) / sa)
+    tx = np.where(np.abs(ca) < _TINY, np.inf, tx)
+    ty = np.where(np.abs(sa) < _TINY, np.inf, ty)
+    return np.minimum(tx, ty)
 
 
 def room_hits(

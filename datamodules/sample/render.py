@@ -6,7 +6,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from datamodules.sample.raycast import BG_CEILING, BG_FLOOR, BG_SKY, RayHits
+from datamodules.sample.raycast import BG_CEILING, BG_FLOOR, BG_SKY, RayHits, room_wall_distance
 from datamodules.sample.scene import (
     KIND_BOX,
     PART_LEG,
@@ -65,11 +65,18 @@ def _primitive_colour(
 
 
 def _room_albedo(
-    room: Room, code: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray, axis: np.ndarray
+    room: Room,
+    code: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    axis: np.ndarray,
+    wall_xy: np.ndarray,
 ) -> np.ndarray:
     """(H, W, 3) float32 albedo of the floor, walls, ceiling and sky at hit points (x, y, z).
 
-    Each pixel gets an index into a small palette (one gather instead of per-surface blends).
+    wall_xy: (W, 2) where each column's plane meets the walls. Each pixel gets an index into a
+    small palette (one gather instead of per-surface blends); walls are solved per column.
     """
     palette = np.stack(
         [
@@ -86,23 +93,25 @@ def _room_albedo(
     ).astype(np.float32)
     inv_tile = np.float32(1.0 / room.tile)
     tile = (np.floor(x * inv_tile).astype(np.int32) + np.floor(y * inv_tile).astype(np.int32)) & 1
-    tile = tile.astype(np.int8)
-    along = np.where(axis[None] == 0, y, x)
-    panel = np.floor(along * np.float32(1.0 / room.wall_panel)).astype(np.int32) & 1
-    wall = np.int8(2) + panel.astype(np.int8)
-    wall = np.where(z < 0.15, np.int8(4), wall)
+    wx, wy = wall_xy[:, 0], wall_xy[:, 1]
+    along = np.where(axis == 0, wy, wx)
+    wall_col = 2 + (np.floor(along / room.wall_panel).astype(np.int64) & 1)
+    door_col = np.zeros(len(axis), dtype=bool)
     for dx, dy, width in room.doors:
         if abs(abs(dx) - room.half_x) < 1e-6:
-            in_door = (axis[None] == 0) & (np.sign(x) == np.sign(dx)) & (np.abs(y - dy) < width / 2)
+            door_col |= (axis == 0) & (np.sign(wx) == np.sign(dx)) & (np.abs(wy - dy) < width / 2)
         else:
-            in_door = (axis[None] == 1) & (np.sign(y) == np.sign(dy)) & (np.abs(x - dx) < width / 2)
-        wall = np.where(in_door & (z < DOOR_HEIGHT), np.int8(5), wall)
-    lx = x - np.float32(3.0) * np.floor(x * np.float32(1 / 3.0))
-    ly = y - np.float32(3.0) * np.floor(y * np.float32(1 / 3.0))
-    lamp = (np.abs(lx - np.float32(1.5)) < 0.3) & (np.abs(ly - np.float32(1.5)) < 0.6)
+            door_col |= (axis == 1) & (np.sign(wy) == np.sign(dy)) & (np.abs(wx - dx) < width / 2)
+    wall = np.where(door_col[None] & (z < DOOR_HEIGHT), 5, wall_col[None])
+    wall = np.where(z < 0.15, 4, wall)
     label = np.where(code == BG_FLOOR, tile, wall)
-    label = np.where(code == BG_CEILING, np.int8(6) + lamp.astype(np.int8), label)
-    label = np.where(code == BG_SKY, np.int8(8), label)
+    ce = code == BG_CEILING
+    if ce.any():
+        lx = x - np.float32(3.0) * np.floor(x * np.float32(1 / 3.0))
+        ly = y - np.float32(3.0) * np.floor(y * np.float32(1 / 3.0))
+        lamp = (np.abs(lx - np.float32(1.5)) < 0.3) & (np.abs(ly - np.float32(1.5)) < 0.6)
+        label = np.where(ce, 6 + lamp, label)
+    label = np.where(code == BG_SKY, 8, label)
     return palette[label]
 
 
@@ -123,12 +132,14 @@ def shade_fan(
     y = np.float32(origin[1]) + t * sa[None]
     z = np.float32(origin[2]) + t * slope.astype(np.float32)[:, None]
     index = hits.index
-    albedo = _room_albedo(room, index, x, y, z, hits.wall_axis)
+    t_wall = room_wall_distance(room, origin, azimuth)
+    wall_xy = origin[None, :2] + t_wall[:, None] * np.stack([np.cos(azimuth), np.sin(azimuth)], 1)
+    albedo = _room_albedo(room, index, x, y, z, hits.wall_axis, wall_xy)
 
     # room normals are constant per surface: light per column (walls) or per surface
     lx, ly, lz = lighting.light_dir
-    wall_n = np.where(hits.wall_axis == 0, -np.sign(origin[0] + t[0] * ca) * lx, 0.0) + np.where(
-        hits.wall_axis == 1, -np.sign(origin[1] + t[0] * sa) * ly, 0.0
+    wall_n = np.where(hits.wall_axis == 0, -np.sign(wall_xy[:, 0]) * lx, 0.0) + np.where(
+        hits.wall_axis == 1, -np.sign(wall_xy[:, 1]) * ly, 0.0
     )
     lambert = np.broadcast_to(np.clip(wall_n, 0, 1)[None], (h, w)).astype(np.float32)
     lambert = np.where(index == BG_FLOOR, max(lz, 0.0), lambert)
@@ -149,7 +160,31 @@ def shade_fan(
     return albedo * light[..., None].astype(np.float32)
 
 
-def finish_image(radiance: np.ndarray, lighting: Lighting, rng: np.random.Generator) -> np.ndarray:
+class NoiseBank:
+    """Sensor noise for a sequence: one (2H, W, 3) Gaussian field; each frame reads a random
+    window of it (rolled by a random column shift), which costs far less than fresh noise."""
+
+    def __init__(self, rng: np.random.Generator, shape: tuple[int, int, int], sigma: float):
+        h, w, c = shape
+        self.shape = shape
+        self.field = (sigma * rng.standard_normal((2 * h, w, c), dtype=np.float32)).astype(
+            np.float32
+        )
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        h, w, _ = self.shape
+        r0 = int(rng.integers(0, h + 1))
+        shift = int(rng.integers(0, w))
+        window = self.field[r0 : r0 + h]
+        return np.concatenate([window[:, shift:], window[:, :shift]], axis=1)
+
+
+def finish_image(
+    radiance: np.ndarray,
+    lighting: Lighting,
+    rng: np.random.Generator,
+    noise: NoiseBank | None = None,
+) -> np.ndarray:
     """Camera look: exposure (with a small per-frame flicker), colour cast, blur, sensor noise.
 
     Returns (H, W, 3) uint8 BGR (OpenCV order, as written to the JPEG).
@@ -158,5 +193,8 @@ def finish_image(radiance: np.ndarray, lighting: Lighting, rng: np.random.Genera
     img = radiance * (gain * lighting.cast * 255.0).astype(np.float32)
     if lighting.blur_sigma > 0:
         img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), lighting.blur_sigma)
-    img = img + lighting.noise_sigma * rng.standard_normal(img.shape, dtype=np.float32)
+    if noise is None:
+        img = img + lighting.noise_sigma * rng.standard_normal(img.shape, dtype=np.float32)
+    else:
+        img = img + noise.sample(rng)
     return np.clip(np.round(img), 0, 255).astype(np.uint8)[..., ::-1].copy()

@@ -18,7 +18,7 @@ from datamodules.sample.lidar import Scan, scan
 from datamodules.sample.motion import Crowd, simulate_crowd
 from datamodules.sample.people import people_primitives, person_boxes_world
 from datamodules.sample.raycast import cast_fan
-from datamodules.sample.render import finish_image, shade_fan
+from datamodules.sample.render import NoiseBank, finish_image, shade_fan
 from datamodules.sample.rig import JRDB_LIDARS, base_to_world, panorama_fan, stitched_camera
 from datamodules.sample.scene import Primitives, Scene, sample_scene
 
@@ -60,6 +60,7 @@ def render_frames(
     """Render every frame of a simulated sequence (images, both scans, labels)."""
     camera = stitched_camera(cfg)
     scene, crowd = sim.scene, sim.crowd
+    noise = NoiseBank(rng, (camera.height, camera.width, 3), scene.lighting.noise_sigma)
     for k, state in enumerate(crowd.frames):
         looks = [crowd.looks[int(i)] for i in state.ids]
         prims = Primitives.concat(
@@ -77,6 +78,7 @@ def render_frames(
             shade_fan(scene.room, prims, hits, origin, azimuth, slope, scene.lighting),
             scene.lighting,
             rng,
+            noise,
         )
         scans = {m.name: scan(rng, cfg, scene, prims, m, world_from_base) for m in JRDB_LIDARS}
 

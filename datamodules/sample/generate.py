@@ -1,0 +1,211 @@
+"""Write a generated sample set in JRDB's layout, through the JRDB writers of ``datamodules.jrdb``.
+
+Layout (as real JRDB, plus ``splits.json`` and ``generator.json`` at the root)::
+
+    calibration/{defaults,lidars,cameras}.yaml
+    images/image_stitched/<seq>/<frame:06d>.jpg
+    pointclouds/{upper,lower}_velodyne/<seq>/<frame:06d>.pcd   (x y z intensity ring, LZF)
+    labels/labels_3d/<seq>.json   labels/labels_2d_stitched/<seq>.json
+    timestamps/<seq>/frames_img.json
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from datamodules.jrdb import (
+    JRDBBoxes2D,
+    JRDBBoxes3D,
+    JRDBCalibration,
+    JRDBCameraIntrinsics,
+    JRDBDataset,
+    write_image_timestamps,
+    write_jrdb_calibration,
+    write_labels_2d,
+    write_labels_3d,
+    write_pcd,
+)
+from datamodules.sample.config import SampleSetConfig
+from datamodules.sample.labels import label_id
+from datamodules.sample.lidar import Scan
+from datamodules.sample.rig import JRDB_LIDARS, stitched_camera
+from datamodules.sample.sequence import (
+    FrameData,
+    render_frames,
+    sequence_rng,
+    simulate_sequence,
+)
+
+log = logging.getLogger(__name__)
+
+SINGLE_CAMERAS = tuple(f"sensor_{k}" for k in range(10))  # JRDB's ten cameras in cameras.yaml
+SINGLE_CAMERA_WIDTH = 752  # JRDB single-camera width at full resolution
+FIRST_TIMESTAMP = 1_549_584_000.0  # seconds; sequence i starts i hours later
+
+
+class SampleSetError(ValueError):
+    """The output folder or the request cannot be used (names the path and what is wrong)."""
+
+
+def sequence_names(cfg: SampleSetConfig) -> list[str]:
+    return [f"{cfg.name_prefix}-{i:03d}_0" for i in range(cfg.sequences)]
+
+
+def assign_splits(names: list[str], cfg: SampleSetConfig) -> dict[str, list[str]]:
+    """{"train", "val", "test"} sequence lists, shuffled by ``cfg.seed``. With a non-zero
+    fraction, val gets at least one sequence from 2 sequences on, test from 3 on."""
+    n = len(names)
+    n_val = int(round(n * cfg.val_fraction))
+    n_test = int(round(n * cfg.test_fraction))
+    if n >= 2 and cfg.val_fraction > 0:
+        n_val = max(n_val, 1)
+    if n >= 3 and cfg.test_fraction > 0:
+        n_test = max(n_test, 1)
+    n_val = min(n_val, max(n - 1, 0))
+    n_test = min(n_test, max(n - 1 - n_val, 0))
+    order = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), 7919])).permutation(n)
+    val = sorted(names[i] for i in order[:n_val])
+    test = sorted(names[i] for i in order[n_val : n_val + n_test])
+    train = sorted(set(names) - set(val) - set(test))
+    return {"train": train, "val": val, "test": test}
+
+
+def calibration_for(cfg: SampleSetConfig) -> JRDBCalibration:
+    """JRDB calibration of the generated rig: the real lidar mounting, and single cameras whose
+    median fy / cy are the scaled panorama's focal_v / v0 (which the reader derives them from)."""
+    cam = stitched_camera(cfg)
+    w = int(round(SINGLE_CAMERA_WIDTH * cfg.scale))
+    k = np.array([[cam.focal_v, 0.0, w / 2.0], [0.0, cam.focal_v, cam.v0], [0.0, 0.0, 1.0]])
+    cameras = {
+        name: JRDBCameraIntrinsics(k.copy(), np.zeros(5), w, cam.height) for name in SINGLE_CAMERAS
+    }
+    lidars = {f"{m.name}_velodyne": m.to_base() for m in JRDB_LIDARS}
+    return JRDBCalibration(lidars=lidars, stitched=cam, cameras=cameras)
+
+
+def _scan_columns(s: Scan) -> dict[str, np.ndarray]:
+    """PCD columns as in JRDB's velodyne files: x y z intensity (float32), ring (uint16)."""
+    p = s.points.astype(np.float32)
+    return {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2], "intensity": s.intensity, "ring": s.ring}
+
+
+def _boxes3d(frame: FrameData) -> JRDBBoxes3D:
+    lab = frame.labels_3d
+    return JRDBBoxes3D(
+        label_id=np.array([label_id(i) for i in lab.ids], dtype=str),
+        track_id=lab.ids.astype(np.int64),
+        boxes=lab.boxes,
+        num_points=lab.num_points.astype(np.int64),
+        observation_angle=np.full(len(lab.ids), np.nan),
+    )
+
+
+def _boxes2d(frame: FrameData) -> JRDBBoxes2D:
+    lab = frame.labels_2d
+    return JRDBBoxes2D(
+        label_id=np.array([label_id(i) for i in lab.ids], dtype=str),
+        track_id=lab.ids.astype(np.int64),
+        boxes=lab.boxes,
+        occlusion=lab.occlusion.astype(np.int64),
+        truncated=lab.truncated.astype(bool),
+    )
+
+
+def _check_out_dir(out_dir: Path, overwrite: bool) -> None:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise SampleSetError(f"{out_dir}: exists and is not a folder")
+    if out_dir.is_dir() and any(out_dir.iterdir()):
+        if not (out_dir / "generator.json").is_file() and not overwrite:
+            raise SampleSetError(
+                f"{out_dir}: folder is not empty and holds no generator.json (not a generated "
+                "sample set); choose another folder or pass overwrite=True"
+            )
+
+
+def write_frame(ds: JRDBDataset, seq: str, frame: FrameData, jpeg_quality: int) -> int:
+    """Write one frame's image and both scans; returns the bytes written."""
+    path = ds.image_path(seq, frame.index)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ok, jpg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])
+    if not ok:
+        raise OSError(f"{path}: JPEG encoding failed")
+    path.write_bytes(jpg.tobytes())
+    size = len(jpg)
+    for m in JRDB_LIDARS:
+        pcd = ds.pointcloud_path(f"{m.name}_velodyne", seq, frame.index)
+        write_pcd(pcd, _scan_columns(frame.scans[m.name]))
+        size += pcd.stat().st_size
+    return size
+
+
+def generate_sample_set(
+    out_dir: Path,
+    config: SampleSetConfig | None = None,
+    *,
+    overwrite: bool = False,
+    preview: Path | None = None,
+) -> dict:
+    """Generate ``config.sequences`` sequences under ``out_dir`` in JRDB's layout.
+
+    Same config -> byte-identical files. ``preview``: also write a PNG of the middle frame of
+    the first sequence. Returns a summary: {"root", "splits", "sequences": {name: {...}},
+    "frames", "seconds", "frames_per_s", "bytes"}.
+    """
+    cfg = config or SampleSetConfig()
+    cfg.validate()
+    out_dir = Path(out_dir)
+    _check_out_dir(out_dir, overwrite)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ds = JRDBDataset(out_dir)
+    names = sequence_names(cfg)
+    splits = assign_splits(names, cfg)
+    write_jrdb_calibration(ds.calibration_dir, calibration_for(cfg))
+    start = time.perf_counter()
+    summary: dict = {"root": str(out_dir), "splits": splits, "sequences": {}}
+    total_bytes = 0
+    for i, seq in enumerate(names):
+        rng = sequence_rng(cfg.seed, i)
+        sim = simulate_sequence(rng, cfg)
+        t0 = FIRST_TIMESTAMP + 3600.0 * i
+        labels3d, labels2d, stamps = {}, {}, {}
+        n3 = n2 = 0
+        for frame in render_frames(rng, cfg, sim, t0=t0):
+            total_bytes += write_frame(ds, seq, frame, cfg.jpeg_quality)
+            labels3d[frame.index] = _boxes3d(frame)
+            labels2d[frame.index] = _boxes2d(frame)
+            stamps[frame.index] = frame.timestamp
+            n3 += len(frame.labels_3d.ids)
+            n2 += len(frame.labels_2d.ids)
+            if preview is not None and i == 0 and frame.index == cfg.frames // 2:
+                from datamodules.sample.preview import write_preview
+
+                write_preview(preview, frame)
+        write_labels_3d(ds.labels_3d_path(seq), labels3d)
+        write_labels_2d(ds.labels_2d_path(seq), labels2d)
+        write_image_timestamps(ds.timestamps_path(seq), seq, stamps)
+        split = next(k for k, v in splits.items() if seq in v)
+        summary["sequences"][seq] = {
+            "split": split,
+            "frames": cfg.frames,
+            "people": len(sim.crowd.looks),
+            "labels_3d": n3,
+            "labels_2d": n2,
+        }
+        log.info("%s: %d frames, %d people (%s)", seq, cfg.frames, len(sim.crowd.looks), split)
+    (out_dir / "splits.json").write_text(json.dumps(splits, indent=1) + "\n", encoding="utf-8")
+    if cfg.write_generator_json:
+        (out_dir / "generator.json").write_text(
+            json.dumps(cfg.to_dict(), indent=1, sort_keys=True) + "\n", encoding="utf-8"
+        )
+    seconds = time.perf_counter() - start
+    frames = cfg.sequences * cfg.frames
+    summary.update(
+        frames=frames, seconds=seconds, frames_per_s=frames / max(seconds, 1e-9), bytes=total_bytes
+    )
+    return summary
