@@ -91,27 +91,30 @@ def _room_albedo(
             room.sky_colour,
         ]
     ).astype(np.float32)
+    u8 = np.uint8
     inv_tile = np.float32(1.0 / room.tile)
     tile = (np.floor(x * inv_tile).astype(np.int32) + np.floor(y * inv_tile).astype(np.int32)) & 1
     wx, wy = wall_xy[:, 0], wall_xy[:, 1]
     along = np.where(axis == 0, wy, wx)
-    wall_col = 2 + (np.floor(along / room.wall_panel).astype(np.int64) & 1)
+    wall_col = (2 + (np.floor(along / room.wall_panel).astype(np.int64) & 1)).astype(u8)
     door_col = np.zeros(len(axis), dtype=bool)
     for dx, dy, width in room.doors:
         if abs(abs(dx) - room.half_x) < 1e-6:
             door_col |= (axis == 0) & (np.sign(wx) == np.sign(dx)) & (np.abs(wy - dy) < width / 2)
         else:
             door_col |= (axis == 1) & (np.sign(wy) == np.sign(dy)) & (np.abs(wx - dx) < width / 2)
-    wall = np.where(door_col[None] & (z < DOOR_HEIGHT), 5, wall_col[None])
-    wall = np.where(z < 0.15, 4, wall)
-    label = np.where(code == BG_FLOOR, tile, wall)
+    label = np.where(door_col[None] & (z < DOOR_HEIGHT), u8(5), wall_col[None])
+    label[z < 0.15] = 4
+    floor = code == BG_FLOOR
+    label[floor] = tile[floor]
     ce = code == BG_CEILING
     if ce.any():
-        lx = x - np.float32(3.0) * np.floor(x * np.float32(1 / 3.0))
-        ly = y - np.float32(3.0) * np.floor(y * np.float32(1 / 3.0))
+        xc, yc = x[ce], y[ce]
+        lx = xc - np.float32(3.0) * np.floor(xc * np.float32(1 / 3.0))
+        ly = yc - np.float32(3.0) * np.floor(yc * np.float32(1 / 3.0))
         lamp = (np.abs(lx - np.float32(1.5)) < 0.3) & (np.abs(ly - np.float32(1.5)) < 0.6)
-        label = np.where(ce, 6 + lamp, label)
-    label = np.where(code == BG_SKY, 8, label)
+        label[ce] = 6 + lamp
+    label[code == BG_SKY] = 8
     return palette[label]
 
 
