@@ -172,3 +172,21 @@ def test_rendering_is_deterministic(exact_frames):
         np.testing.assert_array_equal(f.image, g.image)
         np.testing.assert_array_equal(f.scans["upper"].points, g.scans["upper"].points)
         np.testing.assert_array_equal(f.labels_2d.boxes, g.labels_2d.boxes)
+
+
+def test_labels_stay_in_the_base_frame_while_the_robot_drives():
+    cfg = SampleSetConfig(
+        width=376,
+        frames=20,
+        ego_motion=True,
+        ego_speed=1.0,
+        lidar_range_noise=0.0,
+        lidar_dropout=0.0,
+    )
+    rng = sequence_rng(4, 0)
+    sim = simulate_sequence(rng, cfg)
+    assert np.hypot(*(sim.crowd.robot[-1, :2] - sim.crowd.robot[0, :2])) > 0.3
+    frames = list(render_frames(rng, cfg, sim))
+    for frame in (frames[0], frames[-1]):
+        for pid, box in zip(frame.labels_3d.ids, frame.labels_3d.boxes, strict=True):
+            assert points_in_boxes3d(_person_points(frame, pid), box[None]).all()
