@@ -92,7 +92,11 @@ def test_written_points_and_boxes_agree(tiny_set):
             if tid in l2[f].track_id:
                 box2d = l2[f].boxes[list(l2[f].track_id).index(tid)]
                 in_frustum = cylindrical_frustum_mask(cam, pts, box2d + [-1, -1, 1, 1])
-                assert in_frustum[inside[k]].mean() >= 0.9
+                b = l3[f].boxes[k]
+                body = inside[k] & (pts[:, 2] > b[2] - b[5] / 2 + 0.1)  # not the floor under it
+                v = cam.project(pts)[0][:, 1]
+                body &= (v >= 0) & (v <= cam.height)  # 2D boxes are clipped to the image
+                assert in_frustum[body].mean() >= 0.9
             checked += n
     assert checked > 100
 

@@ -17,7 +17,7 @@ from datamodules.sample.config import SampleSetConfig
 KIND_ELLIPSE = 0  # vertical elliptic cylinder: semi-axes half[0] along yaw, half[1] across
 KIND_BOX = 1  # vertical box: half extents half[0] along yaw, half[1] across
 
-PART_STATIC, PART_LEG, PART_TORSO, PART_HEAD = 0, 1, 2, 3
+PART_STATIC, PART_LEG, PART_TORSO, PART_HEAD, PART_ARM = 0, 1, 2, 3, 4
 
 # texture patterns (functions of the surface's own angle and height, so they move with a person)
 PATTERN_SOLID, PATTERN_HSTRIPES, PATTERN_VSTRIPES, PATTERN_CHECKER, PATTERN_TWOTONE = 0, 1, 2, 3, 4
@@ -147,6 +147,8 @@ class PersonLook:
     depth: float  # torso semi-axis along the heading
     head: float  # head radius
     leg: float  # leg radius
+    arm: float  # arm radius
+    short_sleeves: bool  # forearms show skin
     skin: np.ndarray
     hair: np.ndarray
     shirt: np.ndarray
@@ -188,6 +190,8 @@ def sample_look(rng: np.random.Generator, cfg: SampleSetConfig) -> PersonLook:
         depth=_u(rng, cfg.torso_half_depth) * s,
         head=0.095 * s * rng.uniform(0.92, 1.08),
         leg=0.07 * s * rng.uniform(0.9, 1.15),
+        arm=0.045 * s * rng.uniform(0.9, 1.15),
+        short_sleeves=bool(rng.random() < 0.4),
         skin=np.clip(SKIN_TONES[rng.integers(len(SKIN_TONES))] + rng.normal(0, 0.03, 3), 0, 1),
         hair=np.clip(HAIR_COLOURS[rng.integers(len(HAIR_COLOURS))] + rng.normal(0, 0.03, 3), 0, 1),
         shirt=_hsv_colour(rng),
