@@ -116,15 +116,17 @@ def horizontal_intervals(
     return t_in, t_out
 
 
-def _slab_z(z0: float, z1: float, oz: float, slope: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(H,) horizontal-distance interval where each slope's ray lies within heights [z0, z1]."""
+def _slab_z(z0, z1, oz: float, slope: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal-distance interval where each slope's ray lies within heights [z0, z1]
+    (arrays broadcast: e.g. z0, z1 (1, P) and slope (H, 1) give (H, P))."""
+    z0, z1, slope = np.asarray(z0), np.asarray(z1), np.asarray(slope)
     with np.errstate(divide="ignore", invalid="ignore"):
         ta, tb = (z0 - oz) / slope, (z1 - oz) / slope
     lo, hi = np.minimum(ta, tb), np.maximum(ta, tb)
     flat = slope == 0
-    inside = z0 <= oz <= z1
-    lo = np.where(flat, -np.inf if inside else np.inf, lo)
-    hi = np.where(flat, np.inf if inside else -np.inf, hi)
+    inside = (z0 <= oz) & (oz <= z1)
+    lo = np.where(flat, np.where(inside, -np.inf, np.inf), lo)
+    hi = np.where(flat, np.where(inside, np.inf, -np.inf), hi)
     return lo, hi
 
 
@@ -189,29 +191,38 @@ def cast_fan(
     if len(prims) == 0:
         return RayHits(t, index, cap, wall_axis, sil)
     t_in, t_out = horizontal_intervals(prims, origin[:2], azimuth)
-    own: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
-    for p in range(len(prims)):
-        cols = np.flatnonzero(np.isfinite(t_in[:, p]))
-        if len(cols) == 0:
-            continue
-        lo, hi = _slab_z(prims.z0[p], prims.z1[p], origin[2], slope)
-        enter = np.maximum(t_in[cols, p][None], lo[:, None])
-        leave = np.minimum(t_out[cols, p][None], hi[:, None])
-        hit = (enter <= leave) & (leave > 0)
-        if silhouettes and prims.owner[p] > 0:
-            own.setdefault(int(prims.owner[p]), []).append((cols, hit))
-        closer = hit & (enter < t[:, cols])
-        if not closer.any():
-            continue
-        sub_t, sub_i, sub_c = t[:, cols], index[:, cols], cap[:, cols]
-        sub_t[closer] = enter[closer]
-        sub_i[closer] = p
-        sub_c[closer] = np.broadcast_to(lo[:, None] > t_in[cols, p][None], closer.shape)[closer]
-        t[:, cols], index[:, cols], cap[:, cols] = sub_t, sub_i, sub_c
-    for pid, parts in own.items():
-        cols = np.unique(np.concatenate([c for c, _ in parts]))
-        mask = np.zeros((len(slope), len(cols)), dtype=bool)
-        for c, m in parts:
-            mask[:, np.searchsorted(cols, c)] |= m
-        sil[pid] = Silhouette(cols, mask)
+    cols, ps = np.nonzero(np.isfinite(t_in))  # (col, prim) pairs, sorted by column
+    if len(cols) == 0:
+        return RayHits(t, index, cap, wall_axis, sil)
+    lo, hi = _slab_z(prims.z0[None], prims.z1[None], origin[2], slope[:, None])  # (H, P)
+    pair_in = t_in[cols, ps]
+    enter = np.maximum(pair_in[None], lo[:, ps])  # (H, K)
+    leave = np.minimum(t_out[cols, ps][None], hi[:, ps])
+    hit = (enter <= leave) & (leave > 0)
+    first = np.where(hit, enter, np.inf)
+    ucols, starts = np.unique(cols, return_index=True)
+    group = np.repeat(np.arange(len(ucols)), np.diff(np.append(starts, len(cols))))
+    best = np.minimum.reduceat(first, starts, axis=1)  # (H, U) nearest solid per pixel
+    k = len(cols)
+    candidate = np.where(hit & (first == best[:, group]), np.arange(k)[None], k)
+    best_pair = np.minimum.reduceat(candidate, starts, axis=1)  # ties: lowest primitive index
+    closer = best < t[:, ucols]
+    pair = np.where(closer, best_pair, 0)
+    rows = np.arange(len(slope))[:, None]
+    t[:, ucols] = np.where(closer, best, t[:, ucols])
+    index[:, ucols] = np.where(closer, ps[pair], index[:, ucols])
+    cap[:, ucols] = closer & (lo[rows, ps[pair]] > pair_in[pair])
+    if silhouettes:
+        person = prims.owner[ps] > 0
+        if person.any():
+            owner = prims.owner[ps[person]]
+            order = np.lexsort((cols[person], owner))  # by owner, then column
+            key_owner, key_col = owner[order], cols[person][order]
+            key = key_owner * (len(azimuth) + 1) + key_col
+            gstarts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+            masks = np.logical_or.reduceat(hit[:, person][:, order], gstarts, axis=1)
+            g_owner, g_col = key_owner[gstarts], key_col[gstarts]
+            bounds = np.flatnonzero(np.r_[True, g_owner[1:] != g_owner[:-1], True])
+            for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+                sil[int(g_owner[a])] = Silhouette(g_col[a:b], masks[:, a:b])
     return RayHits(t, index, cap, wall_axis, sil)
