@@ -193,11 +193,14 @@ def finish_image(
     Returns (H, W, 3) uint8 BGR (OpenCV order, as written to the JPEG).
     """
     gain = lighting.gain * (1.0 + rng.normal(0.0, 0.015))
-    img = radiance * (gain * lighting.cast * 255.0).astype(np.float32)
+    # BGR from here on (OpenCV's order), so the channel swap costs nothing
+    img = radiance[..., ::-1] * (gain * lighting.cast[::-1] * 255.0).astype(np.float32)
     if lighting.blur_sigma > 0:
-        img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), lighting.blur_sigma)
+        img = cv2.GaussianBlur(img, (0, 0), lighting.blur_sigma)
     if noise is None:
-        img = img + lighting.noise_sigma * rng.standard_normal(img.shape, dtype=np.float32)
+        img += lighting.noise_sigma * rng.standard_normal(img.shape, dtype=np.float32)
     else:
-        img = img + noise.sample(rng)
-    return np.clip(np.round(img), 0, 255).astype(np.uint8)[..., ::-1].copy()
+        img += noise.sample(rng)[..., ::-1]
+    img += np.float32(0.5)
+    np.clip(img, 0, 255, out=img)
+    return img.astype(np.uint8)
