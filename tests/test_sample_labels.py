@@ -86,7 +86,7 @@ def test_frustum_of_a_2d_box_catches_the_persons_points_among_others(exact_frame
             assert inside.mean() < 0.2, "a frustum is a narrow slice of the scan"
 
 
-def _two_people_scene(xy: np.ndarray, heading: np.ndarray):
+def _two_people_scene(xy: np.ndarray, heading: np.ndarray, extent: str = "full"):
     cfg = SampleSetConfig(width=564, pillars=(0, 0), tables=(0, 0), crates=(0, 0))
     rng = np.random.default_rng(0)
     scene = sample_scene(rng, cfg)
@@ -103,7 +103,15 @@ def _two_people_scene(xy: np.ndarray, heading: np.ndarray):
     boxes = person_boxes_world(looks, xy, heading, cfg.box_margin)
     boxes[:, 2] -= cfg.base_height
     labels = frame_labels_2d(
-        cam, hits, prims, ids, boxes[:, :3], 4, cfg.occlusion_thresholds, np.ones(len(ids), bool)
+        cam,
+        hits,
+        prims,
+        ids,
+        boxes[:, :3],
+        4,
+        cfg.occlusion_thresholds,
+        np.ones(len(ids), bool),
+        extent,
     )
     return cam, boxes, labels
 
@@ -116,6 +124,16 @@ def test_occlusion_from_the_zbuffer():
     assert [OCCLUSION_LEVELS[i] for i in lab.occlusion][0] == "Fully_visible"
     assert OCCLUSION_LEVELS[lab.occlusion[1]] in ("Severely_occluded", "Fully_occluded")
     assert lab.truncated.tolist() == [False, False, False]
+
+
+def test_visible_extent_boxes_shrink_only_for_occluded_people():
+    xy = np.array([[3.0, 0.0], [6.0, 0.6], [4.0, 3.0]])
+    _, _, full = _two_people_scene(xy, np.zeros(3))
+    _, _, seen = _two_people_scene(xy, np.zeros(3), extent="visible")
+    np.testing.assert_array_equal(full.boxes[[0, 2]], seen.boxes[[0, 2]])
+    w_full, w_seen = np.diff(full.boxes[1, ::2]), np.diff(seen.boxes[1, ::2])
+    assert 0 < w_seen < w_full
+    assert full.boxes[1, 0] <= seen.boxes[1, 0] and seen.boxes[1, 2] <= full.boxes[1, 2]
 
 
 def test_occlusion_levels_pinned():

@@ -84,6 +84,10 @@ class SampleSetConfig:
     # visible fraction thresholds -> JRDB occlusion categories (Fully_visible, Mostly_visible,
     # Severely_occluded, Fully_occluded)
     occlusion_thresholds: tuple[float, float, float] = (0.9, 0.5, 1e-9)
+    # 2D box extent: "full" = the whole body's silhouette, occluded parts included (as JRDB's
+    # annotators draw them); "visible" = only the unoccluded pixels (people hidden entirely get
+    # no 2D label then)
+    box_2d_extent: str = "full"
 
     # --- CLI/preview helpers -------------------------------------------------------------------
     write_generator_json: bool = True  # write generator.json (this config) at the dataset root
@@ -133,6 +137,10 @@ class SampleSetConfig:
             raise ValueError("SampleSetConfig.val_fraction + test_fraction must lie in [0, 1)")
         if self.lidar_azimuth_step_deg <= 0:
             raise ValueError("SampleSetConfig.lidar_azimuth_step_deg must be > 0")
+        if self.box_2d_extent not in ("full", "visible"):
+            raise ValueError(
+                f"SampleSetConfig.box_2d_extent must be 'full' or 'visible', got {self.box_2d_extent!r}"
+            )
         if not 0 <= self.lidar_dropout < 1:
             raise ValueError("SampleSetConfig.lidar_dropout must lie in [0, 1)")
         for f in fields(self):

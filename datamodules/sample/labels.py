@@ -97,9 +97,12 @@ def frame_labels_2d(
     min_pixels: int,
     thresholds: tuple[float, float, float],
     eligible: np.ndarray,
+    extent: str = "full",
 ) -> FrameLabels2D:
     """2D labels of the people in ``ids`` (centres_base: (N, 3) base-frame box centres) whose
-    unoccluded silhouette covers at least ``min_pixels`` pixels; ``eligible``: (N,) bool mask."""
+    unoccluded silhouette covers at least ``min_pixels`` pixels; ``eligible``: (N,) bool mask.
+
+    extent: "full" boxes the whole silhouette, "visible" only its unoccluded pixels."""
     owners = owner_image(hits, prims)
     visible = np.bincount(owners.ravel(), minlength=int(max(ids.max(initial=0), owners.max())) + 1)
     uc, _ = camera.project(centres_base)
@@ -113,6 +116,13 @@ def frame_labels_2d(
         if res is None or res[1] < min_pixels:
             continue
         box, own = res
+        if extent == "visible":
+            seen = silhouette_box(
+                camera, sil.cols, sil.mask & (owners[:, sil.cols] == pid), float(uc[k, 0])
+            )
+            if seen is None:
+                continue
+            box = seen[0]
         f = min(1.0, visible[pid] / own)
         out_ids.append(int(pid))
         boxes.append(box)

@@ -106,5 +106,6 @@ def render_frames(
             cfg.min_visible_pixels,
             cfg.occlusion_thresholds,
             in_range,
+            cfg.box_2d_extent,
         )
         yield FrameData(k, image, scans, labels_3d, labels_2d, t0 + k / cfg.fps)
