@@ -14,6 +14,7 @@ from tracking.evaluation.kitti import (
     class_sequence,
     read_kitti_rows,
 )
+from tracking.evaluation.sequence import SequenceData
 from tracking.evaluation.summary import evaluate_sequences
 
 # AB3DMOT's 3D protocol: 3D IoU 0.25 for a match (and for the distractor matching).
@@ -62,10 +63,17 @@ def load_kitti_classes(
     return out
 
 
-def kitti_rules(mode: str) -> KittiRules:
-    if mode == "kitti3d":
-        return KittiRules(match_threshold=KITTI3D_IOU)
-    return KittiRules()
+def kitti_rules(mode: str, threshold: float | None = None) -> KittiRules:
+    """The protocol's rules; ``threshold`` replaces its match threshold (0.5 2D, 0.25 3D)."""
+    default = KITTI3D_IOU if mode == "kitti3d" else 0.5
+    return KittiRules(match_threshold=default if threshold is None else threshold)
+
+
+def kitti_scored_sequences(
+    per_class: dict[str, list[ClassSequence]], rules: KittiRules
+) -> dict[str, list[SequenceData]]:
+    """The scored sequences of every class (after the protocol's filtering)."""
+    return {c: [apply_rules(s, rules) for s in seqs] for c, seqs in per_class.items()}
 
 
 def evaluate_kitti(
@@ -74,24 +82,25 @@ def evaluate_kitti(
     seqmap: str | Path,
     classes: Sequence[str] = ("car", "pedestrian"),
     mode: str = "kitti2d",
+    threshold: float | None = None,
 ) -> dict[str, dict[str, float]]:
     """CLEAR-MOT, HOTA and identity metrics per class on a KITTI tracking layout.
 
     ``gt_dir`` holds ``label_02/`` (or is it), ``results_dir`` holds ``SSSS.txt`` per sequence of
     ``seqmap``. ``mode="kitti2d"``: TrackEval's KITTI 2D rules with 2D IoU (0.5 for CLEAR and
     identity); ``"kitti3d"``: the same rules with 3D IoU and AB3DMOT's 0.25 threshold, plus
-    sAMOTA / AMOTA / AMOTP (see ``ab3dmot.py``). Values in percent, counts as int.
+    sAMOTA / AMOTA / AMOTP (see ``ab3dmot.py``). ``threshold`` overrides the match threshold.
+    Values in percent, counts as int.
     """
     classes = [c.lower() for c in classes]
-    rules = kitti_rules(mode)
+    rules = kitti_rules(mode, threshold)
     per_class = load_kitti_classes(gt_dir, results_dir, seqmap, classes, mode, rules)
+    scored = kitti_scored_sequences(per_class, rules)
     out: dict[str, dict[str, float]] = {}
-    for c, seqs in per_class.items():
-        scored = [apply_rules(s, rules) for s in seqs]
-        threshold = KITTI3D_IOU if mode == "kitti3d" else 0.5
-        out[c] = evaluate_sequences(scored, clear_threshold=threshold, identity_threshold=threshold)
+    for c in classes:
+        out[c] = evaluate_sequences(scored[c], rules.match_threshold, rules.match_threshold)
         if mode == "kitti3d":
             from tracking.evaluation.ab3dmot import ab3dmot_metrics
 
-            out[c].update(ab3dmot_metrics(seqs, rules, KITTI3D_IOU))
+            out[c].update(ab3dmot_metrics(per_class[c], rules, rules.match_threshold))
     return out

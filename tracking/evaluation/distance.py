@@ -29,8 +29,9 @@ def distance_breakdown(
     sequences: Sequence[SequenceData],
     threshold: float = 0.5,
     edges: Sequence[float] = DISTANCE_EDGES,
-) -> list[dict[str, float | str]]:
-    """One row per range: range, MOTA and MOTP (percent), IDSW, CLR_TP, CLR_FN, CLR_FP, GT_Dets."""
+) -> list[dict[str, float | str | None]]:
+    """One row per range: range, MOTA and MOTP (percent; None without gt / matches), IDSW,
+    CLR_TP, CLR_FN, CLR_FP, GT_Dets."""
     e = np.asarray(edges, dtype=np.float64)
     n = len(e) - 1
     tp, fn, fp, idsw, gt_n = (np.zeros(n, np.int64) for _ in range(5))
@@ -64,8 +65,9 @@ def distance_breakdown(
         rows.append(
             {
                 "range": f"{e[i]:g}-{e[i + 1]:g}",
-                "MOTA": 100.0 * (1.0 - (fn[i] + fp[i] + idsw[i]) / max(1, gt_n[i])),
-                "MOTP": 100.0 * sim_sum[i] / max(1, tp[i]),
+                # None (JSON null) where the range holds no ground truth / no match
+                "MOTA": 100.0 * (1.0 - (fn[i] + fp[i] + idsw[i]) / gt_n[i]) if gt_n[i] else None,
+                "MOTP": 100.0 * sim_sum[i] / tp[i] if tp[i] else None,
                 "IDSW": int(idsw[i]),
                 "CLR_TP": int(tp[i]),
                 "CLR_FN": int(fn[i]),
@@ -88,15 +90,15 @@ def plot_distance_breakdown(rows: Sequence[dict], path: str | Path, title: str =
     labels = [r["range"] for r in rows]
     x = np.arange(len(rows))
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.bar(x - 0.2, [r["MOTA"] for r in rows], 0.4, label="MOTA")
-    ax.bar(x + 0.2, [r["MOTP"] for r in rows], 0.4, label="MOTP")
+    ax.bar(x - 0.2, [np.nan if r["MOTA"] is None else r["MOTA"] for r in rows], 0.4)
+    ax.bar(x + 0.2, [np.nan if r["MOTP"] is None else r["MOTP"] for r in rows], 0.4)
     ax.set_xticks(x, [f"{s} m" for s in labels])
     ax.set_ylabel("%")
     ax.set_xlabel("distance from the sensor")
     ax2 = ax.twinx()
-    ax2.plot(x, [r["IDSW"] for r in rows], "k.-", label="IDSW")
+    ax2.plot(x, [r["IDSW"] for r in rows], "k.-")
     ax2.set_ylabel("ID switches")
-    handles = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
+    handles = [*ax.containers, *ax2.get_lines()]
     ax.legend(handles, ["MOTA", "MOTP", "IDSW"], loc="lower left", fontsize=8)
     ax.set_title(title)
     fig.tight_layout()

@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from tracking.evaluation.kitti import check_tracking_rows, split_by_frame
 from tracking.evaluation.sequence import SequenceData
 from tracking.evaluation.summary import evaluate_sequences
 from tracking.geometry.iou import iou3d
+
+if TYPE_CHECKING:
+    from datamodules.jrdb.results import JRDBTracks
 
 JRDB_CLASS = "pedestrian"
 
@@ -68,32 +72,65 @@ def jrdb_sequence(
     ).validated()
 
 
-def evaluate_jrdb_tracks(
-    gt: Mapping[str, object],
-    results: Mapping[str, object],
+def jrdb_sequences(
+    gt: Mapping[str, JRDBTracks],
+    results: Mapping[str, JRDBTracks],
     n_frames: Mapping[str, int] | None = None,
     rules: JrdbRules = JrdbRules(),
-) -> dict[str, dict[str, float]]:
-    """Metrics of in-memory ``JRDBTracks`` per sequence name: {"pedestrian": {metric: value}}.
-
-    A sequence missing from ``results`` counts as a tracker that output nothing.
-    """
+) -> list[SequenceData]:
+    """Scored sequences from ``JRDBTracks`` per sequence name (a missing result = no output)."""
     from datamodules.jrdb.results import JRDBTracks
 
     seqs = []
     for name, g in gt.items():
         r = results.get(name) or JRDBTracks.from_arrays([], [], np.zeros((0, 7)))
-        frames = (
-            n_frames[name]
-            if n_frames
-            else int(max(g.frame.max(initial=-1), r.frame.max(initial=-1))) + 1
-        )
+        last = max(g.frame.max(initial=-1), r.frame.max(initial=-1))
+        frames = n_frames[name] if n_frames else int(last) + 1
         for rows in (g, r):
             check_tracking_rows(
                 rows.source or name, rows.frame, rows.track_id, rows.type, rows.lines, frames
             )
         seqs.append(jrdb_sequence(name, g, r, frames, rules))
+    return seqs
+
+
+def evaluate_jrdb_tracks(
+    gt: Mapping[str, JRDBTracks],
+    results: Mapping[str, JRDBTracks],
+    n_frames: Mapping[str, int] | None = None,
+    rules: JrdbRules = JrdbRules(),
+) -> dict[str, dict[str, float]]:
+    """Metrics of in-memory ``JRDBTracks`` per sequence name: {"pedestrian": {metric: value}}."""
+    seqs = jrdb_sequences(gt, results, n_frames, rules)
     return {JRDB_CLASS: evaluate_sequences(seqs, rules.clear_threshold, rules.identity_threshold)}
+
+
+def read_jrdb_layout(
+    gt_dir: str | Path,
+    results_dir: str | Path,
+    seqmap: str | Path | None = None,
+    sequences: Sequence[str] | None = None,
+) -> tuple[dict[str, JRDBTracks], dict[str, JRDBTracks], dict[str, int]]:
+    """Ground truth, results and frame counts per sequence from a JRDB tracking layout."""
+    from datamodules.jrdb.results import read_jrdb_tracking_file
+    from tracking.evaluation.benchmark import label_dir, read_sequences
+
+    labels, res_dir = label_dir(gt_dir), Path(results_dir)
+    if seqmap is not None:
+        infos: dict[str, int | None] = {s.name: s.n_frames for s in read_sequences(seqmap)}
+    else:
+        names = sequences or sorted(p.stem for p in labels.glob("*.txt"))
+        infos = dict.fromkeys(names)
+    gt, res, n_frames = {}, {}, {}
+    for name, count in infos.items():
+        gt[name] = read_jrdb_tracking_file(labels / f"{name}.txt")
+        path = res_dir / f"{name}.txt"
+        if not path.is_file():
+            raise FileNotFoundError(f"result file for sequence {name} not found: {path}")
+        res[name] = read_jrdb_tracking_file(path)
+        last = max(gt[name].frame.max(initial=-1), res[name].frame.max(initial=-1))
+        n_frames[name] = count if count is not None else int(last) + 1
+    return gt, res, n_frames
 
 
 def evaluate_jrdb(
@@ -108,25 +145,5 @@ def evaluate_jrdb(
 
     Sequences and frame counts come from ``seqmap`` when given, else from the ground-truth files.
     """
-    from datamodules.jrdb.results import read_jrdb_tracking_file
-    from tracking.evaluation.benchmark import label_dir, read_sequences
-
-    labels, res_dir = label_dir(gt_dir), Path(results_dir)
-    if seqmap is not None:
-        infos = {s.name: s.n_frames for s in read_sequences(seqmap)}
-    else:
-        names = sequences or sorted(p.stem for p in labels.glob("*.txt"))
-        infos = {n: None for n in names}
-    gt, res, n_frames = {}, {}, {}
-    for name, count in infos.items():
-        gt[name] = read_jrdb_tracking_file(labels / f"{name}.txt")
-        path = res_dir / f"{name}.txt"
-        if not path.is_file():
-            raise FileNotFoundError(f"result file for sequence {name} not found: {path}")
-        res[name] = read_jrdb_tracking_file(path)
-        n_frames[name] = (
-            count
-            if count is not None
-            else int(max(gt[name].frame.max(initial=-1), res[name].frame.max(initial=-1))) + 1
-        )
+    gt, res, n_frames = read_jrdb_layout(gt_dir, results_dir, seqmap, sequences)
     return evaluate_jrdb_tracks(gt, res, n_frames, rules)

@@ -1,0 +1,150 @@
+"""``jrmot-eval``: score tracker outputs on a KITTI or JRDB layout; print a table, write JSON.
+
+    jrmot-eval --mode kitti2d --gt-dir data/kitti_tracking --results my_tracker/ \\
+        --seqmap data/kitti_tracking/seqmaps/train.seqmap --classes car pedestrian --out m.json
+
+See docs/evaluation.md for the flags and the protocols.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+MODES = ("kitti2d", "kitti3d", "jrdb3d")
+TABLE_FIELDS = ("HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDSW", "Frag", "MT", "ML", "IDF1")
+AB3DMOT_FIELDS = ("sAMOTA", "AMOTA", "AMOTP", "MOTA@best")
+# Where a KITTI seqmap usually sits under --gt-dir when --seqmap is not given.
+_SEQMAP_GUESSES = ("seqmaps/train.seqmap", "evaluate_tracking.seqmap.train", "seqmap")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="jrmot-eval", description=__doc__.split("\n")[0])
+    p.add_argument("--mode", choices=MODES, default="kitti2d", help="benchmark protocol")
+    p.add_argument(
+        "--gt-dir", required=True, type=Path, help="folder with label_02/ (or the labels)"
+    )
+    p.add_argument("--results", required=True, type=Path, help="folder of SSSS.txt result files")
+    p.add_argument("--seqmap", type=Path, help="sequence list 'SSSS empty 000000 END'")
+    p.add_argument("--classes", nargs="+", default=["car", "pedestrian"], help="KITTI classes")
+    p.add_argument("--threshold", type=float, help="match threshold (default 0.5 / 0.25 / 0.3)")
+    p.add_argument("--out", type=Path, help="write {class: {metric: value}} JSON here")
+    p.add_argument(
+        "--by-distance", action="store_true", help="add MOTA/MOTP/IDSW per 5 m range to the JSON"
+    )
+    p.add_argument("--distance-plot", type=Path, help="PNG of the per-distance breakdown")
+    p.add_argument(
+        "--jrdb-vertical-union",
+        action="store_true",
+        help="reproduce the JRDB toolkit's vertical-union IoU bug (leaderboard comparability)",
+    )
+    p.add_argument("--max-distance", type=float, default=25.0, help="JRDB range limit (m)")
+    return p
+
+
+def _find_seqmap(gt_dir: Path) -> Path | None:
+    for guess in _SEQMAP_GUESSES:
+        if (gt_dir / guess).is_file():
+            return gt_dir / guess
+    return None
+
+
+def run(args: argparse.Namespace):
+    """(metrics per class, distance rows per class or None)."""
+    from tracking.evaluation.distance import distance_breakdown
+
+    seqmap = args.seqmap or _find_seqmap(args.gt_dir)
+    want_distance = args.by_distance or args.distance_plot is not None
+    distance = None
+    if args.mode == "jrdb3d":
+        from tracking.evaluation.jrdb import JrdbRules, jrdb_sequences, read_jrdb_layout
+        from tracking.evaluation.summary import evaluate_sequences
+
+        rules = JrdbRules(
+            max_distance=args.max_distance,
+            vertical_union=args.jrdb_vertical_union,
+            **({"clear_threshold": args.threshold} if args.threshold is not None else {}),
+        )
+        gt, res, n_frames = read_jrdb_layout(args.gt_dir, args.results, args.seqmap)
+        seqs = jrdb_sequences(gt, res, n_frames, rules)
+        metrics = {
+            "pedestrian": evaluate_sequences(seqs, rules.clear_threshold, rules.identity_threshold)
+        }
+        if want_distance:
+            distance = {"pedestrian": distance_breakdown(seqs, rules.clear_threshold)}
+        return metrics, distance
+    from tracking.evaluation.benchmark import (
+        kitti_rules,
+        kitti_scored_sequences,
+        load_kitti_classes,
+    )
+    from tracking.evaluation.summary import evaluate_sequences
+
+    if seqmap is None:
+        raise FileNotFoundError(f"no seqmap given and none found under {args.gt_dir}")
+    classes = [c.lower() for c in args.classes]
+    rules = kitti_rules(args.mode, args.threshold)
+    per_class = load_kitti_classes(args.gt_dir, args.results, seqmap, classes, args.mode, rules)
+    scored = kitti_scored_sequences(per_class, rules)
+    thr = rules.match_threshold
+    metrics = {c: evaluate_sequences(scored[c], thr, thr) for c in classes}
+    if args.mode == "kitti3d":
+        from tracking.evaluation.ab3dmot import ab3dmot_metrics
+
+        for c in classes:
+            metrics[c].update(ab3dmot_metrics(per_class[c], rules, thr))
+    if want_distance:
+        distance = {c: distance_breakdown(scored[c], thr) for c in classes}
+    return metrics, distance
+
+
+def print_table(metrics: dict[str, dict[str, float]], mode: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    fields = TABLE_FIELDS + (AB3DMOT_FIELDS if mode == "kitti3d" else ())
+    table = Table(title=f"jrmot-eval ({mode})")
+    table.add_column("class")
+    for f in fields:
+        table.add_column(f, justify="right")
+    for cls, m in metrics.items():
+        cells = [f"{m[f]:.2f}" if isinstance(m[f], float) else str(m[f]) for f in fields if f in m]
+        table.add_row(cls, *cells)
+    console = Console()
+    if console.width < 150:  # keep every column readable when piped or in a narrow terminal
+        console = Console(width=150)
+    console.print(table)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        metrics, distance = run(args)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"jrmot-eval: error: {err}", file=sys.stderr)
+        return 2
+    print_table(metrics, args.mode)
+    if distance is not None and args.by_distance:
+        for cls, rows in distance.items():
+            metrics[cls]["by_distance"] = rows  # type: ignore[assignment]
+    if args.distance_plot is not None and distance is not None:
+        from tracking.evaluation.distance import plot_distance_breakdown
+
+        for cls, rows in distance.items():
+            path = args.distance_plot
+            if len(distance) > 1:
+                path = path.with_name(f"{path.stem}_{cls}{path.suffix}")
+            plot_distance_breakdown(rows, path, title=f"{cls} ({args.mode})")
+            print(f"wrote {path}")
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(metrics, indent=2) + "\n")
+        print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
