@@ -27,7 +27,7 @@ from scipy.optimize import linear_sum_assignment
 
 from tracking.evaluation.clear import EPS
 from tracking.evaluation.sequence import IntArray, SequenceData
-from tracking.geometry.iou import ioa2d, iou2d, iou3d
+from tracking.geometry.iou import ioa2d_paired, iou2d_paired, iou3d_paired
 from tracking.geometry.transforms import FloatArray
 
 # Every object type a KITTI tracking file may hold (lower case; "person" is KITTI's sitting person).
@@ -185,7 +185,7 @@ class ClassFrame:
     tracker_scores: FloatArray
     tracker_distance: FloatArray
     similarity: FloatArray  # (G, K)
-    dontcare: FloatArray  # (D, 4)
+    tracker_in_dontcare: NDArray[np.bool_]  # (K,) more than ignore_ioa inside a DontCare region
 
 
 @dataclass
@@ -244,26 +244,89 @@ def class_sequence(
     g_split = split_by_frame(g_rows.frame, n_frames)
     t_split = split_by_frame(t_rows.frame, n_frames)
     d_split = split_by_frame(dc_rows.frame, n_frames)
+    sims = frame_similarities(g_rows, t_rows, g_split, t_split, mode)
+    if rules.use_dontcare:
+        ignored_area = in_dontcare(t_rows, dc_rows, t_split, d_split, rules.ignore_ioa)
+    else:
+        ignored_area = [np.zeros(len(i), dtype=bool) for i in t_split]
+    g_dist, t_dist = _distance(g_rows.boxes3d), _distance(t_rows.boxes3d)
     for t in range(n_frames):
         gi, ti = g_split[t], t_split[t]
-        if mode == "kitti3d":
-            sim = iou3d(g_rows.boxes3d[gi], t_rows.boxes3d[ti])
-        else:
-            sim = iou2d(g_rows.boxes2d[gi], t_rows.boxes2d[ti])
         out.frames.append(
             ClassFrame(
                 gt_ids=g_rows.track_id[gi],
                 gt_ignored=ignored[gi],
-                gt_distance=_distance(g_rows.boxes3d[gi]),
+                gt_distance=g_dist[gi],
                 tracker_ids=t_rows.track_id[ti],
                 tracker_boxes2d=t_rows.boxes2d[ti],
                 tracker_scores=t_rows.score[ti],
-                tracker_distance=_distance(t_rows.boxes3d[ti]),
-                similarity=sim,
-                dontcare=dc_rows.boxes2d[d_split[t]] if rules.use_dontcare else np.zeros((0, 4)),
+                tracker_distance=t_dist[ti],
+                similarity=sims[t],
+                tracker_in_dontcare=ignored_area[t],
             )
         )
     return out
+
+
+@dataclass
+class FramePairs:
+    """Every (a, b) row pair that shares a frame, flattened: pair p joins rows ``a[p]``, ``b[p]``;
+    frame t's pairs are ``bounds[t]:bounds[t + 1]``, in (``counts_a[t]``, ``counts_b[t]``) order."""
+
+    a: IntArray
+    b: IntArray
+    bounds: IntArray
+    counts_a: IntArray
+    counts_b: IntArray
+
+    def per_frame(self, values: NDArray) -> list[NDArray]:
+        return [
+            values[self.bounds[t] : self.bounds[t + 1]].reshape(self.counts_a[t], self.counts_b[t])
+            for t in range(len(self.counts_a))
+        ]
+
+
+def frame_pairs(split_a: list[IntArray], split_b: list[IntArray]) -> FramePairs:
+    """All same-frame row pairs of two per-frame row splits, without a Python loop over frames."""
+    counts_a = np.array([len(i) for i in split_a], dtype=np.int64)
+    counts_b = np.array([len(i) for i in split_b], dtype=np.int64)
+    n_pairs = counts_a * counts_b
+    bounds = np.concatenate([[0], np.cumsum(n_pairs)])
+    frame_of = np.repeat(np.arange(len(split_a)), n_pairs)
+    local = np.arange(bounds[-1]) - bounds[frame_of]
+    order_a = np.concatenate([*split_a, np.zeros(0, np.int64)])
+    order_b = np.concatenate([*split_b, np.zeros(0, np.int64)])
+    start_a = np.concatenate([[0], np.cumsum(counts_a)])[frame_of]
+    start_b = np.concatenate([[0], np.cumsum(counts_b)])[frame_of]
+    width = np.maximum(counts_b[frame_of], 1)
+    a = order_a[start_a + local // width]
+    b = order_b[start_b + local % width]
+    return FramePairs(a, b, bounds, counts_a, counts_b)
+
+
+def frame_similarities(
+    gt: KittiRows, tracker: KittiRows, g_split: list[IntArray], t_split: list[IntArray], mode: str
+) -> list[FloatArray]:
+    """Per frame the (G_t, K_t) IoU matrix, all frames' pairs computed in one vectorised call."""
+    pairs = frame_pairs(g_split, t_split)
+    if mode == "kitti3d":
+        values = iou3d_paired(gt.boxes3d[pairs.a], tracker.boxes3d[pairs.b])
+    else:
+        values = iou2d_paired(gt.boxes2d[pairs.a], tracker.boxes2d[pairs.b])
+    return pairs.per_frame(values)
+
+
+def in_dontcare(
+    tracker: KittiRows,
+    dontcare: KittiRows,
+    t_split: list[IntArray],
+    d_split: list[IntArray],
+    ioa: float,
+) -> list[NDArray[np.bool_]]:
+    """Per frame, which tracker boxes lie more than ``ioa`` inside some DontCare region."""
+    pairs = frame_pairs(t_split, d_split)
+    inside = ioa2d_paired(tracker.boxes2d[pairs.a], dontcare.boxes2d[pairs.b]) > ioa + EPS
+    return [m.any(axis=1) for m in pairs.per_frame(inside)]
 
 
 def apply_rules(
@@ -291,10 +354,7 @@ def apply_rules(
         boxes = f.tracker_boxes2d[k_idx]
         height = boxes[:, 3] - boxes[:, 1]
         small = height <= rules.min_height + EPS
-        in_dontcare = np.zeros(len(k_idx), dtype=bool)
-        if len(f.dontcare) and len(k_idx):
-            in_dontcare = (ioa2d(boxes, f.dontcare) > rules.ignore_ioa + EPS).any(axis=1)
-        remove |= unmatched & (small | in_dontcare)
+        remove |= unmatched & (small | f.tracker_in_dontcare[k_idx])
         kept = k_idx[~remove]
         g_keep = ~f.gt_ignored
         gts.append(f.gt_ids[g_keep])

@@ -44,6 +44,7 @@ class SequenceData:
     tracker_index: list[IntArray] = field(default_factory=list, repr=False)
     n_gt_ids: int = 0
     n_tracker_ids: int = 0
+    _checked: bool = field(default=False, repr=False)
 
     @property
     def n_frames(self) -> int:
@@ -65,25 +66,47 @@ class SequenceData:
                 f"{where}: gt_ids, tracker_ids and similarity have {len(self.gt_ids)}, "
                 f"{len(self.tracker_ids)} and {len(self.similarity)} frames"
             )
+        if self._checked:
+            return self
         gt = [np.asarray(g, dtype=np.int64).reshape(-1) for g in self.gt_ids]
         trk = [np.asarray(k, dtype=np.int64).reshape(-1) for k in self.tracker_ids]
         sims = []
         for t, (g, k, s) in enumerate(zip(gt, trk, self.similarity, strict=True)):
-            s = np.asarray(s, dtype=np.float64).reshape(len(g), len(k))
-            if not np.isfinite(s).all():
-                raise EvaluationInputError(f"{where}: frame {t} field 'similarity' is not finite")
+            s = np.asarray(s, dtype=np.float64)
+            if s.shape != (len(g), len(k)):
+                raise EvaluationInputError(
+                    f"{where}: frame {t} field 'similarity': shape {s.shape}, expected "
+                    f"({len(g)}, {len(k)})"
+                )
             sims.append(s)
-            for name, ids in (("gt_ids", g), ("tracker_ids", k)):
-                uniq, counts = np.unique(ids, return_counts=True)
-                if (counts > 1).any():
-                    raise EvaluationInputError(
-                        f"{where}: frame {t} field '{name}': id {uniq[counts > 1][0]} appears "
-                        f"{counts.max()} times"
-                    )
+        flat = np.concatenate([s.ravel() for s in sims] or [np.zeros(0)])
+        if not np.isfinite(flat).all():
+            t = next(t for t, s in enumerate(sims) if not np.isfinite(s).all())
+            raise EvaluationInputError(f"{where}: frame {t} field 'similarity' is not finite")
+        for name, ids in (("gt_ids", gt), ("tracker_ids", trk)):
+            _check_unique_per_frame(ids, where, name)
         self.gt_ids, self.tracker_ids, self.similarity = gt, trk, sims
         self.gt_index, self.n_gt_ids = _relabel(gt)
         self.tracker_index, self.n_tracker_ids = _relabel(trk)
+        self._checked = True
         return self
+
+
+def _check_unique_per_frame(ids: list[IntArray], where: str, name: str) -> None:
+    """One sort over the whole sequence instead of one ``np.unique`` per frame."""
+    if not ids:
+        return
+    frame = np.repeat(np.arange(len(ids)), [len(i) for i in ids])
+    flat = np.concatenate(ids)
+    order = np.lexsort((flat, frame))
+    f, v = frame[order], flat[order]
+    dup = np.flatnonzero((f[1:] == f[:-1]) & (v[1:] == v[:-1]))
+    if len(dup):
+        t, value = int(f[dup[0]]), int(v[dup[0]])
+        count = int((ids[t] == value).sum())
+        raise EvaluationInputError(
+            f"{where}: frame {t} field '{name}': id {value} appears {count} times"
+        )
 
 
 def _relabel(ids: list[IntArray]) -> tuple[list[IntArray], int]:

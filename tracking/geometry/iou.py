@@ -240,3 +240,38 @@ def giou2d(a: NDArray, b: NDArray) -> FloatArray:
     ok = hull > 0
     penalty[ok] = (hull[ok] - union[ok]) / hull[ok]
     return _ratio(inter, union) - penalty
+
+
+def iou2d_paired(a: NDArray, b: NDArray) -> FloatArray:
+    """(P,) IoU of row-paired xyxy boxes ``a[p]``, ``b[p]`` (same rules as ``iou2d``)."""
+    a = _check2d(a, "iou2d_paired: boxes a")
+    b = _check2d(b, "iou2d_paired: boxes b")
+    w = np.minimum(a[:, 2], b[:, 2]) - np.maximum(a[:, 0], b[:, 0])
+    h = np.minimum(a[:, 3], b[:, 3]) - np.maximum(a[:, 1], b[:, 1])
+    inter = np.maximum(w, 0.0) * np.maximum(h, 0.0)
+    return _ratio(inter, _area2d(a) + _area2d(b) - inter)
+
+
+def iou3d_paired(a: NDArray, b: NDArray) -> FloatArray:
+    """(P,) rotated 3D IoU of row-paired boxes ``a[p]``, ``b[p]`` (same rules as ``iou3d``)."""
+    a = _check3d(a, "iou3d_paired: boxes a")
+    b = _check3d(b, "iou3d_paired: boxes b")
+    if len(a) != len(b):
+        raise BoxError(f"iou3d_paired: {len(a)} boxes a but {len(b)} boxes b")
+    area = np.zeros(len(a))
+    ok = (a[:, 3] * a[:, 4] > 0) & (b[:, 3] * b[:, 4] > 0)
+    if ok.any():
+        area[ok] = convex_intersection_area(bev_corners(a[ok]), bev_corners(b[ok]))
+    top = np.minimum(a[:, 2] + a[:, 5] / 2, b[:, 2] + b[:, 5] / 2)
+    bottom = np.maximum(a[:, 2] - a[:, 5] / 2, b[:, 2] - b[:, 5] / 2)
+    inter = area * np.maximum(top - bottom, 0.0)
+    return _ratio(inter, np.prod(a[:, 3:6], axis=1) + np.prod(b[:, 3:6], axis=1) - inter)
+
+
+def ioa2d_paired(a: NDArray, regions: NDArray) -> FloatArray:
+    """(P,) share of box ``a[p]`` inside ``regions[p]`` (xyxy; 0 for empty boxes)."""
+    a = _check2d(a, "ioa2d_paired: boxes")
+    regions = _check2d(regions, "ioa2d_paired: regions")
+    w = np.minimum(a[:, 2], regions[:, 2]) - np.maximum(a[:, 0], regions[:, 0])
+    h = np.minimum(a[:, 3], regions[:, 3]) - np.maximum(a[:, 1], regions[:, 1])
+    return _ratio(np.maximum(w, 0.0) * np.maximum(h, 0.0), _area2d(a))
