@@ -7,7 +7,17 @@ import pytest
 from shapely.geometry import Polygon
 
 from tracking.geometry.boxes import BoxError, bev_corners
-from tracking.geometry.iou import giou2d, ioa2d, iou2d, iou3d, iou3d_equal_yaw, iou_bev
+from tracking.geometry.iou import (
+    giou2d,
+    ioa2d,
+    iou2d,
+    iou2d_paired,
+    iou3d,
+    iou3d_equal_yaw,
+    iou3d_equal_yaw_paired,
+    iou3d_paired,
+    iou_bev,
+)
 
 
 def _shapely_iou3d(a: np.ndarray, b: np.ndarray, vertical_union: bool = False) -> np.ndarray:
@@ -115,15 +125,34 @@ def test_vertical_union_quirk_of_the_jrdb_toolkit():
     assert iou3d(a, b, vertical_union=True)[0, 0] == pytest.approx(3.0)
 
 
-def test_iou3d_equal_yaw_ignores_heading():
-    a = np.array([[0.0, 0.0, 0.0, 2.0, 1.0, 1.0, 0.0]])
-    b = np.array([[0.5, 0.0, 0.0, 2.0, 1.0, 1.0, 1.3]])
-    # yaw ignored: 1.5 x 1 x 1 overlap of 2 + 2 - 1.5
+def test_iou3d_equal_yaw_takes_the_first_boxes_heading():
+    a = np.array([[0.0, 0.0, 0.0, 2.0, 1.0, 1.0, np.pi / 2]])
+    b = np.array([[0.0, 0.5, 0.0, 2.0, 1.0, 1.0, 1.3]])  # 0.5 m ahead along a's heading (+y)
+    # b turned to a's yaw: 1.5 x 1 x 1 overlap of 2 + 2 - 1.5
     assert iou3d_equal_yaw(a, b)[0, 0] == pytest.approx(1.5 / 2.5)
     rng = np.random.default_rng(2)
     boxes = _random_boxes(rng, 30)
-    boxes[:, 6] = 0.0
-    np.testing.assert_allclose(iou3d_equal_yaw(boxes, boxes), iou3d(boxes, boxes), atol=1e-12)
+    same = boxes.copy()
+    same[:, 6] = boxes[0, 6]
+    flipped = same.copy()
+    flipped[1::2, 6] += np.pi  # equal up to pi: still exact
+    np.testing.assert_allclose(iou3d_equal_yaw(same, flipped), iou3d(same, flipped), atol=1e-12)
+    other = _random_boxes(rng, 20)
+    np.testing.assert_allclose(
+        iou3d_equal_yaw_paired(boxes[:20], other), np.diag(iou3d_equal_yaw(boxes[:20], other))
+    )
+    np.testing.assert_allclose(iou3d_paired(boxes[:20], other), np.diag(iou3d(boxes[:20], other)))
+    np.testing.assert_allclose(
+        iou2d_paired(
+            boxes[:20, :4] * [1, 1, 0, 0] + [0, 0, 5, 5], other[:, :4] * [1, 1, 0, 0] + [0, 0, 4, 6]
+        ),
+        np.diag(
+            iou2d(
+                boxes[:20, :4] * [1, 1, 0, 0] + [0, 0, 5, 5],
+                other[:, :4] * [1, 1, 0, 0] + [0, 0, 4, 6],
+            )
+        ),
+    )
 
 
 def test_iou2d_giou_and_ioa():

@@ -177,25 +177,43 @@ def iou3d(a: NDArray, b: NDArray, vertical_union: bool = False) -> FloatArray:
     return _ratio(inter, vol_a[:, None] + vol_b[None, :] - inter)
 
 
-def iou3d_equal_yaw(a: NDArray, b: NDArray) -> FloatArray:
-    """(N, M) 3D IoU with both boxes' yaw ignored: ``l`` along x, ``w`` along y, axis-aligned.
+def _equal_yaw_overlap(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Intersection volumes of box pairs broadcast over leading axes, b turned to a's yaw."""
+    d = b[..., :3] - a[..., :3]
+    c, s = np.cos(a[..., 6]), np.sin(a[..., 6])
+    off = np.stack(
+        [
+            np.abs(c * d[..., 0] + s * d[..., 1]),
+            np.abs(-s * d[..., 0] + c * d[..., 1]),
+            np.abs(d[..., 2]),
+        ],
+        axis=-1,
+    )
+    overlap = np.clip(0.5 * (a[..., 3:6] + b[..., 3:6]) - off, 0.0, None)
+    overlap = np.minimum(overlap, np.minimum(a[..., 3:6], b[..., 3:6]))
+    return overlap.prod(axis=-1)
 
-    The cheap overlap the tracker's cost matrix uses (the JRMOT paper's equal-theta IoU): heading
-    estimates are noisy and flip by pi, so overlap is judged on centres and sizes only.
+
+def iou3d_equal_yaw(a: NDArray, b: NDArray) -> FloatArray:
+    """(N, M) 3D IoU as if each box of ``b`` had the yaw of the box of ``a`` it is paired with.
+
+    The cheap overlap the tracker's cost matrix uses (the JRMOT paper's equal-theta IoU): the
+    centre offset is measured along and across a's heading, sizes are compared axis by axis.
+    Exact (equal to ``iou3d``) when the two yaws agree up to pi.
     """
     a = _check3d(a, "iou3d_equal_yaw: boxes a")
     b = _check3d(b, "iou3d_equal_yaw: boxes b")
-    inter = np.ones((len(a), len(b)))
-    for axis, size in ((0, 3), (1, 4), (2, 5)):
-        hi = np.minimum(
-            a[:, None, axis] + a[:, None, size] / 2, b[None, :, axis] + b[None, :, size] / 2
-        )
-        lo = np.maximum(
-            a[:, None, axis] - a[:, None, size] / 2, b[None, :, axis] - b[None, :, size] / 2
-        )
-        inter = inter * np.maximum(hi - lo, 0.0)
+    inter = _equal_yaw_overlap(a[:, None, :], b[None, :, :])
     vol_a, vol_b = np.prod(a[:, 3:6], axis=1), np.prod(b[:, 3:6], axis=1)
     return _ratio(inter, vol_a[:, None] + vol_b[None, :] - inter)
+
+
+def iou3d_equal_yaw_paired(a: NDArray, b: NDArray) -> FloatArray:
+    """(P,) ``iou3d_equal_yaw`` of row-paired boxes ``a[p]``, ``b[p]`` (b takes a's yaw)."""
+    a = _check3d(a, "iou3d_equal_yaw_paired: boxes a")
+    b = _check3d(b, "iou3d_equal_yaw_paired: boxes b")
+    inter = _equal_yaw_overlap(a, b)
+    return _ratio(inter, np.prod(a[:, 3:6], axis=1) + np.prod(b[:, 3:6], axis=1) - inter)
 
 
 def _intersection2d(a: FloatArray, b: FloatArray) -> FloatArray:
