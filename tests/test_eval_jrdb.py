@@ -12,16 +12,16 @@ pytest.importorskip(
     "datamodules.jrdb.kitti_like", reason="needs the JRDB readers (datamodules.jrdb)"
 )
 
-from datamodules.jrdb.results import (  # noqa: E402
+from datamodules.jrdb.results import (
     JRDBTracks,
     read_jrdb_tracking_file,
     write_jrdb_tracking_file,
 )
-from tracking.evaluation import SequenceData  # noqa: E402
-from tracking.evaluation.cli import main  # noqa: E402
-from tracking.evaluation.distance import distance_breakdown, plot_distance_breakdown  # noqa: E402
-from tracking.evaluation.jrdb import JrdbRules, evaluate_jrdb, evaluate_jrdb_tracks  # noqa: E402
-from tracking.evaluation.kitti import ResultFileError  # noqa: E402
+from tracking.evaluation import SequenceData
+from tracking.evaluation.cli import main
+from tracking.evaluation.distance import distance_breakdown, plot_distance_breakdown
+from tracking.evaluation.jrdb import JrdbRules, evaluate_jrdb, evaluate_jrdb_tracks
+from tracking.evaluation.kitti import ResultFileError
 
 PERSON = (0.6, 0.5, 1.7)  # l, w, h in metres
 

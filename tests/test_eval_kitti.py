@@ -9,8 +9,8 @@ import pytest
 
 pytest.importorskip("datamodules.kitti", reason="needs the KITTI readers (datamodules.kitti)")
 
-from tracking.evaluation.benchmark import evaluate_kitti  # noqa: E402
-from tracking.evaluation.kitti import ResultFileError  # noqa: E402
+from tracking.evaluation.benchmark import evaluate_kitti
+from tracking.evaluation.kitti import ResultFileError
 
 ORACLE_FIELDS = ("HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDSW", "Frag", "MT", "ML", "IDF1")
 

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from datamodules.errors import DataFormatError
 from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
+from datamodules.kitti import read_tracking_file
 from tracking.geometry.transforms import FloatArray
 
 PEDESTRIAN = "Pedestrian"
@@ -68,8 +69,6 @@ def _data_lines(path: Path) -> NDArray[np.int64]:
 
 def read_jrdb_tracking_file(path: str | Path) -> JRDBTracks:
     """Read one sequence's file; ``DataFormatError`` names file, line and field."""
-    from datamodules.kitti import read_tracking_file
-
     p = Path(path)
     objs = read_tracking_file(p)
     lines = _data_lines(p)
@@ -79,7 +78,12 @@ def read_jrdb_tracking_file(path: str | Path) -> JRDBTracks:
     bad = np.flatnonzero((sizes <= 0).any(axis=1))
     if len(bad):
         r = int(bad[0])
-        raise DataFormatError(p, f"3D box size must be > 0, got {sizes[r].tolist()}", line=int(lines[r]), field="h w l")
+        raise DataFormatError(
+            p,
+            f"3D box size must be > 0, got {sizes[r].tolist()}",
+            line=int(lines[r]),
+            field="h w l",
+        )
     score = np.where(np.isfinite(objs.score), objs.score, 1.0)
     return JRDBTracks(
         objs.frame.astype(np.int64),
@@ -98,7 +102,14 @@ def format_jrdb_tracking_file(tracks: JRDBTracks, with_score: bool = True) -> st
     k = boxes_to_jrdb_kitti_like(tracks.boxes) if len(tracks) else np.zeros((0, 7))
     out = []
     for r in order:
-        cells = [str(int(tracks.frame[r])), str(int(tracks.track_id[r])), str(tracks.type[r]), "0", "0", "-1"]
+        cells = [
+            str(int(tracks.frame[r])),
+            str(int(tracks.track_id[r])),
+            str(tracks.type[r]),
+            "0",
+            "0",
+            "-1",
+        ]
         cells += ["-1"] * 4 + [f"{v:.6f}" for v in k[r]]
         if with_score:
             cells.append(f"{tracks.score[r]:.6f}")

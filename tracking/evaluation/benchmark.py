@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from datamodules.kitti import read_seqmap
 from tracking.evaluation.kitti import (
     MODES,
     ClassSequence,
@@ -28,8 +29,6 @@ class SeqInfo:
 
 
 def read_sequences(seqmap: str | Path) -> list[SeqInfo]:
-    from datamodules.kitti import read_seqmap
-
     return [SeqInfo(e.name, e.n_frames) for e in read_seqmap(seqmap)]
 
 

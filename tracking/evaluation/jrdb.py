@@ -18,17 +18,15 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from datamodules.jrdb.results import JRDBTracks, read_jrdb_tracking_file
+from tracking.evaluation.benchmark import label_dir, read_sequences
 from tracking.evaluation.kitti import check_tracking_rows, split_by_frame
 from tracking.evaluation.sequence import SequenceData
 from tracking.evaluation.summary import evaluate_sequences
 from tracking.geometry.iou import iou3d
-
-if TYPE_CHECKING:
-    from datamodules.jrdb.results import JRDBTracks
 
 JRDB_CLASS = "pedestrian"
 
@@ -79,8 +77,6 @@ def jrdb_sequences(
     rules: JrdbRules = JrdbRules(),
 ) -> list[SequenceData]:
     """Scored sequences from ``JRDBTracks`` per sequence name (a missing result = no output)."""
-    from datamodules.jrdb.results import JRDBTracks
-
     seqs = []
     for name, g in gt.items():
         r = results.get(name) or JRDBTracks.from_arrays([], [], np.zeros((0, 7)))
@@ -112,8 +108,6 @@ def read_jrdb_layout(
     sequences: Sequence[str] | None = None,
 ) -> tuple[dict[str, JRDBTracks], dict[str, JRDBTracks], dict[str, int]]:
     """Ground truth, results and frame counts per sequence from a JRDB tracking layout."""
-    from datamodules.jrdb.results import read_jrdb_tracking_file
-    from tracking.evaluation.benchmark import label_dir, read_sequences
 
     labels, res_dir = label_dir(gt_dir), Path(results_dir)
     if seqmap is not None:

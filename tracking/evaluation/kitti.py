@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
+from datamodules.kitti import read_tracking_file
 from tracking.evaluation.clear import EPS
 from tracking.evaluation.sequence import IntArray, SequenceData
 from tracking.geometry.iou import ioa2d_paired, iou2d_paired, iou3d_paired
@@ -146,8 +147,6 @@ def read_kitti_rows(path: str | Path, n_frames: int | None = None) -> KittiRows:
     Raises ``DataFormatError`` (malformed line) or ``ResultFileError`` (unknown class, frame
     outside 0..n_frames-1, a track id twice in one frame), naming file and line.
     """
-    from datamodules.kitti import read_tracking_file
-
     p = Path(path)
     objs = read_tracking_file(p)
     lines = _data_lines(p)
