@@ -8,10 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip(
-    "datamodules.jrdb.kitti_like", reason="needs the JRDB readers (datamodules.jrdb)"
-)
-
 from datamodules.jrdb.results import (
     JRDBTracks,
     read_jrdb_tracking_file,
