@@ -340,20 +340,23 @@ def apply_rules(
         k_idx = np.arange(len(f.tracker_ids))
         if tracker_keep is not None:
             k_idx = k_idx[tracker_keep[t]]
-        sim = f.similarity[:, k_idx]
+        boxes = f.tracker_boxes2d[k_idx]
+        small = boxes[:, 3] - boxes[:, 1] <= rules.min_height + EPS
+        droppable = small | f.tracker_in_dontcare[k_idx]
         remove = np.zeros(len(k_idx), dtype=bool)
-        unmatched = np.ones(len(k_idx), dtype=bool)
-        if len(f.gt_ids) and len(k_idx):
+        # The matching only matters when it can remove something: skip it otherwise.
+        if len(f.gt_ids) and len(k_idx) and (f.gt_ignored.any() or droppable.any()):
+            sim = f.similarity[:, k_idx]
             match = np.where(sim < rules.match_threshold - EPS, 0.0, sim)
             rows, cols = linear_sum_assignment(-match)
             ok = match[rows, cols] > EPS
             rows, cols = rows[ok], cols[ok]
-            remove[cols[f.gt_ignored[rows]]] = True
+            unmatched = np.ones(len(k_idx), dtype=bool)
             unmatched[cols] = False
-        boxes = f.tracker_boxes2d[k_idx]
-        height = boxes[:, 3] - boxes[:, 1]
-        small = height <= rules.min_height + EPS
-        remove |= unmatched & (small | f.tracker_in_dontcare[k_idx])
+            remove[cols[f.gt_ignored[rows]]] = True
+            remove |= unmatched & droppable
+        else:
+            remove |= droppable
         kept = k_idx[~remove]
         g_keep = ~f.gt_ignored
         gts.append(f.gt_ids[g_keep])
