@@ -3,8 +3,11 @@ and bad input reported with file and line."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("datamodules.kitti", reason="needs the KITTI readers (datamodules.kitti)")
@@ -157,3 +160,130 @@ def test_kitti3d_uses_3d_iou_at_quarter_threshold(tmp_path: Path):
     # one track, mean score 2: a single recall point at 2/3 of the gt (recall 1/40 .. 26/40)
     assert m["best_threshold"] == pytest.approx(2.0)
     assert m["MOTA@best"] == pytest.approx(100.0 * (2 - 1) / 3)
+
+
+def _random_kitti_layout(
+    tmp_path: Path, rng: np.random.Generator, n_seq: int = 2, n_frames: int = 25
+):
+    """Synthetic label/result files exercising every KITTI rule (distractors, DontCare,
+    occlusion/truncation, small boxes, ID switches, false positives)."""
+    gt_types = ["Car", "Car", "Van", "Pedestrian", "Pedestrian", "Person", "Cyclist"]
+    (tmp_path / "gt" / "label_02").mkdir(parents=True)
+    (tmp_path / "trk" / "T" / "data").mkdir(parents=True)
+    seqmap = []
+    for s in range(n_seq):
+        name = f"{s:04d}"
+        objs = []
+        for k in range(14):
+            x, y = rng.uniform(0, 1000), rng.uniform(50, 250)
+            w, h = rng.uniform(15, 150), rng.uniform(15, 120)
+            objs.append(
+                (
+                    k,
+                    gt_types[k % len(gt_types)],
+                    x,
+                    y,
+                    w,
+                    h,
+                    int(rng.choice([0, 0, 0, 1, 2, 3])),
+                    int(rng.choice([0, 0, 0, 1])),
+                )
+            )
+        gt_lines, trk_lines = [], []
+        next_id = 100
+        for t in range(n_frames):
+            for k, typ, x, y, w, h, occ, trunc in objs:
+                if rng.random() < 0.15:
+                    continue
+                x += 3 * t
+                gt_lines.append(_row(t, k, typ, (x, y, x + w, y + h), occ=occ, trunc=trunc))
+                if typ in ("Cyclist",) or rng.random() < 0.2:
+                    continue
+                tid = k if rng.random() > 0.1 else next_id
+                next_id += tid == next_id
+                cls = {"Van": "Car", "Person": "Pedestrian"}.get(typ, typ)
+                j = rng.normal(0, 0.08 * w, 4)
+                trk_lines.append(
+                    _row(
+                        t,
+                        tid + 1000 * (tid == next_id - 1),
+                        cls,
+                        (x + j[0], y + j[1], x + w + j[2], y + h + j[3]),
+                        score=0.5,
+                    )
+                )
+            for _ in range(int(rng.integers(0, 3))):  # false positives, some tiny, some in DontCare
+                x, y = rng.uniform(0, 1000), rng.uniform(50, 250)
+                trk_lines.append(
+                    _row(
+                        t,
+                        int(rng.integers(500, 510)),
+                        rng.choice(["Car", "Pedestrian"]),
+                        (x, y, x + rng.uniform(10, 80), y + rng.uniform(10, 80)),
+                        score=0.5,
+                    )
+                )
+            gt_lines.append(_row(t, -1, "DontCare", (400, 100, 600, 220)))
+        # unique ids per frame: drop later duplicates
+        seen, uniq = set(), []
+        for line in trk_lines:
+            key = tuple(line.split()[:2])
+            if key not in seen:
+                seen.add(key)
+                uniq.append(line)
+        (tmp_path / "gt" / "label_02" / f"{name}.txt").write_text("\n".join(gt_lines) + "\n")
+        (tmp_path / "trk" / "T" / "data" / f"{name}.txt").write_text("\n".join(uniq) + "\n")
+        seqmap.append(f"{name} empty 000000 {n_frames:06d}")
+    (tmp_path / "gt" / "evaluate_tracking.seqmap.train").write_text("\n".join(seqmap) + "\n")
+    return tmp_path / "gt", tmp_path / "trk"
+
+
+def test_kitti2d_agrees_with_trackeval_on_synthetic_files(tmp_path: Path):
+    trackeval = pytest.importorskip("trackeval")
+    gt_dir, trk_dir = _random_kitti_layout(tmp_path, np.random.default_rng(5))
+    ours = evaluate_kitti(gt_dir, trk_dir / "T" / "data", gt_dir / "evaluate_tracking.seqmap.train")
+    eval_cfg = trackeval.Evaluator.get_default_eval_config()
+    eval_cfg.update(USE_PARALLEL=False, PRINT_RESULTS=False, PRINT_CONFIG=False, TIME_PROGRESS=False,
+                    OUTPUT_SUMMARY=False, OUTPUT_DETAILED=False, PLOT_CURVES=False)  # fmt: skip
+    ds_cfg = trackeval.datasets.Kitti2DBox.get_default_dataset_config()
+    ds_cfg.update(GT_FOLDER=str(gt_dir), TRACKERS_FOLDER=str(trk_dir), SPLIT_TO_EVAL="train",
+                  PRINT_CONFIG=False)  # fmt: skip
+    cfg = {"THRESHOLD": 0.5, "PRINT_CONFIG": False}
+    metrics = [
+        trackeval.metrics.HOTA(cfg),
+        trackeval.metrics.CLEAR(cfg),
+        trackeval.metrics.Identity(cfg),
+    ]
+    with contextlib.redirect_stdout(io.StringIO()):
+        res, _ = trackeval.Evaluator(eval_cfg).evaluate(
+            [trackeval.datasets.Kitti2DBox(ds_cfg)], metrics
+        )
+    for cls in ("car", "pedestrian"):
+        ref = res["Kitti2DBox"]["T"]["COMBINED_SEQ"][cls]
+        assert ours[cls]["CLR_TP"] > 20 and ours[cls]["IDSW"] > 0  # the case is not trivial
+        for name in ("HOTA", "DetA", "AssA", "LocA", "AssRe", "AssPr"):
+            assert ours[cls][name] == pytest.approx(
+                100 * float(np.mean(ref["HOTA"][name])), abs=1e-9
+            )
+        for name in (
+            "MOTA",
+            "MOTP",
+            "CLR_TP",
+            "CLR_FN",
+            "CLR_FP",
+            "IDSW",
+            "Frag",
+            "MT",
+            "PT",
+            "ML",
+        ):
+            scale = (
+                1
+                if name in ("CLR_TP", "CLR_FN", "CLR_FP", "IDSW", "Frag", "MT", "PT", "ML")
+                else 100
+            )
+            assert ours[cls][name] == pytest.approx(scale * float(ref["CLEAR"][name]), abs=1e-9), (
+                name
+            )
+        for name in ("IDTP", "IDFN", "IDFP"):
+            assert ours[cls][name] == int(ref["Identity"][name])
