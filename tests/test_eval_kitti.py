@@ -287,3 +287,31 @@ def test_kitti2d_agrees_with_trackeval_on_synthetic_files(tmp_path: Path):
             )
         for name in ("IDTP", "IDFN", "IDFP"):
             assert ours[cls][name] == int(ref["Identity"][name])
+
+
+@pytest.mark.data
+def test_ground_truth_as_tracker_scores_perfectly_in_both_modes(shared_data: Path, tmp_path: Path):
+    root = shared_data / "kitti_tracking"
+    seqmap = tmp_path / "one.seqmap"
+    seqmap.write_text("0000 empty 000000 000154\n")
+    for mode in ("kitti2d", "kitti3d"):
+        m = evaluate_kitti(root, root / "label_02", seqmap, mode=mode)
+        for cls in ("car", "pedestrian"):
+            r = m[cls]
+            assert r["GT_Dets"] > 15
+            assert (r["MOTA"], r["HOTA"], r["IDF1"], r["IDSW"], r["CLR_FP"]) == (
+                100.0,
+                100.0,
+                100.0,
+                0,
+                0,
+            )
+        if mode == "kitti3d":
+            # equal scores: all 40 recall points are reached with nothing removed (215 cars)
+            assert m["car"]["sAMOTA"] == pytest.approx(100.0)
+            assert m["car"]["AMOTA"] == pytest.approx(100.0)
+            assert m["car"]["AMOTP"] == pytest.approx(100.0)
+            # AB3DMOT's sweep takes at most one recall point per true positive: with 19
+            # pedestrians it reaches 18 of the 40 points (the first, recall 0, is dropped)
+            assert m["pedestrian"]["GT_Dets"] == 19
+            assert m["pedestrian"]["sAMOTA"] == pytest.approx(100.0 * 18 / 40)
