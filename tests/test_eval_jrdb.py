@@ -138,3 +138,26 @@ def test_cli_reports_bad_input_without_a_traceback(tmp_path: Path, capsys):
     )
     assert code == 2
     assert "result file for sequence 0000 not found" in capsys.readouterr().err
+
+
+def test_jrdb_json_labels_as_ground_truth(tmp_path: Path):
+    from datamodules.jrdb.labels import JRDBBoxes3D, write_labels_3d
+
+    people = _people([2.0, 9.0], frames=3)
+    frames = {}
+    for t in range(3):
+        rows = people.frame == t
+        n = int(rows.sum())
+        frames[t] = JRDBBoxes3D(
+            np.array([f"pedestrian:{i}" for i in people.track_id[rows]]),
+            people.track_id[rows],
+            people.boxes[rows],
+            np.full(n, 50, np.int64),
+            np.full(n, np.nan),
+        )
+    write_labels_3d(tmp_path / "root" / "labels" / "labels_3d" / "cafe_0.json", frames)
+    # the tracker finds the near person only, under one id
+    write_jrdb_tracking_file(tmp_path / "res" / "cafe_0.txt", _people([2.0], frames=3, id_offset=7))
+    m = evaluate_jrdb(tmp_path / "root", tmp_path / "res")["pedestrian"]
+    assert (m["GT_Dets"], m["CLR_TP"], m["CLR_FN"], m["CLR_FP"], m["IDSW"]) == (6, 3, 3, 0, 0)
+    assert (m["MT"], m["ML"]) == (1, 1)

@@ -6,11 +6,12 @@ them: one ``SSSS.txt`` per sequence, KITTI tracking columns
 with the 3D box in JRDB's KITTI-like convention (``datamodules.jrdb.kitti_like``: position in a
 y-down camera-style frame at the bottom face, ``rotation_y = -yaw``) and -1 for the unused 2D box.
 In memory, boxes are canonical base-frame ``(N, 7) [x, y, z, l, w, h, yaw]`` (x forward, y left,
-z up). numpy only.
+z up). ``tracks_from_labels_3d`` turns JRDB's own 3D JSON labels into the same type. numpy only.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from numpy.typing import NDArray
 
 from datamodules.errors import DataFormatError
 from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
+from datamodules.jrdb.labels import JRDBBoxes3D
 from datamodules.kitti import read_tracking_file
 from tracking.geometry.transforms import FloatArray
 
@@ -122,3 +124,18 @@ def write_jrdb_tracking_file(path: str | Path, tracks: JRDBTracks, with_score: b
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(format_jrdb_tracking_file(tracks, with_score), encoding="utf-8")
+
+
+def tracks_from_labels_3d(labels: Mapping[int, JRDBBoxes3D], source: str = "") -> JRDBTracks:
+    """JRDB 3D JSON labels (``read_labels_3d``: {frame: boxes}) as ground-truth ``JRDBTracks``."""
+    frames = [np.full(len(b), f, np.int64) for f, b in labels.items()]
+    n = sum(len(b) for b in labels.values())
+    return JRDBTracks(
+        np.concatenate([*frames, np.zeros(0, np.int64)]),
+        np.concatenate([*(b.track_id for b in labels.values()), np.zeros(0, np.int64)]),
+        np.concatenate([*(b.boxes for b in labels.values()), np.zeros((0, 7))]),
+        np.ones(n),
+        np.full(n, PEDESTRIAN),
+        np.full(n, -1, np.int64),
+        source,
+    )

@@ -21,8 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from datamodules.jrdb.results import JRDBTracks, read_jrdb_tracking_file
-from tracking.evaluation.benchmark import label_dir, read_sequences
+from datamodules.jrdb.labels import read_labels_3d
+from datamodules.jrdb.results import JRDBTracks, read_jrdb_tracking_file, tracks_from_labels_3d
+from tracking.evaluation.benchmark import read_sequences
 from tracking.evaluation.kitti import check_tracking_rows, split_by_frame
 from tracking.evaluation.sequence import SequenceData
 from tracking.evaluation.summary import evaluate_sequences
@@ -101,23 +102,59 @@ def evaluate_jrdb_tracks(
     return {JRDB_CLASS: evaluate_sequences(seqs, rules.clear_threshold, rules.identity_threshold)}
 
 
+def _gt_candidates(gt_dir: Path, name: str) -> list[Path]:
+    return [
+        gt_dir / "label_02" / f"{name}.txt",
+        gt_dir / f"{name}.txt",
+        gt_dir / "labels" / "labels_3d" / f"{name}.json",
+        gt_dir / "labels_3d" / f"{name}.json",
+        gt_dir / f"{name}.json",
+    ]
+
+
+def jrdb_gt_sequences(gt_dir: str | Path) -> list[str]:
+    """Sequence names of a JRDB ground-truth folder (KITTI-like ``.txt`` or JRDB ``.json``)."""
+    root = Path(gt_dir)
+    for folder, ext in (
+        (root / "label_02", "txt"), (root / "labels" / "labels_3d", "json"),
+        (root / "labels_3d", "json"), (root, "txt"), (root, "json"),
+    ):  # fmt: skip
+        names = sorted(p.stem for p in folder.glob(f"*.{ext}"))
+        if names:
+            return names
+    raise FileNotFoundError(f"no JRDB ground truth (label_02/*.txt or labels_3d/*.json) in {root}")
+
+
+def read_jrdb_gt(gt_dir: str | Path, name: str) -> JRDBTracks:
+    """Ground truth of one sequence: KITTI-like ``label_02/NAME.txt`` or JRDB ``NAME.json``."""
+    for path in _gt_candidates(Path(gt_dir), name):
+        if path.is_file():
+            if path.suffix == ".json":
+                return tracks_from_labels_3d(read_labels_3d(path), str(path))
+            return read_jrdb_tracking_file(path)
+    raise FileNotFoundError(f"ground truth for sequence {name} not found under {gt_dir}")
+
+
 def read_jrdb_layout(
     gt_dir: str | Path,
     results_dir: str | Path,
     seqmap: str | Path | None = None,
     sequences: Sequence[str] | None = None,
 ) -> tuple[dict[str, JRDBTracks], dict[str, JRDBTracks], dict[str, int]]:
-    """Ground truth, results and frame counts per sequence from a JRDB tracking layout."""
+    """Ground truth, results and frame counts per sequence from a JRDB layout.
 
-    labels, res_dir = label_dir(gt_dir), Path(results_dir)
+    Ground truth: ``gt_dir/label_02/NAME.txt`` (KITTI-like), ``gt_dir/NAME.txt``, or JRDB's JSON
+    labels ``gt_dir/labels/labels_3d/NAME.json`` (a JRDB dataset root) / ``gt_dir/NAME.json``.
+    Results: ``results_dir/NAME.txt``. Sequences from ``seqmap``, ``sequences`` or the gt files.
+    """
+    res_dir = Path(results_dir)
     if seqmap is not None:
         infos: dict[str, int | None] = {s.name: s.n_frames for s in read_sequences(seqmap)}
     else:
-        names = sequences or sorted(p.stem for p in labels.glob("*.txt"))
-        infos = dict.fromkeys(names)
+        infos = dict.fromkeys(sequences or jrdb_gt_sequences(gt_dir))
     gt, res, n_frames = {}, {}, {}
     for name, count in infos.items():
-        gt[name] = read_jrdb_tracking_file(labels / f"{name}.txt")
+        gt[name] = read_jrdb_gt(gt_dir, name)
         path = res_dir / f"{name}.txt"
         if not path.is_file():
             raise FileNotFoundError(f"result file for sequence {name} not found: {path}")
@@ -134,10 +171,7 @@ def evaluate_jrdb(
     rules: JrdbRules = JrdbRules(),
     sequences: Sequence[str] | None = None,
 ) -> dict[str, dict[str, float]]:
-    """JRDB 3D metrics from files: ``gt_dir/label_02/SSSS.txt`` (or ``gt_dir/SSSS.txt``) and
-    ``results_dir/SSSS.txt`` in the JRDB tracking format (``datamodules.jrdb.results``).
-
-    Sequences and frame counts come from ``seqmap`` when given, else from the ground-truth files.
-    """
+    """JRDB 3D metrics from files (layout: ``read_jrdb_layout``); results in the JRDB tracking
+    format (``datamodules.jrdb.results``). Frame counts from ``seqmap``, else the files."""
     gt, res, n_frames = read_jrdb_layout(gt_dir, results_dir, seqmap, sequences)
     return evaluate_jrdb_tracks(gt, res, n_frames, rules)
