@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from datamodules.errors import DataFormatError
 from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
@@ -50,9 +50,10 @@ class JRDBTracks:
 
     @staticmethod
     def from_arrays(
-        frame: NDArray, track_id: NDArray, boxes: NDArray, score: NDArray | None = None
+        frame: ArrayLike, track_id: ArrayLike, boxes: ArrayLike, score: ArrayLike | None = None
     ) -> JRDBTracks:
-        n = len(frame)
+        """Tracks built in memory (type Pedestrian, score 1 unless given)."""
+        n = np.asarray(frame).size
         return JRDBTracks(
             np.asarray(frame, np.int64).reshape(n),
             np.asarray(track_id, np.int64).reshape(n),

@@ -54,35 +54,42 @@ def _find_seqmap(gt_dir: Path) -> Path | None:
 
 def run(args: argparse.Namespace):
     """(metrics per class, distance rows per class or None)."""
-    from tracking.evaluation.distance import distance_breakdown
-
-    seqmap = args.seqmap or _find_seqmap(args.gt_dir)
-    want_distance = args.by_distance or args.distance_plot is not None
-    distance = None
     if args.mode == "jrdb3d":
-        from tracking.evaluation.jrdb import JrdbRules, jrdb_sequences, read_jrdb_layout
-        from tracking.evaluation.summary import evaluate_sequences
+        return _run_jrdb(args)
+    return _run_kitti(args)
 
-        rules = JrdbRules(
-            max_distance=args.max_distance,
-            vertical_union=args.jrdb_vertical_union,
-            **({"clear_threshold": args.threshold} if args.threshold is not None else {}),
-        )
-        gt, res, n_frames = read_jrdb_layout(args.gt_dir, args.results, args.seqmap)
-        seqs = jrdb_sequences(gt, res, n_frames, rules)
-        metrics = {
-            "pedestrian": evaluate_sequences(seqs, rules.clear_threshold, rules.identity_threshold)
-        }
-        if want_distance:
-            distance = {"pedestrian": distance_breakdown(seqs, rules.clear_threshold)}
-        return metrics, distance
+
+def _run_jrdb(args: argparse.Namespace):
+    from tracking.evaluation.distance import distance_breakdown
+    from tracking.evaluation.jrdb import JrdbRules, jrdb_sequences, read_jrdb_layout
+    from tracking.evaluation.summary import evaluate_sequences
+
+    rules = JrdbRules(
+        max_distance=args.max_distance,
+        vertical_union=args.jrdb_vertical_union,
+        **({"clear_threshold": args.threshold} if args.threshold is not None else {}),
+    )
+    gt, res, n_frames = read_jrdb_layout(args.gt_dir, args.results, args.seqmap)
+    seqs = jrdb_sequences(gt, res, n_frames, rules)
+    metrics = {
+        "pedestrian": evaluate_sequences(seqs, rules.clear_threshold, rules.identity_threshold)
+    }
+    distance = None
+    if args.by_distance or args.distance_plot is not None:
+        distance = {"pedestrian": distance_breakdown(seqs, rules.clear_threshold)}
+    return metrics, distance
+
+
+def _run_kitti(args: argparse.Namespace):
     from tracking.evaluation.benchmark import (
         kitti_rules,
         kitti_scored_sequences,
         load_kitti_classes,
     )
+    from tracking.evaluation.distance import distance_breakdown
     from tracking.evaluation.summary import evaluate_sequences
 
+    seqmap = args.seqmap or _find_seqmap(args.gt_dir)
     if seqmap is None:
         raise FileNotFoundError(f"no seqmap given and none found under {args.gt_dir}")
     classes = [c.lower() for c in args.classes]
@@ -96,7 +103,8 @@ def run(args: argparse.Namespace):
 
         for c in classes:
             metrics[c].update(ab3dmot_metrics(per_class[c], rules, thr))
-    if want_distance:
+    distance = None
+    if args.by_distance or args.distance_plot is not None:
         distance = {c: distance_breakdown(scored[c], thr) for c in classes}
     return metrics, distance
 

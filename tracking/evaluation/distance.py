@@ -98,7 +98,7 @@ def plot_distance_breakdown(rows: Sequence[dict], path: str | Path, title: str =
     ax2 = ax.twinx()
     ax2.plot(x, [r["IDSW"] for r in rows], "k.-")
     ax2.set_ylabel("ID switches")
-    handles = [*ax.containers, *ax2.get_lines()]
+    handles: list = [*ax.containers, *ax2.get_lines()]
     ax.legend(handles, ["MOTA", "MOTP", "IDSW"], loc="lower left", fontsize=8)
     ax.set_title(title)
     fig.tight_layout()

@@ -325,7 +325,7 @@ def in_dontcare(
     """Per frame, which tracker boxes lie more than ``ioa`` inside some DontCare region."""
     pairs = frame_pairs(t_split, d_split)
     inside = ioa2d_paired(tracker.boxes2d[pairs.a], dontcare.boxes2d[pairs.b]) > ioa + EPS
-    return [m.any(axis=1) for m in pairs.per_frame(inside)]
+    return [np.asarray(m.any(axis=1), dtype=bool) for m in pairs.per_frame(inside)]
 
 
 def apply_rules(
