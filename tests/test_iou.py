@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from shapely.geometry import Polygon
 
 from tracking.geometry.boxes import BoxError, bev_corners
@@ -175,3 +178,32 @@ def test_bad_boxes_name_the_row_and_field():
     with pytest.raises(BoxError, match=r"expected \(N, 4\)"):
         iou2d(np.zeros((2, 3)), np.zeros((1, 4)))
     assert iou3d(np.zeros((0, 7)), good).shape == (0, 1)
+
+
+_finite = dict(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    centres=arrays(np.float64, (6, 3), elements=st.floats(-3, 3, **_finite)),
+    sizes=arrays(np.float64, (6, 3), elements=st.floats(0.05, 4, **_finite)),
+    yaws=arrays(np.float64, 6, elements=st.floats(-4, 4, **_finite)),
+    turn=st.floats(-np.pi, np.pi, **_finite),
+    shift=arrays(np.float64, 3, elements=st.floats(-50, 50, **_finite)),
+)
+def test_iou3d_properties(centres, sizes, yaws, turn, shift):
+    boxes = np.c_[centres, sizes, yaws]
+    iou = iou3d(boxes, boxes)
+    assert np.all((iou >= 0) & (iou <= 1))
+    np.testing.assert_allclose(iou, iou.T, atol=1e-12)
+    np.testing.assert_allclose(np.diag(iou), 1.0, atol=1e-12)
+    vol = np.prod(sizes, axis=1)
+    assert np.all(iou <= np.minimum.outer(vol, vol) / np.maximum.outer(vol, vol) + 1e-12)
+    # a common rigid motion of the ground frame leaves every IoU unchanged
+    c, s = np.cos(turn), np.sin(turn)
+    moved = boxes.copy()
+    moved[:, 0] = c * boxes[:, 0] - s * boxes[:, 1] + shift[0]
+    moved[:, 1] = s * boxes[:, 0] + c * boxes[:, 1] + shift[1]
+    moved[:, 2] += shift[2]
+    moved[:, 6] += turn
+    np.testing.assert_allclose(iou3d(moved, moved), iou, atol=1e-9)
