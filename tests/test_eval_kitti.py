@@ -315,3 +315,17 @@ def test_ground_truth_as_tracker_scores_perfectly_in_both_modes(shared_data: Pat
             # pedestrians it reaches 18 of the 40 points (the first, recall 0, is dropped)
             assert m["pedestrian"]["GT_Dets"] == 19
             assert m["pedestrian"]["sAMOTA"] == pytest.approx(100.0 * 18 / 40)
+
+
+def test_nan_value_names_file_line_and_field(tmp_path: Path):
+    results = [_row(0, 5, "Car", (100, 100, 200, 200), score=1).replace(" 200 ", " nan ", 1)]
+    with pytest.raises(ValueError, match=r"results/0000.txt:line 1.*'x2'"):
+        evaluate_kitti(*_layout(tmp_path, GT, results), classes=["car"])
+
+
+def test_empty_result_file_counts_every_gt_box_as_missed(tmp_path: Path):
+    gt_dir, res_dir, seqmap = _layout(tmp_path, GT, [])
+    (res_dir / "0000.txt").write_text("")
+    m = evaluate_kitti(gt_dir, res_dir, seqmap, classes=["car"])["car"]
+    assert (m["CLR_TP"], m["CLR_FN"], m["CLR_FP"], m["ML"], m["MOTA"]) == (0, 1, 0, 1, 0.0)
+    assert m["HOTA"] == 0.0
