@@ -177,25 +177,43 @@ def iou3d(a: NDArray, b: NDArray, vertical_union: bool = False) -> FloatArray:
     return _ratio(inter, vol_a[:, None] + vol_b[None, :] - inter)
 
 
-def iou3d_equal_yaw(a: NDArray, b: NDArray) -> FloatArray:
-    """(N, M) 3D IoU with both boxes' yaw ignored: ``l`` along x, ``w`` along y, axis-aligned.
+def _equal_yaw_overlap(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Intersection volumes of box pairs broadcast over leading axes, b turned to a's yaw."""
+    d = b[..., :3] - a[..., :3]
+    c, s = np.cos(a[..., 6]), np.sin(a[..., 6])
+    off = np.stack(
+        [
+            np.abs(c * d[..., 0] + s * d[..., 1]),
+            np.abs(-s * d[..., 0] + c * d[..., 1]),
+            np.abs(d[..., 2]),
+        ],
+        axis=-1,
+    )
+    overlap = np.clip(0.5 * (a[..., 3:6] + b[..., 3:6]) - off, 0.0, None)
+    overlap = np.minimum(overlap, np.minimum(a[..., 3:6], b[..., 3:6]))
+    return overlap.prod(axis=-1)
 
-    The cheap overlap the tracker's cost matrix uses (the JRMOT paper's equal-theta IoU): heading
-    estimates are noisy and flip by pi, so overlap is judged on centres and sizes only.
+
+def iou3d_equal_yaw(a: NDArray, b: NDArray) -> FloatArray:
+    """(N, M) 3D IoU as if each box of ``b`` had the yaw of the box of ``a`` it is paired with.
+
+    The cheap overlap the tracker's cost matrix uses (the JRMOT paper's equal-theta IoU): the
+    centre offset is measured along and across a's heading, sizes are compared axis by axis.
+    Exact (equal to ``iou3d``) when the two yaws agree up to pi.
     """
     a = _check3d(a, "iou3d_equal_yaw: boxes a")
     b = _check3d(b, "iou3d_equal_yaw: boxes b")
-    inter = np.ones((len(a), len(b)))
-    for axis, size in ((0, 3), (1, 4), (2, 5)):
-        hi = np.minimum(
-            a[:, None, axis] + a[:, None, size] / 2, b[None, :, axis] + b[None, :, size] / 2
-        )
-        lo = np.maximum(
-            a[:, None, axis] - a[:, None, size] / 2, b[None, :, axis] - b[None, :, size] / 2
-        )
-        inter = inter * np.maximum(hi - lo, 0.0)
+    inter = _equal_yaw_overlap(a[:, None, :], b[None, :, :])
     vol_a, vol_b = np.prod(a[:, 3:6], axis=1), np.prod(b[:, 3:6], axis=1)
     return _ratio(inter, vol_a[:, None] + vol_b[None, :] - inter)
+
+
+def iou3d_equal_yaw_paired(a: NDArray, b: NDArray) -> FloatArray:
+    """(P,) ``iou3d_equal_yaw`` of row-paired boxes ``a[p]``, ``b[p]`` (b takes a's yaw)."""
+    a = _check3d(a, "iou3d_equal_yaw_paired: boxes a")
+    b = _check3d(b, "iou3d_equal_yaw_paired: boxes b")
+    inter = _equal_yaw_overlap(a, b)
+    return _ratio(inter, np.prod(a[:, 3:6], axis=1) + np.prod(b[:, 3:6], axis=1) - inter)
 
 
 def _intersection2d(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -240,3 +258,38 @@ def giou2d(a: NDArray, b: NDArray) -> FloatArray:
     ok = hull > 0
     penalty[ok] = (hull[ok] - union[ok]) / hull[ok]
     return _ratio(inter, union) - penalty
+
+
+def iou2d_paired(a: NDArray, b: NDArray) -> FloatArray:
+    """(P,) IoU of row-paired xyxy boxes ``a[p]``, ``b[p]`` (same rules as ``iou2d``)."""
+    a = _check2d(a, "iou2d_paired: boxes a")
+    b = _check2d(b, "iou2d_paired: boxes b")
+    w = np.minimum(a[:, 2], b[:, 2]) - np.maximum(a[:, 0], b[:, 0])
+    h = np.minimum(a[:, 3], b[:, 3]) - np.maximum(a[:, 1], b[:, 1])
+    inter = np.maximum(w, 0.0) * np.maximum(h, 0.0)
+    return _ratio(inter, _area2d(a) + _area2d(b) - inter)
+
+
+def iou3d_paired(a: NDArray, b: NDArray) -> FloatArray:
+    """(P,) rotated 3D IoU of row-paired boxes ``a[p]``, ``b[p]`` (same rules as ``iou3d``)."""
+    a = _check3d(a, "iou3d_paired: boxes a")
+    b = _check3d(b, "iou3d_paired: boxes b")
+    if len(a) != len(b):
+        raise BoxError(f"iou3d_paired: {len(a)} boxes a but {len(b)} boxes b")
+    area = np.zeros(len(a))
+    ok = (a[:, 3] * a[:, 4] > 0) & (b[:, 3] * b[:, 4] > 0)
+    if ok.any():
+        area[ok] = convex_intersection_area(bev_corners(a[ok]), bev_corners(b[ok]))
+    top = np.minimum(a[:, 2] + a[:, 5] / 2, b[:, 2] + b[:, 5] / 2)
+    bottom = np.maximum(a[:, 2] - a[:, 5] / 2, b[:, 2] - b[:, 5] / 2)
+    inter = area * np.maximum(top - bottom, 0.0)
+    return _ratio(inter, np.prod(a[:, 3:6], axis=1) + np.prod(b[:, 3:6], axis=1) - inter)
+
+
+def ioa2d_paired(a: NDArray, regions: NDArray) -> FloatArray:
+    """(P,) share of box ``a[p]`` inside ``regions[p]`` (xyxy; 0 for empty boxes)."""
+    a = _check2d(a, "ioa2d_paired: boxes")
+    regions = _check2d(regions, "ioa2d_paired: regions")
+    w = np.minimum(a[:, 2], regions[:, 2]) - np.maximum(a[:, 0], regions[:, 0])
+    h = np.minimum(a[:, 3], regions[:, 3]) - np.maximum(a[:, 1], regions[:, 1])
+    return _ratio(np.maximum(w, 0.0) * np.maximum(h, 0.0), _area2d(a))
