@@ -37,6 +37,34 @@ class Clusters:
     det_label: np.ndarray
     multi: np.ndarray
     n: int
+    _members: list[tuple[np.ndarray, np.ndarray]] | None = None
+
+    def members(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(track indices, detection indices) of each multi-track cluster, in ``multi`` order."""
+        if self._members is None:
+            is_multi = np.zeros(self.n + 1, dtype=bool)
+            is_multi[self.multi] = True
+            out = []
+            if len(self.multi):
+                t_idx = np.flatnonzero(is_multi[self.track_label])
+                d_idx = np.flatnonzero(is_multi[self.det_label])
+                t_sorted = t_idx[np.argsort(self.track_label[t_idx], kind="stable")]
+                d_sorted = d_idx[np.argsort(self.det_label[d_idx], kind="stable")]
+                t_split = np.searchsorted(self.track_label[t_sorted], self.multi)
+                d_split = np.searchsorted(self.det_label[d_sorted], self.multi)
+                t_parts = np.split(t_sorted, t_split[1:])
+                d_parts = np.split(d_sorted, d_split[1:])
+                out = list(zip(t_parts, d_parts, strict=True))
+            self._members = out
+        return self._members
+
+    def single_track(self) -> np.ndarray:
+        """(T,) bool: the track is alone in its cluster."""
+        if not len(self.multi):
+            return np.ones(len(self.track_label), dtype=bool)
+        is_multi = np.zeros(self.n, dtype=bool)
+        is_multi[self.multi] = True
+        return ~is_multi[self.track_label]
 
 
 def gate_clusters(gate: np.ndarray) -> Clusters:
@@ -167,9 +195,7 @@ def jpda_marginals(
         return beta, beta0
     if clusters is None:
         clusters = gate_clusters(gate)
-    single = np.ones(T, dtype=bool)
-    if len(clusters.multi):
-        single = ~np.isin(clusters.track_label, clusters.multi)
+    single = clusters.single_track()
     if single.any():
         # closed form: P(j) proportional to exp(-c_j), P(miss) to exp(-miss)
         rows = np.nonzero(single)[0]
@@ -182,9 +208,7 @@ def jpda_marginals(
         z = e.sum(axis=1) + e0
         beta[rows] = e / z[:, None]
         beta0[rows] = e0 / z
-    for c in clusters.multi:
-        ti = np.nonzero(clusters.track_label == c)[0]
-        dj = np.nonzero(clusters.det_label == c)[0]
+    for ti, dj in clusters.members():
         sub_gate = gate[np.ix_(ti, dj)]
         sub_cost = costs[np.ix_(ti, dj)]
         use_exact = method == "exact" or (
@@ -224,13 +248,10 @@ def hungarian_matches(
         return e, e
     best = beta.argmax(axis=1)
     take = beta[np.arange(T), best] >= p_assn
-    if len(clusters.multi):
-        take &= ~np.isin(clusters.track_label, clusters.multi)
+    take &= clusters.single_track()
     tr = [np.nonzero(take)[0]]
     de = [best[take]]
-    for c in clusters.multi:
-        ti = np.nonzero(clusters.track_label == c)[0]
-        dj = np.nonzero(clusters.det_label == c)[0]
+    for ti, dj in clusters.members():
         sub = beta[np.ix_(ti, dj)]
         r, k = linear_sum_assignment(sub, maximize=True)
         ok = sub[r, k] >= p_assn

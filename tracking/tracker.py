@@ -13,7 +13,7 @@ One instance tracks one sequence; track ids come from its own counter.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -117,9 +117,9 @@ class TrackerStats:
     skipped_rows_3d: int = 0
     skipped_rows_2d: int = 0
     dropped_boxes2d: int = 0
-    exact_clusters: int = 0
+    multi_track_clusters: int = 0  # clusters of two or more tracks (round 1)
+    largest_cluster: int = 0  # most tracks in one round-1 cluster
     births: int = 0
-    notes: list[str] = field(default_factory=list)
 
 
 class Tracker:
@@ -315,6 +315,10 @@ class Tracker:
         if not len(ti):
             return gate
         clusters = gate_clusters(gate)
+        if len(clusters.multi):
+            self.stats.multi_track_clusters += len(clusters.multi)
+            big = int(np.bincount(clusters.track_label).max())
+            self.stats.largest_cluster = max(self.stats.largest_cluster, big)
         extra = self._pair + 0.5 * ac.mahalanobis_weight * d2
 
         def marginals(pair_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
