@@ -240,3 +240,26 @@ def giou2d(a: NDArray, b: NDArray) -> FloatArray:
     ok = hull > 0
     penalty[ok] = (hull[ok] - union[ok]) / hull[ok]
     return _ratio(inter, union) - penalty
+
+
+def iou3d_equal_yaw_pairs(a: NDArray, b: NDArray) -> FloatArray:
+    """(E,) ``iou3d_equal_yaw`` of aligned rows a[e], b[e] (E, 7): the diagonal, in O(E).
+
+    For the tracker's sparse cost on gated pairs; no input checks (the caller holds valid boxes).
+    """
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 7)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 7)
+    hi = np.minimum(a[:, :3] + a[:, 3:6] / 2, b[:, :3] + b[:, 3:6] / 2)
+    lo = np.maximum(a[:, :3] - a[:, 3:6] / 2, b[:, :3] - b[:, 3:6] / 2)
+    inter = np.prod(np.maximum(hi - lo, 0.0), axis=1)
+    return _ratio(inter, np.prod(a[:, 3:6], axis=1) + np.prod(b[:, 3:6], axis=1) - inter)
+
+
+def iou2d_pairs(a: NDArray, b: NDArray) -> FloatArray:
+    """(E,) ``iou2d`` of aligned rows a[e], b[e] (E, 4) [x1, y1, x2, y2]: the diagonal, in O(E)."""
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
+    w = np.minimum(a[:, 2], b[:, 2]) - np.maximum(a[:, 0], b[:, 0])
+    h = np.minimum(a[:, 3], b[:, 3]) - np.maximum(a[:, 1], b[:, 1])
+    inter = np.maximum(w, 0.0) * np.maximum(h, 0.0)
+    return _ratio(inter, _area2d(a) + _area2d(b) - inter)

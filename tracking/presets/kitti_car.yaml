@@ -6,8 +6,8 @@ association:
   p_assn: 0.65
 lifecycle:
   n_init: 2
-  # paper 2: PointRCNN misses cars for a few frames; deleting after 2 turns each gap into an ID switch
-  n_term: 5
+  # paper 2: PointRCNN misses objects for a few frames; deleting after 2 turns each gap into an ID switch
+  n_term: 8
   birth_min_score: 1.0  # low-score PointRCNN boxes are mostly false positives
 output:
   min_mean_score: 1.0  # AB3DMOT-style score rule on the reported tracks

@@ -6,8 +6,8 @@ association:
   p_assn: 0.65
 lifecycle:
   n_init: 2
-  n_term: 5  # paper 2: see kitti_car.yaml
-  birth_min_score: 1.0
+  n_term: 8  # paper 2: see kitti_car.yaml
+  birth_min_score: 2.0
 output:
   min_mean_score: 2.0
   box2d: detection

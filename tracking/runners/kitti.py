@@ -26,8 +26,8 @@ from datamodules.kitti.labels import KittiObjects, write_tracking_file
 from datamodules.kitti.layout import KittiTrackingLayout
 from tracking.box_models import PinholeBoxModel
 from tracking.config import TrackerConfig
-from tracking.costs import _iou2d_pairs
 from tracking.geometry.boxes import ground_to_kitti_camera
+from tracking.geometry.iou import iou2d
 from tracking.tracker import Tracker
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackSet
 
@@ -48,12 +48,6 @@ class KittiRunnerConfig:
     image_height: int = 375
 
 
-def iou2d_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(N, M) IoU of [x1, y1, x2, y2] boxes."""
-    ia, ib = np.divmod(np.arange(len(a) * len(b)), max(len(b), 1))
-    return _iou2d_pairs(a[ia], b[ib]).reshape(len(a), len(b))
-
-
 def pair_2d_3d(
     boxes2d_of_3d: np.ndarray, rrc: np.ndarray, iou_min: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -61,7 +55,7 @@ def pair_2d_3d(
     if not len(boxes2d_of_3d) or not len(rrc):
         e = np.zeros(0, dtype=np.int64)
         return e, e
-    iou = iou2d_matrix(boxes2d_of_3d, rrc)
+    iou = iou2d(boxes2d_of_3d, rrc)
     r, c = linear_sum_assignment(iou, maximize=True)
     ok = iou[r, c] >= iou_min
     return r[ok], c[ok]

@@ -1,0 +1,249 @@
+"""The tracker end to end on small synthetic scenes, its input checks and random frames."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tracking.box_models import PinholeBoxModel
+from tracking.config import ConfigError, TrackerConfig, load_preset
+from tracking.geometry.boxes import KITTI_CAM_TO_GROUND
+from tracking.geometry.projection import PinholeCamera
+from tracking.geometry.transforms import RigidTransform
+from tracking.lifecycle import CONFIRMED, DELETED, TENTATIVE, Lifecycle
+from tracking.tracker import Tracker
+from tracking.types import Detections2D, Detections3D, FrameInput, TrackerInputError
+
+P2 = np.array(
+    [
+        [721.5377, 0.0, 609.5593, 44.85728],
+        [0.0, 721.5377, 172.854, 0.2163791],
+        [0, 0, 1, 0.002745884],
+    ]
+)
+
+
+def model():
+    return PinholeBoxModel(
+        PinholeCamera(P2, 1242, 375, RigidTransform(KITTI_CAM_TO_GROUND.T, np.zeros(3)))
+    )
+
+
+def cars(frame, n=3):
+    base = np.array(
+        [
+            [12.0, -3.0, -0.8, 4.0, 1.8, 1.5, 0.0],
+            [20.0, 2.0, -0.8, 4.2, 1.8, 1.5, 0.0],
+            [30.0, -6.0, -0.8, 4.0, 1.7, 1.5, 0.1],
+        ]
+    )[:n]
+    vel = np.array([[5.0, 0.0], [-3.0, 0.0], [0.0, 1.0]])[:n]
+    b = base.copy()
+    b[:, :2] += vel * frame * 0.1
+    return b, vel
+
+
+def frame_of(f, boxes, with2d=True, m=None):
+    b2 = None
+    if with2d:
+        b2, _ = (m or model()).project(boxes)
+    return FrameInput(f, Detections3D(boxes, np.full(len(boxes), 5.0), b2))
+
+
+def test_three_cars_keep_their_ids_and_learn_velocity():
+    trk = Tracker(load_preset("kitti"), model())
+    rng = np.random.default_rng(0)
+    seen = []
+    for f in range(40):
+        b, vel = cars(f)
+        noisy = b + rng.normal(0, 0.05, b.shape) * [1, 1, 1, 0, 0, 0, 1]
+        out = trk.step(frame_of(f, noisy))
+        seen.append(sorted(out.ids.tolist()))
+    assert seen[0] == []  # tentative on its first frame (n_init 2)
+    assert all(s == [1, 2, 3] for s in seen[1:])
+    order = np.argsort(out.ids)
+    np.testing.assert_allclose(out.velocities[order], vel, atol=0.3)
+    np.testing.assert_allclose(out.boxes[order, :2], cars(39)[0][:, :2], atol=0.15)
+    assert (out.confirmed & out.updated).all()
+
+
+def test_track_ids_come_from_each_instance():
+    a, b = Tracker(TrackerConfig()), Tracker(TrackerConfig())
+    for trk in (a, b):
+        for f in range(3):
+            trk.step(frame_of(f, cars(f)[0], with2d=False))
+    assert sorted(a.step(frame_of(3, cars(3)[0], False)).ids) == [1, 2, 3]
+    assert sorted(b.step(frame_of(3, cars(3)[0], False)).ids) == [1, 2, 3]
+
+
+def test_a_missed_track_is_deleted_after_n_term_and_never_reported_while_missing():
+    cfg = load_preset("kitti")  # n_term 2
+    trk = Tracker(cfg)
+    for f in range(5):
+        trk.step(frame_of(f, cars(f, 1)[0], False))
+    out = trk.step(FrameInput(5))
+    assert len(out) == 0 and trk.num_tracks == 1  # one miss: kept, not reported (updated_only)
+    trk.step(FrameInput(6))
+    assert trk.num_tracks == 0
+
+
+def test_2d_only_detections_keep_a_track_alive():
+    m = model()
+    for second_round, alive in ((True, 1), (False, 0)):
+        cfg = load_preset("kitti").override({"association.second_round_2d": second_round})
+        trk = Tracker(cfg, m)
+        for f in range(5):
+            trk.step(frame_of(f, cars(f, 1)[0], m=m))
+        for f in range(5, 9):
+            b2, _ = m.project(cars(f, 1)[0])
+            trk.step(FrameInput(f, Detections3D(), Detections2D(b2, np.ones(1))))
+        assert trk.num_tracks == alive
+
+
+def test_lifecycle_state_machine():
+    lc = Lifecycle(n_init=2, n_term=2, tentative_n_term=1)
+    state, hits, misses = lc.born(3)
+    assert state.tolist() == [TENTATIVE] * 3
+    state, hits, misses = lc.advance(state, hits, misses, np.array([True, False, True]))
+    assert state.tolist() == [CONFIRMED, DELETED, CONFIRMED]
+    state, hits, misses = lc.advance(state, hits, misses, np.array([False, False, True]))
+    assert state.tolist() == [CONFIRMED, DELETED, CONFIRMED] and misses.tolist()[0] == 1
+    state, hits, misses = lc.advance(state, hits, misses, np.array([False, False, False]))
+    assert state.tolist() == [DELETED, DELETED, CONFIRMED]
+
+
+def test_births_only_outside_every_gate():
+    trk = Tracker(load_preset("kitti"))
+    for f in range(3):
+        trk.step(frame_of(f, cars(f, 1)[0], False))
+    # a second detection 0.3 m from the first lies inside the track's gate: no new track
+    near = np.concatenate([cars(3, 1)[0], cars(3, 1)[0] + [0.3, 0, 0, 0, 0, 0, 0]])
+    trk.step(FrameInput(3, Detections3D(near, np.ones(2))))
+    assert trk.stats.births == 1 and trk.num_tracks == 1
+    far = np.concatenate([cars(4, 1)[0], cars(4, 1)[0] + [0, 15, 0, 0, 0, 0, 0]])
+    trk.step(FrameInput(4, Detections3D(far, np.ones(2))))
+    assert trk.stats.births == 2 and trk.num_tracks == 2
+
+
+def test_touching_footprints_do_not_crash():
+    a = np.array([[12.0, 0.0, -0.8, 0.8, 0.6, 1.7, 0.0], [12.0, 0.6, -0.8, 0.8, 0.6, 1.7, 0.0]])
+    trk = Tracker(load_preset("kitti"), model())
+    for f in range(5):
+        out = trk.step(frame_of(f, a))
+    assert sorted(out.ids.tolist()) == [1, 2]
+
+
+def appearance_scene(cost: str) -> dict:
+    """Two walkers meet and turn back: constant velocity predicts that they cross, so without
+    appearance the tracks swap; the features (one-hot per person) say they turned back."""
+    cfg = load_preset("kitti").override({"association.cost": cost, "kalman.heading_flip": False})
+    trk = Tracker(cfg)
+    feats = np.array([[1.0, 0.0], [0.0, 1.0]])
+    ids_by_person: dict = {}
+    for f in range(40):
+        y = abs(f * 0.1 - 1.5) + 0.05
+        b = np.array([[10.0, -y, -0.8, 0.8, 0.6, 1.7, 0.0], [10.0, y, -0.8, 0.8, 0.6, 1.7, 0.0]])
+        out = trk.step(FrameInput(f, Detections3D(b, np.ones(2), None, feats)))
+        if len(out) == 2 and y > 0.5:
+            for k in range(2):
+                j = int(np.argmin(np.linalg.norm(out.boxes[k, :2] - b[:, :2], axis=1)))
+                ids_by_person.setdefault(j, set()).add(int(out.ids[k]))
+    return ids_by_person
+
+
+def test_appearance_keeps_identities_where_motion_alone_swaps_them():
+    assert appearance_scene("appearance") == {0: {1}, 1: {2}}
+    assert appearance_scene("entropy") == {0: {1}, 1: {2}}
+    assert appearance_scene("iou") != {0: {1}, 1: {2}}
+
+
+def test_frames_must_increase():
+    trk = Tracker(TrackerConfig())
+    trk.step(FrameInput(3))
+    with pytest.raises(TrackerInputError, match="frame 3 given after frame 3"):
+        trk.step(FrameInput(3))
+    with pytest.raises(TrackerInputError, match="frame 1 given after frame 3"):
+        trk.step(FrameInput(1))
+
+
+def test_bad_rows_are_skipped_and_counted_or_raised():
+    boxes = np.array(
+        [[10.0, 0, 0, 4, 2, 1.5, 0], [10.0, 5, 0, 4, np.nan, 1.5, 0], [10.0, 9, 0, 4, 2, -1.0, 0]]
+    )
+    trk = Tracker(TrackerConfig())
+    trk.step(FrameInput(0, Detections3D(boxes, np.ones(3))))
+    assert trk.stats.skipped_rows_3d == 2 and trk.num_tracks == 1
+    strict = Tracker(TrackerConfig(on_bad_detection="raise"))
+    with pytest.raises(TrackerInputError, match=r"frame 0: 3D detection row 1 field 'w' = nan"):
+        strict.step(FrameInput(0, Detections3D(boxes, np.ones(3))))
+    with pytest.raises(TrackerInputError, match=r"frame 7: 2D detection row 0"):
+        strict.step(FrameInput(7, dets2d=Detections2D(np.array([[5.0, 5, 1, 1]]), np.ones(1))))
+
+
+def test_wrong_shapes_and_feature_lengths_raise():
+    trk = Tracker(TrackerConfig())
+    with pytest.raises(TrackerInputError, match=r"frame 0: dets3d.boxes must be \(N, 7\)"):
+        trk.step(FrameInput(0, Detections3D(np.zeros((2, 6)), np.ones(2))))
+    b = cars(0, 2)[0]
+    trk.step(FrameInput(1, Detections3D(b, np.ones(2), None, np.ones((2, 8)))))
+    with pytest.raises(TrackerInputError, match="features has length 4, earlier frames had 8"):
+        trk.step(FrameInput(2, Detections3D(b, np.ones(2), None, np.ones((2, 4)))))
+    with pytest.raises(TrackerInputError, match="scores has 1 rows, boxes 2"):
+        trk.step(FrameInput(3, Detections3D(b, np.ones(1))))
+
+
+def test_config_rejects_unknown_keys_and_bad_choices():
+    with pytest.raises(ConfigError, match="unknown key"):
+        TrackerConfig.from_dict({"association": {"p_asn": 0.5}})
+    with pytest.raises(ConfigError, match="not one of"):
+        TrackerConfig.from_dict({"association": {"cost": "magic"}})
+    with pytest.raises(ConfigError, match="not found"):
+        load_preset("nope")
+    assert (
+        load_preset("jrdb").lifecycle.n_term == 5
+        and load_preset("kitti").association.p_assn == 0.65
+    )
+
+
+finite = st.floats(-50, 50, allow_nan=False)
+anyfloat = st.one_of(
+    finite, st.just(float("nan")), st.just(float("inf")), st.just(0.0), st.just(-1.0)
+)
+
+
+@st.composite
+def random_frames(draw):
+    n_frames = draw(st.integers(1, 6))
+    frames = []
+    f = 0
+    for _ in range(n_frames):
+        f += draw(st.integers(1, 3))
+        n = draw(st.integers(0, 6))
+        rows = draw(st.lists(st.lists(anyfloat, min_size=7, max_size=7), min_size=n, max_size=n))
+        boxes = np.array(rows, dtype=np.float64).reshape(n, 7)
+        # mostly plausible sizes so that tracks form, with some bad ones drawn above
+        boxes[:, 3:6] = np.where(
+            np.isfinite(boxes[:, 3:6]), np.abs(np.nan_to_num(boxes[:, 3:6])) % 5, boxes[:, 3:6]
+        )
+        m = draw(st.integers(0, 3))
+        b2 = np.array(
+            draw(
+                st.lists(
+                    st.lists(st.floats(-100, 1400), min_size=4, max_size=4), min_size=m, max_size=m
+                )
+            )
+        ).reshape(m, 4)
+        frames.append(FrameInput(f, Detections3D(boxes, np.ones(n)), Detections2D(b2, np.ones(m))))
+    return frames
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_frames())
+def test_random_frames_never_crash(frames):
+    trk = Tracker(load_preset("kitti"), model())
+    for fr in frames:
+        out = trk.step(fr)
+        assert np.isfinite(out.boxes).all()
+        assert len(set(out.ids.tolist())) == len(out)
