@@ -117,6 +117,10 @@ def main() -> None:
     ap.add_argument("--set", nargs="*", default=[], help="dotted overrides key=value")
     ap.add_argument("--grid", nargs="*", default=[], help="key=v1,v2,... one run per value")
     ap.add_argument("--ablation", action="store_true", help="each switch off in turn")
+    ap.add_argument(
+        "--protocol", default="2d", choices=["2d", "3d"],
+        help="2d: trackeval 1.3.0 KITTI 2D (HOTA/MOTA); 3d: AB3DMOT's 3D protocol (sAMOTA)",
+    )  # fmt: skip
     args = ap.parse_args()
     base = parse_set(args.set)
     runs: list[tuple[str, dict, bool]] = []
@@ -134,7 +138,7 @@ def main() -> None:
     else:
         runs.append(("run", base, False))
     for name, ov, no_rrc in runs:
-        scores = run_and_score(args.data, args.cls, args.preset, ov, no_rrc)
+        scores = run_and_score(args.data, args.cls, args.preset, ov, no_rrc, args.protocol)
         print(
             json.dumps(
                 {"name": name, "cls": args.cls, "preset": args.preset, "overrides": ov, **scores}

@@ -141,3 +141,15 @@ def test_cylindrical_residual_wraps_at_the_seam():
     model = jrdb_model()
     r = model.residual(np.array([[5.0, 0, 3765.0, 10]]), np.array([[3755.0, 0, 3770.0, 10]]))
     np.testing.assert_allclose(r, [[10.0, 0, -5.0, 0]])
+
+
+@pytest.mark.parametrize("make", [kitti_model, jrdb_model])
+def test_hull_and_jacobian_equal_the_separate_calls(make):
+    model = make()
+    rng = np.random.default_rng(3)
+    boxes = np.column_stack([rng.uniform(5, 20, 6), rng.uniform(-3, 3, 6), rng.uniform(-1, 0, 6), rng.uniform(0.5, 4, (6, 3)), rng.uniform(-3, 3, 6)])
+    hull, ok, J = model.hull_and_jacobian(boxes)
+    h2, ok2 = model.project(boxes)
+    np.testing.assert_allclose(hull, h2, atol=1e-9)
+    np.testing.assert_array_equal(ok, ok2)
+    np.testing.assert_allclose(J, model.jacobian(boxes), atol=1e-12)

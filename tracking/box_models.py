@@ -41,6 +41,10 @@ class BoxModel(Protocol):
         """(T, 4, 9) d(hull) / d(state [x, y, z, l, w, h, yaw, vx, vy])."""
         ...
 
+    def hull_and_jacobian(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray, FloatArray]:
+        """``project`` and ``jacobian`` together (one pass over the corners where possible)."""
+        ...
+
     def residual(self, z: FloatArray, h: FloatArray) -> FloatArray:
         """(E, 4) measured minus predicted hull."""
         ...
@@ -110,6 +114,16 @@ class PinholeBoxModel:
         jp = self.camera.jacobian(corners).reshape(len(b), 8, 2, 3)
         return _hull_jacobian(uv.reshape(-1, 8, 2), jp, b)
 
+    def hull_and_jacobian(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray, FloatArray]:
+        """``project`` and ``jacobian`` in one pass over the corners."""
+        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+        corners = box3d_corners(b).reshape(-1, 3)
+        uv, ok = self.camera.project(corners)
+        uv = uv.reshape(-1, 8, 2)
+        jp = self.camera.jacobian(corners).reshape(len(b), 8, 2, 3)
+        hull = np.concatenate([uv.min(axis=1), uv.max(axis=1)], axis=1)
+        return hull, ok.reshape(-1, 8).all(axis=1), _hull_jacobian(uv, jp, b)
+
     def residual(self, z: FloatArray, h: FloatArray) -> FloatArray:
         return z - h
 
@@ -158,6 +172,10 @@ class CylindricalBoxModel:
         uv, _ = self._corners_uv(b)
         jp = self.camera.jacobian(box3d_corners(b).reshape(-1, 3)).reshape(len(b), 8, 2, 3)
         return _hull_jacobian(uv, jp, b)
+
+    def hull_and_jacobian(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray, FloatArray]:
+        hull, ok = self.project(boxes)
+        return hull, ok, self.jacobian(boxes)
 
     def residual(self, z: FloatArray, h: FloatArray) -> FloatArray:
         r = z - h

@@ -406,7 +406,7 @@ class Tracker:
         if not len(ti):
             return
         rows, local = _rows_of(ti, len(tr.x))
-        hull, ok = model.project(tr.x[rows, :7])
+        hull, ok, J = model.hull_and_jacobian(tr.x[rows, :7])
         if self.cfg.association.skip_2d_update_if_truncated:
             ok &= model.inside_image(hull)
         if not ok.all():
@@ -415,10 +415,9 @@ class Tracker:
             if not len(ti):
                 return
             rows, local = _rows_of(ti, len(tr.x))
-            hull = hull[ok]
+            hull, J = hull[ok], J[ok]
         b = beta[ti, dj]
         b0 = 1.0 - np.bincount(local, b, len(rows))
-        J = model.jacobian(tr.x[rows, :7])
         nu = model.residual(boxes2d[dj], hull[local])
         x, P = kalman.pda_update(
             tr.x[rows], tr.P[rows], J, self._R2, nu, local, b, np.clip(b0, 0, 1)
@@ -431,11 +430,10 @@ class Tracker:
         tr, ac, model = self._tracks, self.cfg.association, self.box_model
         assert model is not None
         cand = np.nonzero(~tr.matched)[0]
-        hull, ok = model.project(tr.x[cand, :7])
-        cand, hull = cand[ok], hull[ok]
+        hull, ok, J = model.hull_and_jacobian(tr.x[cand, :7])
+        cand, hull, J = cand[ok], hull[ok], J[ok]
         if not len(cand):
             return
-        J = model.jacobian(tr.x[cand, :7])
         S = J @ tr.P[cand] @ J.transpose(0, 2, 1) + self._R2
         s_inv = np.linalg.inv(S)
         U, M = len(cand), len(d2)
@@ -505,14 +503,18 @@ class Tracker:
         t = tr.select(keep)
         boxes2d = np.full((len(t.x), 4), np.nan)
         if self.box_model is not None and len(t.x):
-            hull, ok = self.box_model.project(t.x[:, :7])
-            if not isinstance(self.box_model, CylindricalBoxModel):
-                hull[:, [0, 2]] = np.clip(hull[:, [0, 2]], 0, self.box_model.width - 1)
-                hull[:, [1, 3]] = np.clip(hull[:, [1, 3]], 0, self.box_model.height - 1)
-            boxes2d[ok] = hull[ok]
+            need = np.ones(len(t.x), dtype=bool)
             if oc.box2d == "detection":
                 has = ~np.isnan(t.box2d).any(axis=1)
                 boxes2d[has] = t.box2d[has]
+                need = ~has
+            if need.any():
+                hull, ok = self.box_model.project(t.x[need, :7])
+                if not isinstance(self.box_model, CylindricalBoxModel):
+                    hull[:, [0, 2]] = np.clip(hull[:, [0, 2]], 0, self.box_model.width - 1)
+                    hull[:, [1, 3]] = np.clip(hull[:, [1, 3]], 0, self.box_model.height - 1)
+                hull[~ok] = np.nan
+                boxes2d[need] = hull
         return TrackSet(
             frame=frame,
             ids=t.ids.copy(),

@@ -9,7 +9,7 @@ rectified camera frame to the KITTI ground frame on input and back on output.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -148,26 +148,58 @@ def load_kitti_sequence(
     return kitti_box_model(calib, rc), kitti_frames(d3, d2, n_frames, rc)
 
 
+ID_STRIDE = 1_000_000  # track ids of class k are offset by k * ID_STRIDE in a combined file
+
+
+def concat_objects(parts: list[KittiObjects], source: str = "") -> KittiObjects:
+    """Rows of several ``KittiObjects`` in order."""
+    if not parts:
+        return KittiObjects.empty(source)
+    names = [f.name for f in fields(KittiObjects) if f.name not in ("source", "line")]
+    return KittiObjects(
+        **{n: np.concatenate([getattr(p, n) for p in parts]) for n in names}, source=source
+    )
+
+
 def run_kitti(
     root: str | Path,
     out_dir: str | Path,
-    cls: str,
-    config: TrackerConfig,
+    classes: str | list[str],
+    config: TrackerConfig | dict[str, TrackerConfig],
     rc: KittiRunnerConfig | None = None,
     split: str = "train",
     sequences: list[str] | None = None,
 ) -> list[Path]:
-    """Track every sequence of ``split`` for one class; write ``out_dir/SSSS.txt``; return paths."""
+    """Track every sequence of ``split`` for each class; write ``out_dir/SSSS.txt`` with the rows
+    of all classes (one tracker per class and sequence); return the paths written.
+
+    config: one config for all classes or ``{class: config}``.
+    """
     rc = rc or KittiRunnerConfig()
     root, out = Path(root), Path(out_dir)
+    classes = [classes] if isinstance(classes, str) else list(classes)
+    configs = config if isinstance(config, dict) else {c: config for c in classes}
     written = []
     for entry in KittiTrackingLayout(root).sequences(split):
         if sequences is not None and entry.name not in sequences:
             continue
-        model, frames = load_kitti_sequence(root, entry.name, cls, entry.n_frames, rc)
-        tracker = Tracker(config, model)
-        objs = tracksets_to_kitti(track_sequence(frames, tracker), cls, entry.name)
+        parts = []
+        for k, cls in enumerate(classes):
+            model, frames = load_kitti_sequence(root, entry.name, cls, entry.n_frames, rc)
+            tracker = Tracker(configs[cls], model)
+            objs = tracksets_to_kitti(track_sequence(frames, tracker), cls, entry.name)
+            if len(classes) > 1:
+                objs = KittiObjects(
+                    **{
+                        f.name: getattr(objs, f.name)
+                        for f in fields(KittiObjects)
+                        if f.name not in ("track_id", "source", "line")
+                    },
+                    track_id=objs.track_id + k * ID_STRIDE,
+                    source=objs.source,
+                )
+            parts.append(objs)
         path = out / f"{entry.name}.txt"
-        write_tracking_file(path, objs)
+        write_tracking_file(path, concat_objects(parts, entry.name))
         written.append(path)
     return written

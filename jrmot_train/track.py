@@ -1,0 +1,205 @@
+"""``jrmot-track``: the JRMOT tracking block over precomputed detections (or raw sensor data).
+
+    jrmot-track kitti --root ../shared/data/kitti_tracking --out runs/kitti [--classes Car Pedestrian]
+    jrmot-track npz   --detections DIR_OR_FILES --out runs/npz [--jrdb-calib CALIB_DIR]
+    jrmot-track jrdb  --detections DIR (JRDB 3D label JSON per sequence) --out runs/jrdb [--jrdb-calib DIR]
+    jrmot-track raw   ...   (the detection block + tracker on raw JRDB-format data: ``track_raw.py``)
+
+kitti: the folder layout of the KITTI tracking root as it is (``calib/``,
+``detections_2d_rrc/<Class>/``, ``detections_3d_pointrcnn/<Class>/``, ``seqmaps/<split>.seqmap``);
+writes ``OUT/SSSS.txt`` per sequence (all classes in one file), ready for ``jrmot-eval`` and
+trackeval. npz / jrdb write ``OUT/tracks/<seq>.npz`` and ``OUT/{jrdb,kitti}/<seq>.txt``.
+Tracker settings: ``--preset`` (``tracking/presets``) and ``--set key=value`` overrides.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+log = logging.getLogger("jrmot.track")
+
+
+def parse_overrides(items: list[str]) -> dict:
+    out = {}
+    for it in items:
+        key, sep, value = it.partition("=")
+        if not sep:
+            raise SystemExit(f"--set expects key=value, got {it!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def _tracker_args(p: argparse.ArgumentParser, default_preset: str | None) -> None:
+    p.add_argument("--preset", default=default_preset, help="tracker preset name or YAML path")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="config override (repeat)"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="jrmot-track",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    k = sub.add_parser("kitti", help="PointRCNN 3D + RRC 2D detections of a KITTI tracking root")
+    k.add_argument(
+        "--root",
+        type=Path,
+        required=True,
+        help="KITTI tracking root (calib/, detections_*/, seqmaps/)",
+    )
+    k.add_argument("--out", type=Path, required=True)
+    k.add_argument("--classes", nargs="+", default=["Car", "Pedestrian"])
+    k.add_argument("--split", default="train", help="seqmaps/<split>.seqmap")
+    k.add_argument("--sequences", nargs="*", default=None)
+    k.add_argument("--no-rrc", action="store_true", help="3D detections only")
+    _tracker_args(k, None)
+
+    n = sub.add_parser(
+        "npz", help="the project's NPZ detection files (see tracking/runners/npz.py)"
+    )
+    n.add_argument(
+        "--detections", type=Path, nargs="+", required=True, help="NPZ files or folders of them"
+    )
+    n.add_argument("--out", type=Path, required=True)
+    n.add_argument(
+        "--jrdb-calib",
+        type=Path,
+        default=None,
+        help="JRDB calibration dir: enables the panorama 2D update",
+    )
+    n.add_argument("--formats", default="jrdb,kitti")
+    _tracker_args(n, "jrdb")
+
+    j = sub.add_parser(
+        "jrdb", help="3D detections as JRDB label JSON (one <seq>.json per sequence)"
+    )
+    j.add_argument("--detections", type=Path, required=True)
+    j.add_argument("--out", type=Path, required=True)
+    j.add_argument("--jrdb-calib", type=Path, default=None)
+    j.add_argument("--formats", default="jrdb,kitti")
+    _tracker_args(j, "jrdb")
+    return ap
+
+
+def run_kitti_cmd(args) -> int:
+    from tracking.config import load_preset
+    from tracking.runners.kitti import KittiRunnerConfig, run_kitti
+
+    overrides = parse_overrides(args.set)
+    configs = {
+        c: load_preset(args.preset or f"kitti_{c.lower()}").override(overrides)
+        for c in args.classes
+    }
+    paths = run_kitti(
+        args.root,
+        args.out,
+        args.classes,
+        configs,
+        KittiRunnerConfig(use_rrc=not args.no_rrc),
+        args.split,
+        args.sequences,
+    )
+    log.info("wrote %d sequence files to %s", len(paths), args.out)
+    print(f"wrote {len(paths)} files to {args.out}")
+    return 0
+
+
+def _run_base_frame(args, sequences) -> int:
+    """Track (name, frames) sequences in a base/ground frame and write npz + result files."""
+    from tracking.box_models import CylindricalBoxModel
+    from tracking.config import load_preset
+    from tracking.pipeline.results import write_sequence_outputs
+    from tracking.pipeline.run import SequenceTracks
+    from tracking.tracker import Tracker
+
+    cfg = load_preset(args.preset).override(parse_overrides(args.set))
+    camera = None
+    if args.jrdb_calib is not None:
+        from datamodules.jrdb.calibration import read_jrdb_calibration
+
+        camera = read_jrdb_calibration(args.jrdb_calib).stitched_camera()
+    formats = [f for f in args.formats.split(",") if f]
+    count = 0
+    for name, frames in sequences:
+        tracker = Tracker(cfg, CylindricalBoxModel(camera) if camera is not None else None)
+        sets = [tracker.step(fr) for fr in frames]
+        tracks = SequenceTracks.from_tracksets(name, sets, [fr.frame for fr in frames])
+        write_sequence_outputs(args.out, tracks, camera, formats)
+        if tracker.stats.skipped_rows_3d or tracker.stats.skipped_rows_2d:
+            log.warning(
+                "%s: skipped %d 3D and %d 2D detection rows",
+                name,
+                tracker.stats.skipped_rows_3d,
+                tracker.stats.skipped_rows_2d,
+            )
+        count += 1
+    print(f"tracked {count} sequences into {args.out}")
+    return 0
+
+
+def _npz_files(paths: list[Path]) -> list[Path]:
+    out = []
+    for p in paths:
+        out.extend(sorted(p.glob("*.npz")) if p.is_dir() else [p])
+    if not out:
+        raise SystemExit(f"no .npz detection files in {[str(p) for p in paths]}")
+    return out
+
+
+def run_npz_cmd(args) -> int:
+    from tracking.runners.npz import read_detections_npz
+
+    return _run_base_frame(args, (read_detections_npz(p) for p in _npz_files(args.detections)))
+
+
+def run_jrdb_cmd(args) -> int:
+    from datamodules.jrdb.labels import read_labels_3d
+    from tracking.types import Detections3D, FrameInput
+
+    files = sorted(Path(args.detections).glob("*.json"))
+    if not files:
+        raise SystemExit(f"no <sequence>.json detection files in {args.detections}")
+
+    def sequences():
+        for path in files:
+            labels = read_labels_3d(path)
+            n = max(labels) + 1 if labels else 0
+            empty = np.zeros((0, 7))
+            # JRDB label JSON has no score field: every detection scores 1.0
+            frames = [
+                FrameInput(
+                    f,
+                    Detections3D(labels[f].boxes, np.ones(len(labels[f])))
+                    if f in labels
+                    else Detections3D(empty, np.zeros(0)),
+                )
+                for f in range(n)
+            ]
+            yield path.stem, frames
+
+    return _run_base_frame(args, sequences())
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    if argv and argv[0] == "raw":
+        from jrmot_train.track_raw import main as raw_main
+
+        return raw_main(argv[1:])
+    args = build_parser().parse_args(argv)
+    return {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command](args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,119 @@
+"""The project's own precomputed-detection format (NPZ), and a batch runner over it.
+
+One ``<sequence>.npz`` per sequence (what ``jrmot-track raw --save-detections`` writes), R rows
+over all frames, one per detection:
+
+    frame     (R,)   int64    frame index of the row
+    boxes2d   (R, 4) float64  [x1, y1, x2, y2] image/panorama pixels (NaN: no 2D box)
+    scores    (R,)   float64  detector confidence
+    has3d     (R,)   bool     the row has a 3D box (else it is a 2D-only detection)
+    boxes3d   (R, 7) float64  [x, y, z, l, w, h, yaw], ground/base frame (ignored where ~has3d)
+    features  (R, F) float    fused appearance feature of 3D rows (optional; zero columns: none)
+    f2d       (R, F2) float   2D appearance feature (optional)
+    sequence  ()     str      sequence name (optional; the file stem otherwise)
+
+Optional keys may be absent. A file of only 3D rows needs just ``frame``, ``scores``,
+``boxes3d``. Rows need not be sorted. Frames run from 0 to ``max(frame)`` (or ``--n-frames``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from tracking.types import Detections2D, Detections3D, FrameInput, TrackerInputError
+
+
+class DetectionsFileError(TrackerInputError):
+    """A detection NPZ that is missing a key or has inconsistent shapes (names file and key)."""
+
+
+def _get(z, path: Path, key: str, shape_tail: tuple, n: int | None, required: bool):
+    if key not in z.files:
+        if required:
+            raise DetectionsFileError(f"{path}: missing key '{key}' (have {sorted(z.files)})")
+        return None
+    arr = np.asarray(z[key])
+    if n is not None and len(arr) != n:
+        raise DetectionsFileError(f"{path}: key '{key}' has {len(arr)} rows, 'frame' has {n}")
+    if shape_tail and (arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail):
+        if not (arr.size == 0 and n == 0):
+            raise DetectionsFileError(
+                f"{path}: key '{key}' must be (R, {shape_tail}), got {arr.shape}"
+            )
+        arr = arr.reshape(0, *shape_tail)
+    return arr
+
+
+def read_detections_npz(
+    path: str | Path, n_frames: int | None = None
+) -> tuple[str, list[FrameInput]]:
+    """(sequence name, one FrameInput per frame) from a detection NPZ."""
+    p = Path(path)
+    with np.load(p, allow_pickle=False) as z:
+        frame = _get(z, p, "frame", (), None, True).astype(np.int64)
+        n = len(frame)
+        scores = _get(z, p, "scores", (), n, True).astype(np.float64)
+        boxes3d = _get(z, p, "boxes3d", (7,), n, True).astype(np.float64)
+        has3d = _get(z, p, "has3d", (), n, False)
+        has3d = np.ones(n, dtype=bool) if has3d is None else has3d.astype(bool)
+        boxes2d = _get(z, p, "boxes2d", (4,), n, False)
+        feats = _get(z, p, "features", (), n, False) if "features" in z.files else None
+        f2d = _get(z, p, "f2d", (), n, False) if "f2d" in z.files else None
+        name = str(z["sequence"]) if "sequence" in z.files else p.stem
+    if (frame < 0).any():
+        r = int(np.flatnonzero(frame < 0)[0])
+        raise DetectionsFileError(f"{p}: row {r} key 'frame' is {frame[r]}, must be >= 0")
+    if not has3d.all() and boxes2d is None:
+        raise DetectionsFileError(f"{p}: rows without a 3D box need key 'boxes2d'")
+
+    def usable(f):
+        return f is not None and f.ndim == 2 and f.shape[1] > 0
+
+    feats = feats.astype(np.float64) if usable(feats) else None
+    f2d = f2d.astype(np.float64) if usable(f2d) else None
+    total = int(frame.max()) + 1 if n else 0
+    if n_frames is not None:
+        if total > n_frames:
+            raise DetectionsFileError(f"{p}: frame {total - 1} beyond n_frames {n_frames}")
+        total = n_frames
+    order = np.argsort(frame, kind="stable")
+    bounds = np.searchsorted(frame[order], np.arange(total + 1))
+    out = []
+    for f in range(total):
+        i = order[bounds[f] : bounds[f + 1]]
+        i3, i2 = i[has3d[i]], i[~has3d[i]]
+        d3 = Detections3D(
+            boxes3d[i3],
+            scores[i3],
+            None if boxes2d is None else boxes2d[i3].astype(np.float64),
+            None if feats is None else feats[i3],
+        )
+        d2 = Detections2D()
+        if len(i2):
+            assert boxes2d is not None
+            d2 = Detections2D(
+                boxes2d[i2].astype(np.float64), scores[i2], None if f2d is None else f2d[i2]
+            )
+        out.append(FrameInput(f, d3, d2))
+    return name, out
+
+
+def write_detections_npz(path: str | Path, frames: list[FrameInput], sequence: str = "") -> None:
+    """Write frames back in the NPZ format (3D rows then 2D-only rows per frame)."""
+    rows: dict[str, list] = {k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d")}
+    for fr in frames:
+        d3, d2 = fr.dets3d, fr.dets2d
+        n3, n2 = len(d3), len(d2)
+        rows["frame"].append(np.full(n3 + n2, fr.frame, np.int64))
+        b2 = d3.boxes2d if d3.boxes2d is not None else np.full((n3, 4), np.nan)
+        rows["boxes2d"].append(np.concatenate([b2.reshape(n3, 4), d2.boxes.reshape(n2, 4)]))
+        rows["scores"].append(np.concatenate([d3.scores, d2.scores]))
+        rows["has3d"].append(np.concatenate([np.ones(n3, bool), np.zeros(n2, bool)]))
+        rows["boxes3d"].append(np.concatenate([d3.boxes.reshape(n3, 7), np.zeros((n2, 7))]))
+    arrays = {k: np.concatenate(v) if v else np.zeros(0) for k, v in rows.items()}
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with open(p, "wb") as fh:
+        np.savez(fh, sequence=sequence or p.stem, **arrays)
