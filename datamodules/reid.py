@@ -180,23 +180,33 @@ class JRDBCropSource:
         return CropSet(np.stack(images), np.array(identities), np.array(groups))
 
 
-# Market-1501 / DukeMTMC / MSMT17 names start with the person id: "0051_c3s1_005551_00.jpg".
-_LABELLED_NAME = re.compile(r"^(\d+)_")
+# Market-1501 / DukeMTMC / MSMT17 names start with the person id; the naming style tells the
+# datasets apart (their person ids overlap): Market "0051_c3s1_005551_00.jpg", Duke
+# "0001_c7_f0106449.jpg", MSMT17 "0318_001_01_0303noon_0111_4.jpg" (any other numeric prefix).
+_NAME_STYLES = (
+    ("market", re.compile(r"^(\d+)_c\d+s\d+_")),
+    ("duke", re.compile(r"^(\d+)_c\d+_f\d+")),
+    ("other", re.compile(r"^(\d+)_")),
+)
 
 
 def folder_identity(filename: str) -> str | None:
-    """Identity of a crop file from its name prefix; None for edited/generated (unlabelled)
-    files: prefixed ``b``, ``l`` or ``back``, containing ``gan``, or without a numeric prefix."""
+    """``"<style>/<person id>"`` of a crop file from its name; None for edited/generated
+    (unlabelled) files: prefixed ``b``, ``l`` or ``back``, containing ``gan``, or without a
+    numeric prefix."""
     if "gan" in filename.lower():
         return None
-    match = _LABELLED_NAME.match(filename)
-    return match.group(1) if match else None
+    for style, pattern in _NAME_STYLES:
+        match = pattern.match(filename)
+        if match:
+            return f"{style}/{match.group(1)}"
+    return None
 
 
 @dataclass
 class FolderCropSource:
-    """Crop images under ``root`` (recursively); identity = filename prefix (see
-    ``folder_identity``); duplicate files of one name are read once."""
+    """Crop images under ``root`` (recursively); identity from the filename (see
+    ``folder_identity``); copies of one file name in several folders are read once."""
 
     root: str
     val_fraction: float = 0.5
