@@ -375,7 +375,7 @@ class PKBatchSampler(Sampler[list[CropKey]]):
 class ReIDDataModule(L.LightningDataModule):
     """source: a ``CropSource`` (Hydra instantiates it from ``data.source``); input_hw: network
     input (height, width); p, k: identities per batch and crops per identity; batches_per_epoch:
-    None = about one pass over the training crops."""
+    per rank, None = about one pass over the training crops by all ranks together."""
 
     def __init__(
         self,
@@ -448,7 +448,11 @@ class ReIDDataModule(L.LightningDataModule):
         rank, world = 0, 1
         if self.trainer is not None:
             rank, world = self.trainer.global_rank, self.trainer.world_size
-        num_batches = self.batches_per_epoch or max(1, len(self.train_set) // (self.p * self.k))
+        # batches_per_epoch counts each rank's batches; by default all ranks together make
+        # about one pass over the training crops.
+        num_batches = self.batches_per_epoch or max(
+            1, len(self.train_set) // (self.p * self.k * world)
+        )
         sampler = PKBatchSampler(
             self.train_set.labels, self.p, self.k, num_batches, self.seed, rank, world, self.augment
         )

@@ -14,7 +14,7 @@ import yaml
 
 from jrmot_train.export import ExportError, export, load_module
 from jrmot_train.train import train
-from tests.framework_helpers import CONF_DIR, compose_config
+from tests.test_framework_helpers import CONF_DIR, compose_config
 from tracking.bundle import load_bundle
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
