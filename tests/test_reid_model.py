@@ -90,6 +90,28 @@ def test_named_releases(monkeypatch, tmp_path):
         backbones.torchvision_release_state_dict("ResNet18_Weights.NOPE")
 
 
+def test_flat_mobilenet_layout_is_renamed_to_torchvision(tmp_path):
+    torch.manual_seed(0)
+    reference = torchvision.models.mobilenet_v2(weights=None)
+    inverse = {
+        1: {v: k for k, v in backbones._FLAT_MBV2_NO_EXPANSION.items()},
+        2: {v: k for k, v in backbones._FLAT_MBV2_EXPANSION.items()},
+    }
+    flat = {}
+    for key, value in reference.features.state_dict().items():
+        parts = key.split(".")
+        if len(parts) > 2 and parts[1] == "conv":
+            table = inverse[1] if parts[0] == "1" else inverse[2]
+            suffix = ".".join(parts[2:-1])
+            key = f"{parts[0]}.conv.{table[suffix]}.{parts[-1]}"
+        flat[f"features.{key}"] = value
+    assert "features.1.conv.3.weight" in flat and "features.2.conv.7.weight" in flat
+    torch.save(flat, tmp_path / "flat.pt")
+    trunk = build_backbone("mobilenet_v2", weights=tmp_path / "flat.pt").trunk
+    for key, value in reference.features.state_dict().items():
+        torch.testing.assert_close(trunk.state_dict()[key], value)
+
+
 def test_cached_mobilenet_release_loads_when_present():
     path = (
         backbones.weights_cache_dir() / backbones.OFFLINE_RELEASES["mobilenetv2_imagenet"].filename
@@ -99,3 +121,7 @@ def test_cached_mobilenet_release_loads_when_present():
     model = build_reid(weights="jrmot:mobilenetv2_imagenet")
     state = torch.load(path, weights_only=True)
     torch.testing.assert_close(model.trunk[0][0].weight, state["features.0.0.weight"])
+    torch.testing.assert_close(model.trunk[1].conv[1].weight, state["features.1.conv.3.weight"])
+    torch.testing.assert_close(
+        model.trunk[17].conv[3].running_var, state["features.17.conv.7.running_var"]
+    )
