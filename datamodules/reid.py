@@ -9,7 +9,6 @@ synthetic sets: a seeded fraction of identities), ranked across frames.
 from __future__ import annotations
 
 import logging
-import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -96,6 +95,23 @@ class CropSource(Protocol):
     def load(self, input_hw: tuple[int, int]) -> tuple[CropSet, CropSet]: ...
 
 
+def read_split_names(root: Path) -> dict[str, list[str]]:
+    """``splits.json`` of a JRDB-layout root: {"train": [...], "val": [...], "test": [...]}."""
+    import json
+
+    path = root / "splits.json"
+    if not path.is_file():
+        raise CropDataError(f"{path}: missing (a JRDB-layout root needs splits.json)")
+    try:
+        splits = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise CropDataError(f"{path}: line {err.lineno}: not JSON ({err.msg})") from err
+    for key in ("train", "val"):
+        if not isinstance(splits.get(key, []), list):
+            raise CropDataError(f"{path}: field '{key}' must be a list of sequence names")
+    return splits
+
+
 @dataclass
 class JRDBCropSource:
     """Crops cut from JRDB-format stitched-panorama 2D labels with track ids.
@@ -103,9 +119,10 @@ class JRDBCropSource:
     root: a JRDB-layout folder with ``splits.json`` (the generated sample set or JRDB itself);
     categories: label-id prefixes to keep (``"pedestrian"``; ``"car"`` for a vehicle model);
     min_height: boxes shorter than this many pixels are skipped (too blurry to identify);
-    frame_stride: use every n-th frame (neighbouring frames are near duplicates);
+    frame_stride: use every n-th labelled frame (neighbouring frames are near duplicates);
     max_per_identity: cap on crops per identity (evenly spread over its frames), 0 = no cap;
-    group_frames: frames in one window of this length do not match each other at evaluation.
+    group_frames: frames in one window of this length do not match each other at evaluation;
+    val_fraction, seed: identities held out when ``splits.json`` lists no val sequences.
     """
 
     root: str
@@ -118,15 +135,10 @@ class JRDBCropSource:
     seed: int = 0
 
     def load(self, input_hw: tuple[int, int]) -> tuple[CropSet, CropSet]:
-        import json
-
         from datamodules.jrdb import JRDBDataset
 
         root = Path(self.root)
-        splits_path = root / "splits.json"
-        if not splits_path.is_file():
-            raise CropDataError(f"{splits_path}: missing (a JRDB-layout root needs splits.json)")
-        splits = json.loads(splits_path.read_text())
+        splits = read_split_names(root)
         dataset = JRDBDataset(root)
         train = self._crops(dataset, splits.get("train", []), input_hw)
         val_sequences = splits.get("val", [])
@@ -137,30 +149,44 @@ class JRDBCropSource:
         )
         return split_by_identity(train, self.val_fraction, self.seed)
 
-    def _crops(self, dataset, sequences: Sequence[str], input_hw: tuple[int, int]) -> CropSet:
-        images, identities, groups = [], [], []
+    def _wanted_boxes(self, sequence) -> dict[int, list[tuple[str, NDArray]]]:
+        """frame -> [(label_id, box)] after the category, height and per-identity filters."""
+        labels = sequence.labels_2d()
+        per_identity: dict[str, list[tuple[int, NDArray]]] = {}
         skipped = 0
+        for frame in sorted(labels)[:: max(self.frame_stride, 1)]:
+            boxes = labels[frame]
+            for label_id, box in zip(boxes.label_id, boxes.boxes, strict=True):
+                if str(label_id).split(":")[0] not in self.categories:
+                    continue
+                if box[3] - box[1] < self.min_height:
+                    skipped += 1
+                    continue
+                per_identity.setdefault(str(label_id), []).append((frame, box))
+        if skipped:
+            log.info(
+                "%s: %d boxes shorter than %s px skipped", sequence.name, skipped, self.min_height
+            )
+        by_frame: dict[int, list[tuple[str, NDArray]]] = {}
+        for label_id, items in per_identity.items():
+            if self.max_per_identity and len(items) > self.max_per_identity:
+                keep = np.unique(
+                    np.linspace(0, len(items) - 1, self.max_per_identity).round().astype(int)
+                )
+                items = [items[i] for i in keep]
+            for frame, box in items:
+                by_frame.setdefault(frame, []).append((label_id, box))
+        return by_frame
+
+    def _crops(self, dataset, sequences: Sequence[str], input_hw: tuple[int, int]) -> CropSet:
+        from datamodules.images import read_image_rgb
+
+        images, identities, groups = [], [], []
         for name in sequences:
             sequence = dataset.sequence(name)
-            wanted: dict[str, list[tuple[int, NDArray]]] = {}
-            for frame in list(sequence.frame_ids)[:: self.frame_stride]:
-                labels = sequence.labels_2d_stitched(frame)
-                for label_id, box in zip(labels.ids, np.asarray(labels.boxes), strict=True):
-                    if label_id.split(":")[0] not in self.categories:
-                        continue
-                    if not np.all(np.isfinite(box)) or box[3] - box[1] < self.min_height:
-                        skipped += 1
-                        continue
-                    wanted.setdefault(label_id, []).append((frame, box))
-            by_frame: dict[int, list[tuple[str, NDArray]]] = {}
-            for label_id, items in wanted.items():
-                if self.max_per_identity and len(items) > self.max_per_identity:
-                    keep = np.linspace(0, len(items) - 1, self.max_per_identity).round().astype(int)
-                    items = [items[i] for i in np.unique(keep)]
-                for frame, box in items:
-                    by_frame.setdefault(frame, []).append((label_id, box))
+            by_frame = self._wanted_boxes(sequence)
             for frame in sorted(by_frame):
-                image = sequence.load_image(frame, camera="stitched")
+                image = read_image_rgb(sequence.image_path(frame))
                 for label_id, box in by_frame[frame]:
                     try:
                         crop = cut_panorama_crop(image, box)
@@ -171,73 +197,43 @@ class JRDBCropSource:
                     images.append(resize_crop(crop, input_hw))
                     identities.append(f"{name}/{label_id}")
                     groups.append(f"{name}/{int(frame) // max(self.group_frames, 1)}")
-        if skipped:
-            log.warning(
-                "skipped %d boxes (non-finite or shorter than %s px)", skipped, self.min_height
-            )
         if not images:
             return CropSet.empty(input_hw)
         return CropSet(np.stack(images), np.array(identities), np.array(groups))
 
 
-# Market-1501 / DukeMTMC / MSMT17 names start with the person id; the naming style tells the
-# datasets apart (their person ids overlap): Market "0051_c3s1_005551_00.jpg", Duke
-# "0001_c7_f0106449.jpg", MSMT17 "0318_001_01_0303noon_0111_4.jpg" (any other numeric prefix).
-_NAME_STYLES = (
-    ("market", re.compile(r"^(\d+)_c\d+s\d+_")),
-    ("duke", re.compile(r"^(\d+)_c\d+_f\d+")),
-    ("other", re.compile(r"^(\d+)_")),
-)
-
-
-def folder_identity(filename: str) -> str | None:
-    """``"<style>/<person id>"`` of a crop file from its name; None for edited/generated
-    (unlabelled) files: prefixed ``b``, ``l`` or ``back``, containing ``gan``, or without a
-    numeric prefix."""
-    if "gan" in filename.lower():
-        return None
-    for style, pattern in _NAME_STYLES:
-        match = pattern.match(filename)
-        if match:
-            return f"{style}/{match.group(1)}"
-    return None
-
-
 @dataclass
 class FolderCropSource:
-    """Crop images under ``root`` (recursively); identity from the filename (see
-    ``folder_identity``); copies of one file name in several folders are read once."""
+    """Crop images under ``root`` named the Market-1501 / DukeMTMC / MSMT17 way (identity and
+    camera from the name, see ``datamodules.reid_names``). Group = identity and camera, so a
+    query is matched only against other cameras' views of its person (the Market protocol)."""
 
     root: str
     val_fraction: float = 0.5
     seed: int = 0
-    extensions: Sequence[str] = (".jpg", ".jpeg", ".png")
 
     def load(self, input_hw: tuple[int, int]) -> tuple[CropSet, CropSet]:
-        root = Path(self.root)
-        if not root.is_dir():
-            raise CropDataError(f"{root}: crop folder not found")
-        seen: dict[str, Path] = {}
-        unlabelled = 0
-        for path in sorted(root.rglob("*")):
-            if path.suffix.lower() not in self.extensions or path.name in seen:
-                continue
-            if folder_identity(path.name) is None:
-                unlabelled += 1
-                continue
-            seen[path.name] = path
-        log.info("%s: %d labelled crops, %d unlabelled skipped", root, len(seen), unlabelled)
-        images, identities, groups = [], [], []
-        for name, path in seen.items():
-            bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
-            if bgr is None:
-                raise CropDataError(f"{path}: not a readable image")
-            images.append(resize_crop(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), input_hw))
-            identities.append(folder_identity(name))
-            groups.append(name)
-        if not images:
-            raise CropDataError(f"{root}: no labelled crops")
-        crops = CropSet(np.stack(images), np.array(identities), np.array(groups))
+        from datamodules.errors import DataFormatError
+        from datamodules.images import read_image_rgb
+        from datamodules.reid_names import scan_reid_crops
+
+        try:
+            found = scan_reid_crops(self.root)
+        except FileNotFoundError as err:
+            raise CropDataError(str(err)) from err
+        if len(found) == 0:
+            raise CropDataError(f"{self.root}: no labelled crops (left out: {found.skipped})")
+        images = []
+        for path in found.paths:
+            try:
+                images.append(resize_crop(read_image_rgb(path), input_hw))
+            except DataFormatError as err:
+                raise CropDataError(str(err)) from err
+        identities = np.array([found.identities[i] for i in found.label])
+        groups = np.array(
+            [f"{identity}/camera{c}" for identity, c in zip(identities, found.camera, strict=True)]
+        )
+        crops = CropSet(np.stack(images), identities, groups)
         return split_by_identity(crops, self.val_fraction, self.seed)
 
 

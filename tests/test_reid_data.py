@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-import sys
-import types
 from collections import Counter
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
 import pytest
 
+from datamodules.jrdb import JRDBBoxes2D, write_labels_2d
 from datamodules.reid import (
     CropDataError,
     CropKey,
@@ -22,23 +20,7 @@ from datamodules.reid import (
     ReIDDataModule,
     SyntheticCropSource,
     cut_panorama_crop,
-    folder_identity,
 )
-
-
-def test_folder_identity_rules():
-    assert folder_identity("0051_c3s1_005551_00.jpg") == "market/0051"
-    assert folder_identity("0001_c7_f0106449.jpg") == "duke/0001"
-    assert folder_identity("0318_001_01_0303noon_0111_4_ex.jpg") == "other/0318"
-    for unlabelled in [
-        "b0387_c2s1_090996_00.jpg",
-        "l0155_c3s1.jpg",
-        "back0100_c3s2.jpg",
-        "045_388_gan0734_c3s2_064678_06.jpg",
-        "bbb.jpg",
-        "c1s1_001051.jpg",
-    ]:
-        assert folder_identity(unlabelled) is None, unlabelled
 
 
 def test_panorama_crop_wraps_across_seam():
@@ -82,96 +64,89 @@ def test_dataset_items_and_augmentation_keys():
     assert item["image"][1, 5, 3].item() == pytest.approx(expected, abs=1e-6)
 
 
-@dataclass
-class _Labels:
-    ids: list[str]
-    boxes: np.ndarray
-
-
-class _FakeSequence:
-    """Three frames, a 40-px-wide panorama; pedestrian:1 straddles the seam."""
-
-    frame_ids = [0, 1, 2]
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-
-    def load_image(self, frame: int, camera: str = "stitched") -> np.ndarray:
-        assert camera == "stitched"
-        image = np.zeros((30, 40, 3), np.uint8)
-        image[:, :, 0] = frame * 50
-        return image
-
-    def labels_2d_stitched(self, frame: int) -> _Labels:
-        return _Labels(
-            ids=["pedestrian:1", "pedestrian:2", "car:1", "pedestrian:3"],
-            boxes=np.array(
-                [
-                    [35.0, 0.0, 45.0, 28.0],
-                    [5.0, 2.0, 15.0, 30.0],
-                    [0.0, 0.0, 20.0, 28.0],
-                    [0.0, 0.0, 5.0, 4.0],
-                ]  # too short: skipped
-            ),
-        )
-
-
-class _FakeDataset:
-    def __init__(self, root) -> None:
-        self.root = root
-
-    def sequence(self, name: str) -> _FakeSequence:
-        return _FakeSequence(name)
-
-
-@pytest.fixture
-def fake_jrdb(tmp_path, monkeypatch):
-    module = types.ModuleType("datamodules.jrdb")
-    module.JRDBDataset = _FakeDataset
-    monkeypatch.setitem(sys.modules, "datamodules.jrdb", module)
-    (tmp_path / "splits.json").write_text(
+def _write_jrdb_layout(root, sequences=("seq_a", "seq_b")) -> None:
+    """Three frames per sequence on a 40-px-wide panorama; pedestrian:1 straddles the seam,
+    pedestrian:3 is too short to keep."""
+    boxes = np.array(
+        [
+            [35.0, 0.0, 45.0, 28.0],
+            [5.0, 2.0, 15.0, 30.0],
+            [0.0, 0.0, 20.0, 28.0],
+            [0.0, 0.0, 5.0, 4.0],
+        ]
+    )
+    names = np.array(["pedestrian:1", "pedestrian:2", "car:1", "pedestrian:3"])
+    for name in sequences:
+        frames = {}
+        for frame in range(3):
+            image = np.zeros((30, 40, 3), np.uint8)
+            image[:, 36:, 2] = 200  # red (RGB) right of x=36: pedestrian:1's left part
+            path = root / "images" / "image_stitched" / name / f"{frame:06d}.jpg"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(path), image)
+            frames[frame] = JRDBBoxes2D(
+                names, np.array([1, 2, 1, 3]), boxes, np.full(4, -1), np.zeros(4, bool)
+            )
+        write_labels_2d(root / "labels" / "labels_2d_stitched" / f"{name}.json", frames)
+    (root / "splits.json").write_text(
         json.dumps({"train": ["seq_a"], "val": ["seq_b"], "test": []})
     )
-    return tmp_path
 
 
-def test_jrdb_source_identities_per_sequence(fake_jrdb):
-    source = JRDBCropSource(root=str(fake_jrdb), min_height=10, group_frames=2)
+def test_jrdb_source_identities_per_sequence(tmp_path):
+    _write_jrdb_layout(tmp_path)
+    source = JRDBCropSource(root=str(tmp_path), min_height=10, group_frames=2)
     train, val = source.load((16, 8))
     assert sorted(set(train.identities)) == ["seq_a/pedestrian:1", "seq_a/pedestrian:2"]
     assert sorted(set(val.identities)) == ["seq_b/pedestrian:1", "seq_b/pedestrian:2"]
     assert len(train) == 6 and train.images.shape == (6, 16, 8, 3)
     assert sorted(set(train.groups)) == ["seq_a/0", "seq_a/1"]  # frames 0,1 -> 0; 2 -> 1
-    cars, _ = JRDBCropSource(root=str(fake_jrdb), categories=["car"], min_height=10).load((16, 8))
+    seam = train.images[train.identities == "seq_a/pedestrian:1"][0]
+    assert (
+        seam[:, 1:3, 0].mean() > 150 and seam[:, -3:, 0].mean() < 50
+    )  # red part left, wrapped part dark
+    cars, _ = JRDBCropSource(root=str(tmp_path), categories=["car"], min_height=10).load((16, 8))
     assert set(cars.identities) == {"seq_a/car:1"}
-    capped, _ = JRDBCropSource(root=str(fake_jrdb), min_height=10, max_per_identity=2).load((16, 8))
+    capped, _ = JRDBCropSource(root=str(tmp_path), min_height=10, max_per_identity=2).load((16, 8))
     assert Counter(capped.identities.tolist()) == {"seq_a/pedestrian:1": 2, "seq_a/pedestrian:2": 2}
 
 
+def test_jrdb_source_without_val_sequences_holds_out_identities(tmp_path):
+    _write_jrdb_layout(tmp_path, sequences=("seq_a",))
+    (tmp_path / "splits.json").write_text(json.dumps({"train": ["seq_a"], "val": []}))
+    train, val = JRDBCropSource(root=str(tmp_path), min_height=10, val_fraction=0.5).load((16, 8))
+    assert len(set(train.identities)) == 1 and len(set(val.identities)) == 1
+    assert set(train.identities).isdisjoint(val.identities)
+
+
 def test_jrdb_source_without_splits_file(tmp_path):
-    with pytest.raises(CropDataError, match="splits.json"):
+    with pytest.raises(CropDataError, match="splits.json: missing"):
+        JRDBCropSource(root=str(tmp_path)).load((16, 8))
+    (tmp_path / "splits.json").write_text('{"train": ')
+    with pytest.raises(CropDataError, match="splits.json: line 1: not JSON"):
         JRDBCropSource(root=str(tmp_path)).load((16, 8))
 
 
 def test_folder_source_errors(tmp_path):
     with pytest.raises(CropDataError, match="not found"):
         FolderCropSource(str(tmp_path / "absent")).load((16, 8))
-    (tmp_path / "0001_c1.jpg").write_bytes(b"not a jpeg")
-    with pytest.raises(CropDataError, match="0001_c1.jpg: not a readable image"):
+    with pytest.raises(CropDataError, match="no labelled crops"):
+        FolderCropSource(str(tmp_path)).load((16, 8))
+    (tmp_path / "0001_c1s1_000001_00.jpg").write_bytes(b"not a jpeg")
+    with pytest.raises(CropDataError, match="0001_c1s1_000001_00.jpg.*not a decodable"):
         FolderCropSource(str(tmp_path)).load((16, 8))
 
 
 def test_folder_source_on_written_images(tmp_path):
     for person in range(4):
         for view in range(2):
-            cv2.imwrite(
-                str(tmp_path / f"{person:04d}_c{view}s1_00.jpg"),
-                np.full((40, 20, 3), 40 * person, np.uint8),
-            )
-    cv2.imwrite(str(tmp_path / "b0001_c1.jpg"), np.zeros((40, 20, 3), np.uint8))
+            name = f"{person + 1:04d}_c{view + 1}s1_000001_00.jpg"
+            cv2.imwrite(str(tmp_path / name), np.full((40, 20, 3), 40 * person, np.uint8))
+    cv2.imwrite(str(tmp_path / "b0001_c1s1_000001_00.jpg"), np.zeros((40, 20, 3), np.uint8))
     train, val = FolderCropSource(str(tmp_path), val_fraction=0.5, seed=0).load((16, 8))
     assert len(train) + len(val) == 8
     assert len(set(train.identities)) == 2 and len(set(val.identities)) == 2
+    assert "market:0001/camera2" in set(train.groups) | set(val.groups)
 
 
 @pytest.mark.data
@@ -180,13 +155,12 @@ def test_real_crops_data_path(shared_data):
     module = ReIDDataModule(source, input_hw=(128, 64), p=4, k=2)
     module.setup()
     names = set(module.train_set.identity_names) | set(module.val_set.identity_names)
-    assert len(names) > 40
     # Market person 0001's two query crops (two cameras) are one identity, Duke's 0001 another
     everything = np.concatenate(
         [module.train_set.crops.identities, module.val_set.crops.identities]
     )
-    assert (everything == "market/0001").sum() == 2 and (everything == "duke/0001").sum() == 1
-    assert not any("gan" in n or n.startswith(("b", "l")) for n in names)
+    assert (everything == "market:0001").sum() == 2 and (everything == "duke:0001").sum() == 1
+    assert len(everything) == 87 and len(names) == 83  # as docs/data.md counts them
     batch = next(iter(module.train_dataloader()))
     assert batch["image"].shape == (8, 3, 128, 64)
     assert len(set(batch["label"].tolist())) == 4
