@@ -217,7 +217,12 @@ class TileDataset(Dataset):
         if flip:
             image = image[:, ::-1]
             boxes = np.stack(
-                [self.tile_width - boxes[:, 2], boxes[:, 1], self.tile_width - boxes[:, 0], boxes[:, 3]],
+                [
+                    self.tile_width - boxes[:, 2],
+                    boxes[:, 1],
+                    self.tile_width - boxes[:, 0],
+                    boxes[:, 3],
+                ],
                 axis=1,
             )
         boxes = boxes[(boxes[:, 2] - boxes[:, 0] >= 1) & (boxes[:, 3] - boxes[:, 1] >= 1)]

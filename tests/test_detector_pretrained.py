@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from models.backbones import weights_cache_dir
 from models.detection import TilingConfig, build_detector, predict, predict_panorama
-from models.detection.weights import weights_cache_dir
 from tracking.geometry.boxes import box_iou_2d
 
 pytestmark = pytest.mark.data
@@ -33,8 +33,12 @@ def _rgb(path) -> np.ndarray:
 
 def test_coco_yolov3_tiny_finds_the_kitti_pedestrian(shared_data, coco_weights) -> None:
     model = build_detector(
-        family="yolo", weights=coco_weights, num_classes=80, keep_classes=[0],
-        input_size=[384, 1248], score_thresh=0.1,
+        family="yolo",
+        weights=coco_weights,
+        num_classes=80,
+        keep_classes=[0],
+        input_size=[384, 1248],
+        score_thresh=0.1,
     )
     root = shared_data / "kitti_object" / "training"
     label = (root / "label_2" / "000000.txt").read_text().split()
@@ -50,10 +54,16 @@ def test_coco_yolov3_tiny_finds_the_kitti_pedestrian(shared_data, coco_weights) 
 
 def test_coco_yolov3_tiny_finds_people_on_the_jrdb_panorama(shared_data, coco_weights) -> None:
     model = build_detector(
-        family="yolo", weights=coco_weights, num_classes=80, keep_classes=[0],
-        input_size=[480, 480], score_thresh=0.1,
+        family="yolo",
+        weights=coco_weights,
+        num_classes=80,
+        keep_classes=[0],
+        input_size=[480, 480],
+        score_thresh=0.1,
     )
-    paths = sorted((shared_data / "jrdb" / "sample_frame" / "images" / "image_stitched").rglob("*.jpg"))
+    paths = sorted(
+        (shared_data / "jrdb" / "sample_frame" / "images" / "image_stitched").rglob("*.jpg")
+    )
     image = _rgb(paths[0])
     det = predict_panorama(model, image, TilingConfig(tile_width=480, overlap=160), min_score=0.5)
     # the frame shows a cafe with about a dozen people standing or sitting around the turn

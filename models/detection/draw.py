@@ -25,11 +25,15 @@ def draw_detections(
             x1, y1, x2, y2 = (int(round(v)) for v in (b[0] + shift, b[1], b[2] + shift, b[3]))
             cv2.rectangle(out, (x1, y1), (x2, y2), colour, 1)
             if text:
-                cv2.putText(out, text, (x1, max(8, y1 + 8)), cv2.FONT_HERSHEY_SIMPLEX, 0.3, colour, 1)
+                cv2.putText(
+                    out, text, (x1, max(8, y1 + 8)), cv2.FONT_HERSHEY_SIMPLEX, 0.3, colour, 1
+                )
 
     for b in np.asarray(gt_boxes, dtype=np.float64).reshape(-1, 4):
         box(b, (0, 255, 0), None)
-    for b, s in zip(np.asarray(det_boxes).reshape(-1, 4), np.asarray(det_scores).reshape(-1), strict=True):
+    for b, s in zip(
+        np.asarray(det_boxes).reshape(-1, 4), np.asarray(det_scores).reshape(-1), strict=True
+    ):
         if s >= min_score:
             box(b, (255, 0, 0), f"{s:.2f}")
     return out

@@ -28,20 +28,10 @@ def load_state_dict_file(path: str | Path) -> dict[str, torch.Tensor]:
     return obj
 
 
-def weights_cache_dir() -> Path:
-    """Where fetched weights live: ``$JRMOT_CACHE/weights`` (default ``~/.cache/jrmot/weights``)."""
-    import os
-
-    return Path(os.environ.get("JRMOT_CACHE", Path.home() / ".cache" / "jrmot")) / "weights"
-
-
 def resolve_weights(value: str | None) -> str | None:
-    """``cache:NAME`` -> a path in ``weights_cache_dir()``; anything else unchanged."""
-    if value is not None and str(value).startswith("cache:"):
-        path = weights_cache_dir() / str(value)[len("cache:") :]
-        if not path.exists():
-            raise FileNotFoundError(
-                f"{path} not found: fetch it first (python scripts/fetch_weights.py) or give a path"
-            )
-        return str(path)
+    """``"jrmot:<release>"`` -> its cached file (``models.backbones``); other values unchanged."""
+    if value is not None and str(value).startswith("jrmot:"):
+        from models.backbones import resolve_weights_file
+
+        return str(resolve_weights_file(value))
     return value

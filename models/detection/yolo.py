@@ -24,6 +24,7 @@ from models.detection.darknet import (
     load_darknet_weights,
     parse_darknet_cfg,
 )
+from models.detection.weights import load_state_dict_file, resolve_weights
 
 YOLOV3_TINY_ANCHORS = ((10, 14), (23, 27), (37, 58), (81, 82), (135, 169), (344, 319))
 
@@ -283,8 +284,9 @@ def build_yolo(
 
     ``cfg_text`` (exported configs carry it) or ``cfg`` (a Darknet cfg path) or ``arch``
     ("yolov3-tiny", generated) gives the network. ``weights``: None (random), a Darknet
-    ``.weights`` file (loaded before the heads are replaced for ``num_classes``, so a COCO file
-    gives a pretrained backbone), or a torch/safetensors state dict of this module.
+    ``.weights`` file or ``"jrmot:yolov3_tiny_coco"`` (the cached COCO release; loaded before the
+    heads are replaced for ``num_classes``, so it gives a pretrained backbone and neck), or a
+    torch/safetensors state dict of this module.
     ``bn_momentum``: 0.01 is Darknet's rolling-average rate; short fine-tunes may want more.
     """
     if cfg_text is None:
@@ -298,6 +300,7 @@ def build_yolo(
         source = "cfg_text"
     sections_classes = parse_darknet_cfg(cfg_text, source)
     cfg_classes = next(int(s.options["classes"]) for s in sections_classes if s.name == "yolo")
+    weights = resolve_weights(weights)
     darknet_weights = weights is not None and str(weights).endswith(".weights")
     model = YoloDetector(
         cfg_text,
@@ -311,7 +314,7 @@ def build_yolo(
         bn_momentum=bn_momentum,
     )
     if weights is not None:
-        path = Path(weights).expanduser()
+        path = Path(resolve_weights(weights)).expanduser()
         if not path.exists():
             raise FileNotFoundError(f"YOLO weights not found: {path}")
         if darknet_weights:
@@ -319,8 +322,6 @@ def build_yolo(
             if num_classes != cfg_classes:
                 model.net.replace_heads(num_classes)
         else:
-            from models.detection.weights import load_state_dict_file
-
             model.load_state_dict(load_state_dict_file(path))
     return model
 

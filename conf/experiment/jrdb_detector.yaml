@@ -1,0 +1,27 @@
+# @package _global_
+# YOLOv3-tiny fine-tuned from COCO on real JRDB panoramas (3760 x 480; 12 tiles of 480 x 480):
+#   python -m jrmot_train.train experiment=jrdb_detector trainer=gpu paths.data_dir=/datasets
+defaults:
+  - override /data: jrdb_detection
+  - override /model: detector_yolo
+task_name: jrdb_detector
+tags: [jrdb, detector, yolo]
+seed: 0
+optimized_metric: val/AP50
+data:
+  label_id: 0
+  batch_size: 32
+  num_workers: 8
+model:
+  net:
+    input_size: [416, 416]
+    bn_momentum: 0.01
+  tiling:
+    tile_width: 480
+    overlap: 160
+trainer:
+  max_epochs: 30
+callbacks:
+  model_checkpoint:
+    monitor: val/AP50
+    mode: max
