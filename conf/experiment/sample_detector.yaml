@@ -11,7 +11,7 @@ optimized_metric: val/AP50
 data:
   label_id: 0
 trainer:
-  max_epochs: 3
+  max_epochs: 2  # 2 x 60 steps of 8 tiles: about 2-3 minutes on one CPU core
   check_val_every_n_epoch: 1
 callbacks:
   model_checkpoint:

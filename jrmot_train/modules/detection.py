@@ -36,6 +36,18 @@ def export_config(net_config: Mapping[str, Any], num_classes_out: int | None = N
     return config
 
 
+def evaluate_panoramas(
+    net: torch.nn.Module, frames: list[PanoramaFrame], tiling: TilingConfig
+) -> dict[str, float]:
+    """COCO AP / AP50 / AP75 of ``net`` over whole panoramas, detected as the tracker will."""
+    evals = []
+    for frame in frames:
+        det = predict_panorama(net, frame.image, tiling)
+        evals.append(ImageEval(det.boxes, det.scores, frame.boxes, frame.ignore))
+    width = frames[0].image.shape[1] if frames else None
+    return average_precision(evals, pano_width=width)
+
+
 class DetectorModule(ExportableModule):
     """net: ``models.detection.build_detector`` keyword arguments; tiling: ``TilingConfig`` fields
     (validation and export: how the tracker must run the detector on a panorama);
