@@ -13,64 +13,21 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tracking.geometry.boxes import bev_corners
+from tracking.geometry.iou import iou3d, iou_bev
 
 
-def _clip_polygon(subject: NDArray, clip: NDArray) -> NDArray:
-    """Sutherland-Hodgman: the part of convex polygon ``subject`` inside convex ``clip`` (both
-    counter-clockwise, (K, 2))."""
-    out = subject
-    for i in range(len(clip)):
-        if len(out) == 0:
-            break
-        a, b = clip[i], clip[(i + 1) % len(clip)]
-        edge = b - a
-
-        def inside(p, a=a, edge=edge):
-            return edge[0] * (p[..., 1] - a[1]) - edge[1] * (p[..., 0] - a[0]) >= -1e-12
-
-        prev = out[-1]
-        kept = []
-        for cur in out:
-            cur_in, prev_in = inside(cur), inside(prev)
-            if cur_in != prev_in:
-                d = cur - prev
-                denom = edge[0] * d[1] - edge[1] * d[0]
-                t = (edge[1] * (prev[0] - a[0]) - edge[0] * (prev[1] - a[1])) / denom
-                kept.append(prev + t * d)
-            if cur_in:
-                kept.append(cur)
-            prev = cur
-        out = np.asarray(kept).reshape(-1, 2)
-    return out
-
-
-def _area(poly: NDArray) -> float:
-    if len(poly) < 3:
-        return 0.0
-    x, y = poly[:, 0], poly[:, 1]
-    return float(0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-
-
-def paired_iou(pred: NDArray, gt: NDArray) -> tuple[NDArray, NDArray]:
-    """(N,) bird's-eye IoU and (N,) 3D IoU of pred[i] with gt[i].
-
-    Temporary private implementation until the shared ``tracking/geometry/iou.py`` lands; the
-    tests cross-check it against shapely.
-    """
+def paired_iou(pred: NDArray, gt: NDArray, block: int = 256) -> tuple[NDArray, NDArray]:
+    """(N,) bird's-eye IoU and (N,) 3D IoU of pred[i] with gt[i] (the shared
+    ``tracking.geometry.iou``, taken blockwise along the diagonal)."""
     p = np.asarray(pred, dtype=np.float64).reshape(-1, 7)
     g = np.asarray(gt, dtype=np.float64).reshape(-1, 7)
-    pc, gc = bev_corners(p), bev_corners(g)
-    bev = np.zeros(len(p))
-    iou3 = np.zeros(len(p))
-    for i in range(len(p)):
-        inter = _area(_clip_polygon(pc[i], gc[i]))
-        area_p, area_g = p[i, 3] * p[i, 4], g[i, 3] * g[i, 4]
-        bev[i] = inter / (area_p + area_g - inter)
-        top = min(p[i, 2] + p[i, 5] / 2, g[i, 2] + g[i, 5] / 2)
-        bottom = max(p[i, 2] - p[i, 5] / 2, g[i, 2] - g[i, 5] / 2)
-        vol_inter = inter * max(top - bottom, 0.0)
-        iou3[i] = vol_inter / (area_p * p[i, 5] + area_g * g[i, 5] - vol_inter)
+    if len(p) != len(g):
+        raise ValueError(f"paired_iou: {len(p)} predictions for {len(g)} ground-truth boxes")
+    bev, iou3 = np.zeros(len(p)), np.zeros(len(p))
+    for s in range(0, len(p), block):
+        a, b = p[s : s + block], g[s : s + block]
+        bev[s : s + block] = np.diagonal(iou_bev(a, b))
+        iou3[s : s + block] = np.diagonal(iou3d(a, b))
     return bev, iou3
 
 
