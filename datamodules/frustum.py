@@ -260,7 +260,7 @@ def kitti_object_frustum_frames(
         xyz = calib.velo_to_ground().apply(velo[:, :3])
         points = np.column_stack([xyz, velo[:, 3]])
         objs = read_object_label(layout.label(idx))
-        keep = np.isin(objs.type, list(class_names)) & objs.has_box3d()
+        keep = np.isin(objs.type, list(class_names)) & objs.has_box3d
         objs = objs.select(np.flatnonzero(keep))
         names = list(class_names)
         out.append(
