@@ -78,7 +78,7 @@ def train_fpointnet(model, dataset, seconds: float, batch_size: int, lr: float, 
                 break
     elapsed = time.perf_counter() - t0
     return {"seconds": round(elapsed, 1), "steps": steps, "frustums": seen,
-            "frustums_per_s": round(seen / elapsed, 2), "last_loss": round(float(loss), 4)}  # fmt: skip
+            "frustums_per_s": round(seen / elapsed, 2), "last_loss": round(float(loss.detach()), 4)}  # fmt: skip
 
 
 def train_fusion(train_cache, val_cache, seconds: float, seed: int) -> tuple[dict, dict]:
@@ -121,7 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bundle", default=None, help="bundle with a `reid` model for f2D")
     ap.add_argument("--train-seconds", type=float, default=120.0)
     ap.add_argument("--fusion-seconds", type=float, default=20.0)
-    ap.add_argument("--num-points", type=int, default=512)
+    ap.add_argument("--num-points", type=int, default=256)
+    ap.add_argument("--num-object-points", type=int, default=128)
+    ap.add_argument("--width", type=float, default=0.25, help="F-PointNet channel multiplier")
     ap.add_argument("--batch-size", type=int, default=32)
     ap.add_argument("--frame-stride", type=int, default=1)
     ap.add_argument("--max-frames", type=int, default=None)
@@ -140,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
     train_ds = FrustumDataset(train_frames, 1, args.num_points, 4, 5, JitterConfig(), args.seed)
     val_ds = FrustumDataset(val_frames, 1, args.num_points, 4, 5, None, args.seed)
     clusters = mean_sizes(train_frames, 1, ["pedestrian"])
-    model = build_fpointnet(["pedestrian"], clusters, in_channels=4)
+    model = build_fpointnet(["pedestrian"], clusters, in_channels=4, width=args.width,
+                            num_object_points=args.num_object_points)  # fmt: skip
     before = evaluate_fpointnet(model, val_ds)
     training = train_fpointnet(
         model, train_ds, args.train_seconds, args.batch_size, 1e-3, args.seed
@@ -168,6 +171,8 @@ def main(argv: list[str] | None = None) -> int:
         "data": {"root": args.root, "train_frustums": len(train_ds), "val_frustums": len(val_ds),
                  "train_skipped": train_ds.skipped, "val_skipped": val_ds.skipped,
                  "num_points": args.num_points},
+        "fpointnet_config": {"width": args.width, "num_object_points": args.num_object_points,
+                             "batch_size": args.batch_size, "lr": 1e-3},
         "fpointnet": {"untrained": before, "trained": after, "training": training},
         "fusion": {"f2d": f2d_name, "f2d_dim": int(train_cache.f2d.shape[1]),
                    "f3d_dim": int(train_cache.f3d.shape[1]), "val_detections": len(val_cache.f2d),

@@ -6,7 +6,7 @@ class_names: [pedestrian]
 train_split: train
 val_split: val
 size_clusters: null  # null: mean [l, w, h] of the training boxes
-num_points: 512  # deviation for CPU speed (F-PointNet: 1024); the sample clouds are sparse
+num_points: 1024  # F-PointNet v1 (experiment=sample_fpointnet uses 256 on the CPU)
 in_channels: 4
 min_points: 5
 jitter_shift: 0.1  # 2D box jitter at training time, fractions of the box size

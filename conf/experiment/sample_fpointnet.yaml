@@ -7,6 +7,12 @@ task_name: sample_fpointnet
 tags: [sample, fpointnet]
 seed: 0
 optimized_metric: val/ap3d_50
+model:
+  net:
+    width: 0.25  # deviation for CPU: a quarter of F-PointNet's channels (~10x faster)
+    num_object_points: 128  # the sample set's frustums hold ~50-300 points
+data:
+  num_points: 256
 trainer:
   max_epochs: 30
 callbacks:

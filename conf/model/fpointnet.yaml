@@ -8,6 +8,7 @@ net:
   num_object_points: 512  # masked points fed to the T-Net / box net (F-PointNet v1: 512)
   feature_dim: 256  # the box net's penultimate layer = the 3D shape feature JRMOT fuses
   dropout: 0.5
+  width: 1.0  # channel multiplier of every hidden layer (1.0 = F-PointNet v1)
   weights: null  # null | path to a state dict / safetensors file
 optimizer:
   _target_: torch.optim.Adam

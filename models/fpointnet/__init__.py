@@ -31,6 +31,7 @@ def build_fpointnet(
     num_object_points: int = 512,
     feature_dim: int = 256,
     dropout: float = 0.5,
+    width: float = 1.0,
     weights: str | Path | None = None,
 ) -> FPointNet:
     """Build F-PointNet; ``weights`` is None (random init) or a safetensors / state-dict path."""
@@ -42,6 +43,7 @@ def build_fpointnet(
         num_object_points=num_object_points,
         feature_dim=feature_dim,
         dropout=dropout,
+        width=width,
     )
     if weights is not None:
         model.load_state_dict(_read_state_dict(Path(weights)))

@@ -53,17 +53,22 @@ def _fc(c_in: int, c_out: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(c_in, c_out), nn.BatchNorm1d(c_out), nn.ReLU(inplace=True))
 
 
+def _w(channels: int, width: float) -> int:
+    return max(8, int(round(channels * width)))
+
+
 class InstanceSegNet(nn.Module):
     """Per-point object/background logits from local + global (+ class) features."""
 
-    def __init__(self, in_channels: int, num_classes: int, dropout: float) -> None:
+    def __init__(self, in_channels: int, num_classes: int, dropout: float, width: float) -> None:
         super().__init__()
-        self.local = _shared_mlp([in_channels, 64, 64])
-        self.to_global = _shared_mlp([64, 64, 128, 1024])
+        c64, c128, c1024 = _w(64, width), _w(128, width), _w(1024, width)
+        self.local = _shared_mlp([in_channels, c64, c64])
+        self.to_global = _shared_mlp([c64, c64, c128, c1024])
         self.head = nn.Sequential(
-            _shared_mlp([64 + 1024 + num_classes, 512, 256, 128, 128]),
+            _shared_mlp([c64 + c1024 + num_classes, _w(512, width), _w(256, width), c128, c128]),
             nn.Dropout(dropout),
-            nn.Conv1d(128, 2, 1),
+            nn.Conv1d(c128, 2, 1),
         )
 
     def forward(self, points: Tensor, one_hot: Tensor) -> Tensor:
@@ -77,10 +82,11 @@ class InstanceSegNet(nn.Module):
 class CenterTNet(nn.Module):
     """Residual from the masked points' centroid to the box centre (the light T-Net)."""
 
-    def __init__(self, num_classes: int) -> None:
+    def __init__(self, num_classes: int, width: float) -> None:
         super().__init__()
-        self.mlp = _shared_mlp([3, 128, 128, 256])
-        self.fc = nn.Sequential(_fc(256 + num_classes, 256), _fc(256, 128), nn.Linear(128, 3))
+        c128, c256 = _w(128, width), _w(256, width)
+        self.mlp = _shared_mlp([3, c128, c128, c256])
+        self.fc = nn.Sequential(_fc(c256 + num_classes, c256), _fc(c256, c128), nn.Linear(c128, 3))
 
     def forward(self, xyz: Tensor, one_hot: Tensor) -> Tensor:
         glob = self.mlp(xyz.transpose(1, 2)).max(dim=2).values
@@ -90,10 +96,13 @@ class CenterTNet(nn.Module):
 class BoxEstimationNet(nn.Module):
     """Amodal box parameters and the penultimate-layer shape feature."""
 
-    def __init__(self, num_classes: int, num_heading_bins: int, feature_dim: int) -> None:
+    def __init__(
+        self, num_classes: int, num_heading_bins: int, feature_dim: int, width: float
+    ) -> None:
         super().__init__()
-        self.mlp = _shared_mlp([3, 128, 128, 256, 512])
-        self.fc = nn.Sequential(_fc(512 + num_classes, 512), _fc(512, feature_dim))
+        c128, c512 = _w(128, width), _w(512, width)
+        self.mlp = _shared_mlp([3, c128, c128, _w(256, width), c512])
+        self.fc = nn.Sequential(_fc(c512 + num_classes, c512), _fc(c512, feature_dim))
         self.out = nn.Linear(feature_dim, 3 + 2 * num_heading_bins + 4 * num_classes)
 
     def forward(self, xyz: Tensor, one_hot: Tensor) -> tuple[Tensor, Tensor]:
@@ -103,7 +112,11 @@ class BoxEstimationNet(nn.Module):
 
 
 class FPointNet(nn.Module):
-    """Frustum PointNet v1. ``size_clusters`` (K, 3) mean [l, w, h] per class, metres."""
+    """Frustum PointNet v1. ``size_clusters`` (K, 3) mean [l, w, h] per class, metres.
+
+    width: multiplies every hidden layer's channel count (1.0 = the paper's network; a smaller
+    value is a deviation for CPU-sized recipes). ``feature_dim`` is not scaled.
+    """
 
     def __init__(
         self,
@@ -114,8 +127,11 @@ class FPointNet(nn.Module):
         num_object_points: int = 512,
         feature_dim: int = 256,
         dropout: float = 0.5,
+        width: float = 1.0,
     ) -> None:
         super().__init__()
+        if not 0 < width <= 4:
+            raise ValueError(f"FPointNet: width must be in (0, 4], got {width}")
         self.class_names = list(class_names)
         self.num_classes = len(class_names)
         self.in_channels = in_channels
@@ -124,9 +140,9 @@ class FPointNet(nn.Module):
         self.feature_dim = feature_dim
         clusters = check_size_clusters(self.class_names, size_clusters)
         self.register_buffer("size_clusters", torch.tensor(clusters, dtype=torch.float32))
-        self.seg = InstanceSegNet(in_channels, self.num_classes, dropout)
-        self.tnet = CenterTNet(self.num_classes)
-        self.box = BoxEstimationNet(self.num_classes, num_heading_bins, feature_dim)
+        self.seg = InstanceSegNet(in_channels, self.num_classes, dropout, width)
+        self.tnet = CenterTNet(self.num_classes, width)
+        self.box = BoxEstimationNet(self.num_classes, num_heading_bins, feature_dim, width)
 
     def forward(self, points: Tensor, one_hot: Tensor) -> FPointNetOutput:
         if points.ndim != 3 or points.shape[2] != self.in_channels:

@@ -1,0 +1,109 @@
+"""The F-PointNet recipe end to end on a tiny generated sample set: fast_dev_run through Hydra,
+export into a bundle, reload through ``load_bundle``, and (data) run on a real KITTI frustum."""
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from tests.conftest import PROJECT_ROOT
+
+TINY = dict(sequences=3, frames=5, seed=0, width=564)
+SMALL = ["data.batch_size=8", "data.val_batch_size=16", "data.num_points=128"]
+
+
+def tiny_sample_set(base: Path) -> Path:
+    """A 3-sequence, 5-frame generated JRDB-format set, written once per test session
+    (env JRMOT_TINY_SAMPLE: use an already generated set instead)."""
+    given = os.environ.get("JRMOT_TINY_SAMPLE")
+    root = Path(given) if given else base / "sample_jrdb_tiny"
+    if not (root / "splits.json").exists():
+        from datamodules.sample.config import SampleSetConfig
+
+        generate_sample_set = pytest.importorskip(
+            "datamodules.sample.generate", reason="the sample-set generator is not installed"
+        ).generate_sample_set
+        generate_sample_set(root, SampleSetConfig(**TINY))
+    return root
+
+
+@pytest.fixture(scope="session")
+def tiny_root(tmp_path_factory) -> Path:
+    return tiny_sample_set(tmp_path_factory.getbasetemp())
+
+
+def compose_recipe(experiment: str, out: Path, overrides: list[str]):
+    with initialize_config_dir(str(PROJECT_ROOT / "conf"), version_base="1.3"):
+        return compose(
+            "train.yaml",
+            overrides=[
+                f"experiment={experiment}",
+                "debug=fast_dev_run",
+                f"paths.output_dir={out}",
+                f"paths.log_dir={out}",
+                f"paths.root_dir={out}",
+                "print_config=false",
+                "trainer.detect_anomaly=false",
+                *overrides,
+            ],
+        )
+
+
+def test_fpointnet_fast_dev_run_export_and_reload(tiny_root, tmp_path):
+    from jrmot_train.train import train
+    from tracking.bundle import load_bundle, write_bundle
+
+    torch.set_num_threads(1)
+    cfg = compose_recipe("sample_fpointnet", tmp_path, [f"data.root={tiny_root}", *SMALL])
+    metrics, objects = train(cfg)
+    assert np.isfinite(float(metrics["train/loss"]))
+    for name in (
+        "val/ap3d_30",
+        "val/ap3d_50",
+        "val/apbev_50",
+        "val/mean_iou3d",
+        "val/seg_accuracy",
+    ):
+        assert 0.0 <= float(metrics[name]) <= 1.0, name
+    module = objects["model"].eval()
+    artifact = module.export_artifact()
+    assert artifact.kind == "fpointnet" and artifact.class_names == ("pedestrian",)
+    assert artifact.normalisation["num_points"] == cfg.data.num_points
+    # size clusters came from the training boxes: a person is taller than wide
+    l, w, h = artifact.config["size_clusters"][0]
+    assert h > l > 0 and h > w > 0
+    write_bundle(tmp_path / "bundle", [artifact])
+    bundle = load_bundle(tmp_path / "bundle")
+    model = bundle.model("fpointnet")
+    batch = next(iter(objects["datamodule"].val_dataloader()))
+    with torch.no_grad():
+        a = module.net(batch["points"], batch["one_hot"])
+        b = model(batch["points"], batch["one_hot"])
+    torch.testing.assert_close(a.feature, b.feature)
+    torch.testing.assert_close(module.net.decode(a)[0], model.decode(b)[0])
+
+
+@pytest.mark.data
+def test_a_model_trained_on_the_sample_set_runs_on_a_real_kitti_frustum(
+    tiny_root, tmp_path, shared_data
+):
+    from datamodules.frustum import kitti_object_frustum_frames
+    from jrmot_train.train import train
+    from tracking.geometry.frustum import extract_frustum
+
+    cfg = compose_recipe(
+        "sample_fpointnet", tmp_path, [f"data.root={tiny_root}", "trainer.fast_dev_run=3", *SMALL]
+    )
+    _, objects = train(cfg)
+    net = objects["model"].net.eval()
+    (frame,) = kitti_object_frustum_frames(shared_data / "kitti_object", ["Pedestrian"], [0])
+    fr = extract_frustum(frame.camera, frame.points, frame.boxes2d[0], cfg.data.num_points,
+                         np.random.default_rng(0))  # fmt: skip
+    with torch.no_grad():
+        out = net(torch.from_numpy(fr.points[None].astype(np.float32)), torch.ones(1, 1))
+        box, score = net.decode(out)
+    assert out.feature.shape == (1, net.feature_dim) and torch.isfinite(out.feature).all()
+    assert torch.isfinite(box).all() and (box[0, 3:6] > 0).all() and 0 <= score.item() <= 1
