@@ -23,6 +23,7 @@ from torch.utils.data import DataLoader, Dataset, get_worker_info
 
 from tracking.geometry.boxes import as_boxes3d, points_in_boxes3d
 from tracking.geometry.frustum import Camera, extract_frustum, frustum_mask, rotate_boxes_z
+from tracking.geometry.projection import CylindricalCamera
 
 log = logging.getLogger(__name__)
 
@@ -495,3 +496,51 @@ def kitti_split_indices(root: str | Path, split: str) -> list[int]:
         raise FrustumDataError(
             f"KITTI split '{split}': neither a file under {root} nor comma-separated indices"
         ) from err
+
+
+def frame_from_detections(
+    frame: FrustumFrame, detections_xyxy: NDArray, min_iou: float = 0.5
+) -> FrustumFrame:
+    """Training from detections: the frame with its labelled 2D boxes replaced by the 2D
+    detections matched to them (one-to-one, Hungarian on 2D IoU, IoU >= ``min_iou``); each
+    matched detection keeps its label's 3D box, class and identity. Unmatched boxes are dropped.
+
+    On a panorama a detection is compared at its column offset nearest the label (seam-safe).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    from tracking.geometry.iou import iou2d
+
+    det = np.asarray(detections_xyxy, dtype=np.float64).reshape(-1, 4)
+    if not np.isfinite(det).all():
+        r = int(np.argwhere(~np.isfinite(det))[0, 0])
+        raise FrustumDataError(f"{frame.name}: detection row {r} is not finite: {det[r]}")
+    if len(det) == 0 or len(frame.boxes2d) == 0:
+        keep_l, keep_d = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        shifted = det
+    else:
+        shifted = det.copy()
+        iou = iou2d(frame.boxes2d, det)
+        if isinstance(frame.camera, CylindricalCamera):
+            w = frame.camera.width
+            for k in (-1.0, 1.0):
+                alt = iou2d(frame.boxes2d, det + np.array([k * w, 0.0, k * w, 0.0]))
+                better = alt > iou
+                iou = np.where(better, alt, iou)
+                # a detection's best offset is taken against its best-matching label
+                best_label = alt.argmax(axis=0)
+                use = better[best_label, np.arange(len(det))]
+                shifted[use] = det[use] + np.array([k * w, 0.0, k * w, 0.0])
+        rows, cols = linear_sum_assignment(-iou)
+        ok = iou[rows, cols] >= min_iou
+        keep_l, keep_d = rows[ok], cols[ok]
+    return FrustumFrame(
+        name=frame.name,
+        points=frame.points,
+        camera=frame.camera,
+        boxes2d=shifted[keep_d].reshape(-1, 4),
+        boxes3d=frame.boxes3d[keep_l].reshape(-1, 7),
+        class_ids=frame.class_ids[keep_l],
+        identities=frame.identities[keep_l],
+        image=frame.image,
+    )

@@ -95,3 +95,27 @@ def test_skips_are_counted_and_bad_frames_name_the_field():
         FrustumDataset([f], num_classes=2, num_points=64)
     with pytest.raises(FrustumDataError, match="in_channels=5"):
         FrustumDataset([synthetic_frame(rng)], 1, in_channels=5)
+
+
+def test_frames_from_detections_match_labels_one_to_one_across_the_seam():
+    from datamodules.frustum import frame_from_detections
+
+    frame = synthetic_frame(np.random.default_rng(4))
+    w = frame.camera.width
+    labels = frame.boxes2d
+    det = np.vstack(
+        [
+            labels[2] + [2, 1, 2, 1],  # a close match of label 2
+            labels[0] + [-w, 0, -w, 0],  # label 0 written one panorama width to the left
+            labels[0] + [3, 0, 3, 0],  # a duplicate of label 0, worse: unmatched
+            [5.0, 5.0, 9.0, 9.0],  # a false positive
+        ]
+    )
+    out = frame_from_detections(frame, det, min_iou=0.5)
+    assert out.identities.tolist() == ["p0", "p2"]
+    np.testing.assert_allclose(out.boxes2d[0], labels[0])
+    np.testing.assert_allclose(out.boxes2d[1], labels[2] + [2, 1, 2, 1])
+    np.testing.assert_array_equal(out.boxes3d, frame.boxes3d[[0, 2]])
+    assert len(frame_from_detections(frame, np.zeros((0, 4))).boxes2d) == 0
+    with pytest.raises(FrustumDataError, match="detection row 1 is not finite"):
+        frame_from_detections(frame, np.array([[0, 0, 1, 1], [np.nan, 0, 1, 1]]))
