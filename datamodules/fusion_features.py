@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from datamodules.frustum import FrustumFrame, jrdb_frustum_frames, read_split
-from tracking.geometry.frustum import extract_frustum
+from models.fpointnet.inference import fpointnet_on_boxes
 from tracking.geometry.projection import CylindricalCamera
 
 log = logging.getLogger(__name__)
@@ -115,30 +115,14 @@ class FPointNetShapeEncoder:
         self.seed = seed
         self.last_has_3d: NDArray[np.bool_] = np.zeros(0, dtype=bool)
 
-    @torch.no_grad()
     def __call__(self, frame: FrustumFrame) -> NDArray:
         rng = np.random.default_rng([self.seed, zlib.crc32(frame.name.encode())])
-        n = len(frame.boxes2d)
-        c = self.model.in_channels
-        feats = np.zeros((n, self.model.feature_dim), dtype=np.float32)
-        pts, hot, rows = [], [], []
-        for k in range(n):
-            fr = extract_frustum(
-                frame.camera, frame.points[:, :c], frame.boxes2d[k], self.num_points, rng,
-                self.min_points,
-            )  # fmt: skip
-            if fr is None:
-                continue
-            pts.append(fr.points.astype(np.float32))
-            one_hot = np.zeros(self.model.num_classes, dtype=np.float32)
-            one_hot[int(frame.class_ids[k])] = 1.0
-            hot.append(one_hot)
-            rows.append(k)
-        self.last_has_3d = np.isin(np.arange(n), rows)
-        if rows:
-            out = self.model(torch.from_numpy(np.stack(pts)), torch.from_numpy(np.stack(hot)))
-            feats[rows] = out.feature.numpy()
-        return feats
+        res = fpointnet_on_boxes(
+            self.model, frame.camera, frame.points, frame.boxes2d, frame.class_ids,
+            self.num_points, rng, self.min_points,
+        )  # fmt: skip
+        self.last_has_3d = res.valid
+        return res.features
 
 
 @dataclass
