@@ -3,14 +3,17 @@ and bad input reported with file and line."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("datamodules.kitti", reason="needs the KITTI readers (datamodules.kitti)")
 
-from tracking.evaluation.benchmark import evaluate_kitti  # noqa: E402
-from tracking.evaluation.kitti import ResultFileError  # noqa: E402
+from tracking.evaluation.benchmark import evaluate_kitti
+from tracking.evaluation.kitti import ResultFileError
 
 ORACLE_FIELDS = ("HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDSW", "Frag", "MT", "ML", "IDF1")
 
@@ -157,3 +160,172 @@ def test_kitti3d_uses_3d_iou_at_quarter_threshold(tmp_path: Path):
     # one track, mean score 2: a single recall point at 2/3 of the gt (recall 1/40 .. 26/40)
     assert m["best_threshold"] == pytest.approx(2.0)
     assert m["MOTA@best"] == pytest.approx(100.0 * (2 - 1) / 3)
+
+
+def _random_kitti_layout(
+    tmp_path: Path, rng: np.random.Generator, n_seq: int = 2, n_frames: int = 25
+):
+    """Synthetic label/result files exercising every KITTI rule (distractors, DontCare,
+    occlusion/truncation, small boxes, ID switches, false positives)."""
+    gt_types = ["Car", "Car", "Van", "Pedestrian", "Pedestrian", "Person", "Cyclist"]
+    (tmp_path / "gt" / "label_02").mkdir(parents=True)
+    (tmp_path / "trk" / "T" / "data").mkdir(parents=True)
+    seqmap = []
+    for s in range(n_seq):
+        name = f"{s:04d}"
+        objs = []
+        for k in range(14):
+            x, y = rng.uniform(0, 1000), rng.uniform(50, 250)
+            w, h = rng.uniform(15, 150), rng.uniform(15, 120)
+            objs.append(
+                (
+                    k,
+                    gt_types[k % len(gt_types)],
+                    x,
+                    y,
+                    w,
+                    h,
+                    int(rng.choice([0, 0, 0, 1, 2, 3])),
+                    int(rng.choice([0, 0, 0, 1])),
+                )
+            )
+        gt_lines, trk_lines = [], []
+        next_id = 100
+        for t in range(n_frames):
+            for k, typ, x, y, w, h, occ, trunc in objs:
+                if rng.random() < 0.15:
+                    continue
+                x += 3 * t
+                gt_lines.append(_row(t, k, typ, (x, y, x + w, y + h), occ=occ, trunc=trunc))
+                if typ in ("Cyclist",) or rng.random() < 0.2:
+                    continue
+                tid = k if rng.random() > 0.1 else next_id
+                next_id += tid == next_id
+                cls = {"Van": "Car", "Person": "Pedestrian"}.get(typ, typ)
+                j = rng.normal(0, 0.08 * w, 4)
+                trk_lines.append(
+                    _row(
+                        t,
+                        tid + 1000 * (tid == next_id - 1),
+                        cls,
+                        (x + j[0], y + j[1], x + w + j[2], y + h + j[3]),
+                        score=0.5,
+                    )
+                )
+            for _ in range(int(rng.integers(0, 3))):  # false positives, some tiny, some in DontCare
+                x, y = rng.uniform(0, 1000), rng.uniform(50, 250)
+                trk_lines.append(
+                    _row(
+                        t,
+                        int(rng.integers(500, 510)),
+                        rng.choice(["Car", "Pedestrian"]),
+                        (x, y, x + rng.uniform(10, 80), y + rng.uniform(10, 80)),
+                        score=0.5,
+                    )
+                )
+            gt_lines.append(_row(t, -1, "DontCare", (400, 100, 600, 220)))
+        # unique ids per frame: drop later duplicates
+        seen, uniq = set(), []
+        for line in trk_lines:
+            key = tuple(line.split()[:2])
+            if key not in seen:
+                seen.add(key)
+                uniq.append(line)
+        (tmp_path / "gt" / "label_02" / f"{name}.txt").write_text("\n".join(gt_lines) + "\n")
+        (tmp_path / "trk" / "T" / "data" / f"{name}.txt").write_text("\n".join(uniq) + "\n")
+        seqmap.append(f"{name} empty 000000 {n_frames:06d}")
+    (tmp_path / "gt" / "evaluate_tracking.seqmap.train").write_text("\n".join(seqmap) + "\n")
+    return tmp_path / "gt", tmp_path / "trk"
+
+
+def test_kitti2d_agrees_with_trackeval_on_synthetic_files(tmp_path: Path):
+    trackeval = pytest.importorskip("trackeval")
+    gt_dir, trk_dir = _random_kitti_layout(tmp_path, np.random.default_rng(5))
+    ours = evaluate_kitti(gt_dir, trk_dir / "T" / "data", gt_dir / "evaluate_tracking.seqmap.train")
+    eval_cfg = trackeval.Evaluator.get_default_eval_config()
+    eval_cfg.update(USE_PARALLEL=False, PRINT_RESULTS=False, PRINT_CONFIG=False, TIME_PROGRESS=False,
+                    OUTPUT_SUMMARY=False, OUTPUT_DETAILED=False, PLOT_CURVES=False)  # fmt: skip
+    ds_cfg = trackeval.datasets.Kitti2DBox.get_default_dataset_config()
+    ds_cfg.update(GT_FOLDER=str(gt_dir), TRACKERS_FOLDER=str(trk_dir), SPLIT_TO_EVAL="train",
+                  PRINT_CONFIG=False)  # fmt: skip
+    cfg = {"THRESHOLD": 0.5, "PRINT_CONFIG": False}
+    metrics = [
+        trackeval.metrics.HOTA(cfg),
+        trackeval.metrics.CLEAR(cfg),
+        trackeval.metrics.Identity(cfg),
+    ]
+    with contextlib.redirect_stdout(io.StringIO()):
+        res, _ = trackeval.Evaluator(eval_cfg).evaluate(
+            [trackeval.datasets.Kitti2DBox(ds_cfg)], metrics
+        )
+    for cls in ("car", "pedestrian"):
+        ref = res["Kitti2DBox"]["T"]["COMBINED_SEQ"][cls]
+        assert ours[cls]["CLR_TP"] > 20 and ours[cls]["IDSW"] > 0  # the case is not trivial
+        for name in ("HOTA", "DetA", "AssA", "LocA", "AssRe", "AssPr"):
+            assert ours[cls][name] == pytest.approx(
+                100 * float(np.mean(ref["HOTA"][name])), abs=1e-9
+            )
+        for name in (
+            "MOTA",
+            "MOTP",
+            "CLR_TP",
+            "CLR_FN",
+            "CLR_FP",
+            "IDSW",
+            "Frag",
+            "MT",
+            "PT",
+            "ML",
+        ):
+            scale = (
+                1
+                if name in ("CLR_TP", "CLR_FN", "CLR_FP", "IDSW", "Frag", "MT", "PT", "ML")
+                else 100
+            )
+            assert ours[cls][name] == pytest.approx(scale * float(ref["CLEAR"][name]), abs=1e-9), (
+                name
+            )
+        for name in ("IDTP", "IDFN", "IDFP"):
+            assert ours[cls][name] == int(ref["Identity"][name])
+
+
+@pytest.mark.data
+def test_ground_truth_as_tracker_scores_perfectly_in_both_modes(shared_data: Path, tmp_path: Path):
+    root = shared_data / "kitti_tracking"
+    seqmap = tmp_path / "one.seqmap"
+    seqmap.write_text("0000 empty 000000 000154\n")
+    for mode in ("kitti2d", "kitti3d"):
+        m = evaluate_kitti(root, root / "label_02", seqmap, mode=mode)
+        for cls in ("car", "pedestrian"):
+            r = m[cls]
+            assert r["GT_Dets"] > 15
+            assert (r["MOTA"], r["HOTA"], r["IDF1"], r["IDSW"], r["CLR_FP"]) == (
+                100.0,
+                100.0,
+                100.0,
+                0,
+                0,
+            )
+        if mode == "kitti3d":
+            # equal scores: all 40 recall points are reached with nothing removed (215 cars)
+            assert m["car"]["sAMOTA"] == pytest.approx(100.0)
+            assert m["car"]["AMOTA"] == pytest.approx(100.0)
+            assert m["car"]["AMOTP"] == pytest.approx(100.0)
+            # AB3DMOT's sweep takes at most one recall point per true positive: with 19
+            # pedestrians it reaches 18 of the 40 points (the first, recall 0, is dropped)
+            assert m["pedestrian"]["GT_Dets"] == 19
+            assert m["pedestrian"]["sAMOTA"] == pytest.approx(100.0 * 18 / 40)
+
+
+def test_nan_value_names_file_line_and_field(tmp_path: Path):
+    results = [_row(0, 5, "Car", (100, 100, 200, 200), score=1).replace(" 200 ", " nan ", 1)]
+    with pytest.raises(ValueError, match=r"results/0000.txt:line 1.*'x2'"):
+        evaluate_kitti(*_layout(tmp_path, GT, results), classes=["car"])
+
+
+def test_empty_result_file_counts_every_gt_box_as_missed(tmp_path: Path):
+    gt_dir, res_dir, seqmap = _layout(tmp_path, GT, [])
+    (res_dir / "0000.txt").write_text("")
+    m = evaluate_kitti(gt_dir, res_dir, seqmap, classes=["car"])["car"]
+    assert (m["CLR_TP"], m["CLR_FN"], m["CLR_FP"], m["ML"], m["MOTA"]) == (0, 1, 0, 1, 0.0)
+    assert m["HOTA"] == 0.0

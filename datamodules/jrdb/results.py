@@ -6,19 +6,22 @@ them: one ``SSSS.txt`` per sequence, KITTI tracking columns
 with the 3D box in JRDB's KITTI-like convention (``datamodules.jrdb.kitti_like``: position in a
 y-down camera-style frame at the bottom face, ``rotation_y = -yaw``) and -1 for the unused 2D box.
 In memory, boxes are canonical base-frame ``(N, 7) [x, y, z, l, w, h, yaw]`` (x forward, y left,
-z up). numpy only.
+z up). ``tracks_from_labels_3d`` turns JRDB's own 3D JSON labels into the same type. numpy only.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from datamodules.errors import DataFormatError
 from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
+from datamodules.jrdb.labels import JRDBBoxes3D
+from datamodules.kitti import read_tracking_file
 from tracking.geometry.transforms import FloatArray
 
 PEDESTRIAN = "Pedestrian"
@@ -47,9 +50,10 @@ class JRDBTracks:
 
     @staticmethod
     def from_arrays(
-        frame: NDArray, track_id: NDArray, boxes: NDArray, score: NDArray | None = None
+        frame: ArrayLike, track_id: ArrayLike, boxes: ArrayLike, score: ArrayLike | None = None
     ) -> JRDBTracks:
-        n = len(frame)
+        """Tracks built in memory (type Pedestrian, score 1 unless given)."""
+        n = np.asarray(frame).size
         return JRDBTracks(
             np.asarray(frame, np.int64).reshape(n),
             np.asarray(track_id, np.int64).reshape(n),
@@ -68,8 +72,6 @@ def _data_lines(path: Path) -> NDArray[np.int64]:
 
 def read_jrdb_tracking_file(path: str | Path) -> JRDBTracks:
     """Read one sequence's file; ``DataFormatError`` names file, line and field."""
-    from datamodules.kitti import read_tracking_file
-
     p = Path(path)
     objs = read_tracking_file(p)
     lines = _data_lines(p)
@@ -79,7 +81,12 @@ def read_jrdb_tracking_file(path: str | Path) -> JRDBTracks:
     bad = np.flatnonzero((sizes <= 0).any(axis=1))
     if len(bad):
         r = int(bad[0])
-        raise DataFormatError(p, f"3D box size must be > 0, got {sizes[r].tolist()}", line=int(lines[r]), field="h w l")
+        raise DataFormatError(
+            p,
+            f"3D box size must be > 0, got {sizes[r].tolist()}",
+            line=int(lines[r]),
+            field="h w l",
+        )
     score = np.where(np.isfinite(objs.score), objs.score, 1.0)
     return JRDBTracks(
         objs.frame.astype(np.int64),
@@ -98,7 +105,14 @@ def format_jrdb_tracking_file(tracks: JRDBTracks, with_score: bool = True) -> st
     k = boxes_to_jrdb_kitti_like(tracks.boxes) if len(tracks) else np.zeros((0, 7))
     out = []
     for r in order:
-        cells = [str(int(tracks.frame[r])), str(int(tracks.track_id[r])), str(tracks.type[r]), "0", "0", "-1"]
+        cells = [
+            str(int(tracks.frame[r])),
+            str(int(tracks.track_id[r])),
+            str(tracks.type[r]),
+            "0",
+            "0",
+            "-1",
+        ]
         cells += ["-1"] * 4 + [f"{v:.6f}" for v in k[r]]
         if with_score:
             cells.append(f"{tracks.score[r]:.6f}")
@@ -111,3 +125,18 @@ def write_jrdb_tracking_file(path: str | Path, tracks: JRDBTracks, with_score: b
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(format_jrdb_tracking_file(tracks, with_score), encoding="utf-8")
+
+
+def tracks_from_labels_3d(labels: Mapping[int, JRDBBoxes3D], source: str = "") -> JRDBTracks:
+    """JRDB 3D JSON labels (``read_labels_3d``: {frame: boxes}) as ground-truth ``JRDBTracks``."""
+    frames = [np.full(len(b), f, np.int64) for f, b in labels.items()]
+    n = sum(len(b) for b in labels.values())
+    return JRDBTracks(
+        np.concatenate([*frames, np.zeros(0, np.int64)]),
+        np.concatenate([*(b.track_id for b in labels.values()), np.zeros(0, np.int64)]),
+        np.concatenate([*(b.boxes for b in labels.values()), np.zeros((0, 7))]),
+        np.ones(n),
+        np.full(n, PEDESTRIAN),
+        np.full(n, -1, np.int64),
+        source,
+    )
