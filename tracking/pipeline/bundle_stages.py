@@ -104,15 +104,15 @@ class BundleReid:
 
 @dataclass
 class BundleFPointNet:
-    """F-PointNet v1 on each 2D box's frustum (all frustums of a frame in one batch).
+    """F-PointNet v1 on each 2D box's frustum, through ``models.fpointnet.fpointnet_on_boxes``
+    (the same code as the fusion feature cache and training's frustums): one batch per frame,
+    boxes rotated back to the base frame, the penultimate layer as the 3D feature.
 
-    Frustums come from ``tracking.geometry.frustum.extract_frustum`` (the training data's code):
-    rotated to the centre view, sampled to ``num_points`` with a seeded rng. The predicted box is
-    rotated back to the base frame; the penultimate layer is the 3D feature.
+    The model stays on the CPU: the shared helper builds CPU tensors (the heavy image models
+    still use the GPU).
     """
 
     model: torch.nn.Module
-    device: torch.device
     num_points: int = 1024
     min_points: int = 5
     intensity_scale: float = DEFAULT_INTENSITY_SCALE
@@ -123,11 +123,9 @@ class BundleFPointNet:
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(self.seed)
 
-    @torch.no_grad()
     def __call__(self, points: FloatArray, boxes2d: FloatArray, camera: CylindricalCamera):
-        from tracking.geometry.frustum import extract_frustum, rotate_boxes_z
+        from models.fpointnet.inference import fpointnet_on_boxes
 
-        n = len(boxes2d)
         c = self.model.in_channels
         pts = np.asarray(points, dtype=np.float64)
         if pts.shape[1] < c:
@@ -135,43 +133,12 @@ class BundleFPointNet:
         pts = pts[:, :c].copy()
         if c > 3:
             pts[:, 3] *= self.intensity_scale
-        frustums = [
-            extract_frustum(camera, pts, b, self.num_points, self.rng, self.min_points)
-            for b in boxes2d
-        ]
-        valid = np.array([f is not None for f in frustums], bool)
-        boxes = np.full((n, 7), np.nan)
-        feats = np.zeros((n, self.model.feature_dim), np.float32)
-        if not valid.any():
-            return boxes, feats, valid
-        batch = np.stack([f.points for f in frustums if f is not None]).astype(np.float32)
-        one_hot = torch.zeros(len(batch), self.model.num_classes, device=self.device)
-        one_hot[:, self.class_index] = 1.0
-        out = self.model(torch.from_numpy(batch).to(self.device), one_hot)
-        local = decode_fpointnet_boxes(self.model, out)  # (B, 7) frustum frame
-        angles = [f.angle for f in frustums if f is not None]
-        boxes[valid] = np.concatenate(
-            [rotate_boxes_z(b[None], a) for b, a in zip(local, angles, strict=True)]
+        classes = np.full(len(boxes2d), self.class_index)
+        res = fpointnet_on_boxes(
+            self.model, camera, pts, boxes2d, classes, self.num_points, self.rng, self.min_points
         )
-        feats[valid] = out.feature.float().cpu().numpy()
-        return boxes, feats, valid
-
-
-def decode_fpointnet_boxes(model, out) -> FloatArray:
-    """F-PointNet heads -> (B, 7) [x, y, z, l, w, h, yaw] in the frustum frame (the argmax bins)."""
-    import models.fpointnet as fp
-
-    if hasattr(fp, "decode_boxes"):
-        return np.asarray(fp.decode_boxes(model, out), dtype=np.float64)
-    from models.fpointnet.box_coder import decode_heading
-
-    hb = out.heading_scores.argmax(dim=1)
-    yaw = decode_heading(
-        hb, out.heading_residuals.gather(1, hb[:, None])[:, 0], model.num_heading_bins
-    )
-    sc = out.size_scores.argmax(dim=1)
-    size = model.size_clusters[sc] + out.size_residuals[torch.arange(len(sc)), sc]
-    return torch.cat([out.center, size, yaw[:, None]], dim=1).double().cpu().numpy()
+        boxes = np.where(res.valid[:, None], res.boxes3d, np.nan)
+        return boxes, res.features, res.valid
 
 
 @dataclass
@@ -254,12 +221,11 @@ def build_block(
     if box3d == "fpointnet":
         fp_name = _entry_by_kind(bundle, "fpointnet")
         fp_entry = bundle.entry(fp_name)
-        model = bundle.model(fp_name, device)
+        model = bundle.model(fp_name, "cpu")
         classes = [c.lower() for c in (fp_entry.class_names or model.class_names)]
         fnorm = fp_entry.normalisation
         estimator = BundleFPointNet(
             model,
-            device,
             num_points=int(fnorm.get("num_points", 1024)),
             min_points=int(fnorm.get("min_points", 5)),
             intensity_scale=float(fnorm.get("intensity_scale", DEFAULT_INTENSITY_SCALE)),
