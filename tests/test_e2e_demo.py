@@ -1,0 +1,84 @@
+"""jrmot-demo's orchestration: variant flags, stage skipping and blocking, run folders."""
+
+from __future__ import annotations
+
+import pytest
+from rich.console import Console
+
+from jrmot_train import demo
+
+
+def test_variant_flags_are_tracker_sets_and_pipeline_switches():
+    spec = {
+        "tracker": {"association.update_2d": False, "kalman.meas_std_2d_px": 16},
+        "pipeline": {"box3d": "centroid"},
+    }
+    assert demo.variant_argv(spec) == [
+        "--set",
+        "association.update_2d=false",
+        "--set",
+        "kalman.meas_std_2d_px=16",
+        "--box3d",
+        "centroid",
+    ]
+    assert demo.variant_argv(None) == []
+    with pytest.raises(ValueError, match="'trackr'"):
+        demo.variant_argv({"trackr": {}})
+
+
+def test_every_variant_of_the_default_config_parses_as_track_raw_flags():
+    import yaml
+
+    from jrmot_train.track_raw import build_parser
+
+    cfg = yaml.safe_load(demo.DEFAULT_CONFIG.read_text())
+    assert {"jrmot", "ab3dmot_style"} <= set(cfg["track"]["variants"])
+    for spec in cfg["track"]["variants"].values():
+        build_parser().parse_args(["--root", "r", "--out", "o", *demo.variant_argv(spec)])
+
+
+def _fake_stages(calls):
+    def ok(name):
+        return lambda d: calls.append(name)
+
+    def fail(d):
+        calls.append("b")
+        raise demo.StageFailed("b broke")
+
+    return [
+        demo.Stage("a", ok("a"), (), (), lambda d: True),
+        demo.Stage("b", fail, ("a",), (), lambda d: False),
+        demo.Stage("c", ok("c"), ("b",), (), lambda d: False),
+        demo.Stage("d", ok("d"), ("a",), ("no_such_module_xyz",), lambda d: False),
+        demo.Stage("e", ok("e"), ("a",), (), lambda d: False),
+    ]
+
+
+def test_resume_skips_done_stages_and_a_failure_blocks_only_its_dependents(tmp_path, monkeypatch):
+    calls: list[str] = []
+    monkeypatch.setattr(demo, "STAGES", _fake_stages(calls))
+    d = demo.Demo(tmp_path, {})
+    demo.run_stages(d, None, True, Console(file=open(tmp_path / "log.txt", "w")))
+    assert calls == ["b", "e"]  # a is done (--resume), c needs b, d cannot import its module
+    assert d.status["a"].startswith("ok (exists")
+    assert d.status["b"] == "failed: b broke"
+    assert d.status["c"] == "skipped (needs b)"
+    assert d.status["d"].startswith("unavailable: module no_such_module_xyz")
+    assert d.status["e"] == "ok"
+
+
+def test_without_resume_everything_reruns_and_only_selects(tmp_path, monkeypatch):
+    calls: list[str] = []
+    monkeypatch.setattr(demo, "STAGES", _fake_stages(calls))
+    d = demo.Demo(tmp_path, {})
+    demo.run_stages(d, {"a", "e"}, False, Console(file=open(tmp_path / "log.txt", "w")))
+    assert calls == ["a", "e"]
+    assert d.status["b"] == "skipped (not selected)"
+
+
+def test_a_fresh_run_refuses_a_non_empty_folder(tmp_path):
+    (tmp_path / "x").write_text("old")
+    with pytest.raises(SystemExit, match="--resume"):
+        demo.main(["--out", str(tmp_path)])
+    with pytest.raises(SystemExit, match="no such run folder"):
+        demo.main(["--resume", str(tmp_path / "missing")])
