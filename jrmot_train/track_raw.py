@@ -108,6 +108,7 @@ def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
     out.add_argument("--bev", action="store_true", help="bird's-eye-view PNGs with ids and trails")
     out.add_argument("--panorama", action="store_true", help="panorama PNGs with 2D boxes and ids")
     out.add_argument("--mp4", action="store_true", help="also mp4 videos of the pictures")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     p.add_argument("-v", "--verbose", action="store_true")
     return p
 
@@ -204,6 +205,10 @@ def main(argv: list[str] | None = None) -> int:
     if bad:
         raise SystemExit(f"--formats: unknown {bad}; known: jrdb, kitti")
     overrides = parse_overrides(args.set)
+    if args.threads is not None:
+        import torch
+
+        torch.set_num_threads(args.threads)
     device = resolve_device(args.device)
     block = build_block(
         args.bundle,
