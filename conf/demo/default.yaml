@@ -22,10 +22,11 @@ train:
     experiment: sample_fpointnet
     overrides: ["trainer.max_epochs=4", "+trainer.limit_train_batches=30", "+trainer.max_time=00:00:02:00"]
   fusion:
-    budget_s: 60
+    budget_s: 90
     experiment: sample_fusion
-    # the fusion MLP trains on features of the re-id and F-PointNet models exported before it
-    overrides: ["trainer.max_epochs=10", "+trainer.max_time=00:00:01:00"]
+    # the fusion MLP trains on features of the re-id and F-PointNet models exported before it;
+    # computing those features (the cache) dominates: every 3rd frame is plenty at 15 fps
+    overrides: ["trainer.max_epochs=10", "data.frame_stride=3", "+trainer.max_time=00:00:01:00"]
 export:
   budget_s: 20
 track:
