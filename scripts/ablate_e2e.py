@@ -3,7 +3,7 @@
     python scripts/ablate_e2e.py --root data/sample_jrdb --split test --bundle BUNDLE --out outputs/ablate
     python scripts/ablate_e2e.py --root data/sample_jrdb --split test --model-free --out outputs/ablate_mf
 
-Variants come from conf/demo/default.yaml (``track.variants``; ``--config`` for another file):
+Variants come from conf/demo/default.yaml (``track.variants`` and ``track.ablations``):
 tracker config overrides and pipeline switches of ``jrmot-track raw``. ``--model-free`` runs every
 variant with the model-free stages (labels as 2D detections, colour histograms, frustum-centroid
 boxes, concatenated features): the tracker's ablations without any trained model.
@@ -54,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if not args.model_free and args.bundle is None:
         raise SystemExit("give --bundle, or --model-free")
-    variants = yaml.safe_load(args.config.read_text())["track"]["variants"]
+    track_cfg = yaml.safe_load(args.config.read_text())["track"]
+    variants = {**track_cfg["variants"], **(track_cfg.get("ablations") or {})}
     if args.variants:
         variants = {k: variants[k] for k in args.variants.split(",")}
     results = {}

@@ -33,7 +33,7 @@ def test_every_variant_of_the_default_config_parses_as_track_raw_flags():
 
     cfg = yaml.safe_load(demo.DEFAULT_CONFIG.read_text())
     assert {"jrmot", "ab3dmot_style"} <= set(cfg["track"]["variants"])
-    for spec in cfg["track"]["variants"].values():
+    for spec in [*cfg["track"]["variants"].values(), *cfg["track"]["ablations"].values()]:
         build_parser().parse_args(["--root", "r", "--out", "o", *demo.variant_argv(spec)])
 
 

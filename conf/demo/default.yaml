@@ -48,10 +48,14 @@ track:
       tracker: {association.update_2d: false}
     no_appearance:
       tracker: {association.use_appearance: false}
+  # more variants for scripts/ablate_e2e.py (it runs variants + ablations; the demo only variants)
+  ablations:
     no_second_round:
       tracker: {association.second_round_2d: false}
     reid_feature_only:
       pipeline: {appearance: reid}
+    f3d_feature_only:
+      pipeline: {appearance: f3d}
     centroid_3d:
       pipeline: {box3d: centroid}
     oracle_2d:
