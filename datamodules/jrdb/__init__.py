@@ -1,5 +1,6 @@
 """Numpy-only readers and writers of the JRDB layout: PCD point clouds (LZF included),
-calibration, 3D/2D stitched labels, timestamps (no torch, Lightning or Hydra). See
+calibration (panorama and single cameras), 3D / stitched 2D / per-camera 2D labels and their
+correspondences, image and point-cloud timestamps (no torch, Lightning or Hydra). See
 ``docs/data.md``."""
 
 from datamodules.jrdb.calibration import (
@@ -13,15 +14,19 @@ from datamodules.jrdb.calibration import (
 from datamodules.jrdb.dataset import (
     JRDBDataset,
     JRDBError,
+    JRDBLabelPairs,
     JRDBSequence,
     read_image_timestamps,
+    read_pointcloud_timestamps,
     write_image_timestamps,
+    write_pointcloud_timestamps,
 )
 from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
 from datamodules.jrdb.labels import (
     OCCLUSION_LEVELS,
     JRDBBoxes2D,
     JRDBBoxes3D,
+    correspond_2d_3d,
     read_labels_2d,
     read_labels_3d,
     write_labels_2d,
@@ -39,18 +44,22 @@ __all__ = [
     "JRDBCameraIntrinsics",
     "JRDBDataset",
     "JRDBError",
+    "JRDBLabelPairs",
     "JRDBSequence",
     "PcdCloud",
     "boxes_to_jrdb_kitti_like",
+    "correspond_2d_3d",
     "jrdb_kitti_like_to_boxes",
     "read_image_timestamps",
     "read_jrdb_calibration",
     "read_labels_2d",
     "read_labels_3d",
     "read_pcd",
+    "read_pointcloud_timestamps",
     "write_image_timestamps",
     "write_jrdb_calibration",
     "write_labels_2d",
     "write_labels_3d",
     "write_pcd",
+    "write_pointcloud_timestamps",
 ]

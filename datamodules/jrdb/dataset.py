@@ -7,21 +7,33 @@ Layout::
     images/image_stitched/<seq>/<frame:06d>.jpg     images/image_<k>/<seq>/<frame:06d>.jpg
     pointclouds/{upper,lower}_velodyne/<seq>/<frame:06d>.pcd
     labels/labels_3d/<seq>.json                     labels/labels_2d_stitched/<seq>.json
+    labels/labels_2d/<seq>_image<k>.json            (single camera k, raw image pixels)
     timestamps/<seq>/frames_img.json                ({"data": [{"cameras": [{"name":
                                                       "stitched_image0", "url", "timestamp"}]}]})
+    timestamps/<seq>/frames_pc.json                 ({"data": [{"pointclouds": [{"name":
+                                                      "upper_velodyne", "url", "timestamp"}]}]})
 """
 
 from __future__ import annotations
 
 import json
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from datamodules.errors import DataFormatError, require_file
 from datamodules.jrdb.calibration import LIDARS, JRDBCalibration, lidar_name, read_jrdb_calibration
-from datamodules.jrdb.labels import JRDBBoxes2D, JRDBBoxes3D, read_labels_2d, read_labels_3d
+from datamodules.jrdb.labels import (
+    JRDBBoxes2D,
+    JRDBBoxes3D,
+    correspond_2d_3d,
+    first_duplicate,
+    read_labels_2d,
+    read_labels_3d,
+)
 from datamodules.jrdb.pcd import PcdCloud, read_pcd
 from tracking.geometry.transforms import FloatArray
 
@@ -30,6 +42,18 @@ log = logging.getLogger(__name__)
 # The readers' one error type: every JRDB reader raises it (it is ``DataFormatError``).
 JRDBError = DataFormatError
 STITCHED_TIMESTAMP_CAMERA = "stitched_image0"
+
+
+@dataclass(frozen=True)
+class JRDBLabelPairs:
+    """One frame's 2D labels (stitched or one camera), its 3D labels, and which belong together.
+
+    pairs: (M, 2) int64 rows ``[i_2d, i_3d]`` of boxes with the same ``label_id``, by ``i_2d``.
+    """
+
+    boxes_2d: JRDBBoxes2D
+    boxes_3d: JRDBBoxes3D
+    pairs: NDArray[np.int64]
 
 
 class JRDBDataset:
@@ -48,18 +72,28 @@ class JRDBDataset:
     def pointcloud_path(self, lidar: str, seq: str, frame: int) -> Path:
         return self.root / "pointclouds" / lidar_name(lidar) / seq / f"{frame:06d}.pcd"
 
-    def image_path(self, seq: str, frame: int, camera: str = "stitched") -> Path:
-        """camera: "stitched" or a single camera's index "0".."9"."""
+    def image_path(self, seq: str, frame: int, camera: str | int = "stitched") -> Path:
+        """camera: "stitched" or a single camera's index (0, 2, 4, 6, 8 in JRDB)."""
         return self.root / "images" / f"image_{camera}" / seq / f"{frame:06d}.jpg"
 
     def labels_3d_path(self, seq: str) -> Path:
         return self.root / "labels" / "labels_3d" / f"{seq}.json"
 
-    def labels_2d_path(self, seq: str) -> Path:
+    def labels_2d_stitched_path(self, seq: str) -> Path:
         return self.root / "labels" / "labels_2d_stitched" / f"{seq}.json"
 
+    labels_2d_path = labels_2d_stitched_path  # the older name
+
+    def labels_2d_camera_path(self, seq: str, index: int) -> Path:
+        """Single camera ``index``'s 2D labels (``labels_2d/<seq>_image<index>.json``)."""
+        return self.root / "labels" / "labels_2d" / f"{seq}_image{int(index)}.json"
+
     def timestamps_path(self, seq: str) -> Path:
+        """The image timestamps (``frames_img.json``)."""
         return self.root / "timestamps" / seq / "frames_img.json"
+
+    def pointcloud_timestamps_path(self, seq: str) -> Path:
+        return self.root / "timestamps" / seq / "frames_pc.json"
 
     def sequences(self) -> list[str]:
         """Sequence names with stitched images or upper-velodyne scans, sorted."""
@@ -106,8 +140,10 @@ class JRDBSequence:
                 f"JRDB sequence '{name}' not found: neither {images} nor {clouds}"
             )
         self._timestamps: dict[int, float] | None = None
+        self._pc_timestamps: dict[str, dict[int, float]] | None = None
+        self._labels: dict[str, dict] = {}  # file path -> {frame: boxes}, for label_pairs
 
-    def image_path(self, frame: int, camera: str = "stitched") -> Path:
+    def image_path(self, frame: int, camera: str | int = "stitched") -> Path:
         return self.dataset.image_path(self.name, frame, camera)
 
     def pointcloud_path(self, frame: int, lidar: str) -> Path:
@@ -148,8 +184,41 @@ class JRDBSequence:
     def labels_3d(self) -> dict[int, JRDBBoxes3D]:
         return read_labels_3d(self.dataset.labels_3d_path(self.name))
 
-    def labels_2d(self) -> dict[int, JRDBBoxes2D]:
-        return read_labels_2d(self.dataset.labels_2d_path(self.name))
+    def labels_2d_stitched(self) -> dict[int, JRDBBoxes2D]:
+        """{frame: 2D labels} on the stitched panorama (x2 may pass the seam)."""
+        return read_labels_2d(self.dataset.labels_2d_stitched_path(self.name))
+
+    labels_2d = labels_2d_stitched  # the older name
+
+    def labels_2d_camera(self, index: int) -> dict[int, JRDBBoxes2D]:
+        """{frame: 2D labels} of single camera ``index`` (0, 2, 4, 6, 8), raw image pixels."""
+        return read_labels_2d(self.dataset.labels_2d_camera_path(self.name, index))
+
+    def _cached(self, path: Path, reader) -> dict:
+        key = str(path)
+        if key not in self._labels:
+            self._labels[key] = reader(path)
+        return self._labels[key]
+
+    def label_pairs(self, frame: int, camera: str | int = "stitched") -> JRDBLabelPairs:
+        """``frame``'s 2D labels (``camera`` "stitched" or a single camera's index) and 3D labels,
+        matched by ``label_id``; a frame missing from a file has no boxes there. Each file is
+        read once per ``JRDBSequence``."""
+        path_2d = (
+            self.dataset.labels_2d_stitched_path(self.name)
+            if camera == "stitched"
+            else self.dataset.labels_2d_camera_path(self.name, int(camera))
+        )
+        path_3d = self.dataset.labels_3d_path(self.name)
+        boxes_2d = self._cached(path_2d, read_labels_2d).get(frame, JRDBBoxes2D.empty())
+        boxes_3d = self._cached(path_3d, read_labels_3d).get(frame, JRDBBoxes3D.empty())
+        for path, boxes in ((path_2d, boxes_2d), (path_3d, boxes_3d)):
+            twice = first_duplicate(boxes.label_id)
+            if twice is not None:
+                raise DataFormatError(
+                    path, f"{twice!r} labels two objects", frame=frame, field="label_id"
+                )
+        return JRDBLabelPairs(boxes_2d, boxes_3d, correspond_2d_3d(boxes_2d, boxes_3d))
 
     def timestamp(self, frame: int) -> float | None:
         """Seconds of the stitched image of ``frame``; None when the sequence has no timestamps
@@ -161,11 +230,19 @@ class JRDBSequence:
             self._timestamps = read_image_timestamps(path)
         return self._timestamps[frame]
 
+    def pointcloud_timestamp(self, frame: int, lidar: str = "upper") -> float | None:
+        """Seconds of ``lidar``'s scan of ``frame`` (``frames_pc.json``); None when the sequence
+        has no such file; ``KeyError`` when the file does not list the frame."""
+        if self._pc_timestamps is None:
+            path = self.dataset.pointcloud_timestamps_path(self.name)
+            if not path.is_file():
+                return None
+            self._pc_timestamps = read_pointcloud_timestamps(path)
+        return self._pc_timestamps[lidar_name(lidar)][frame]
 
-def read_image_timestamps(path: str | Path) -> dict[int, float]:
-    """{frame: seconds} from a JRDB ``frames_img.json``: the ``stitched_image0`` entry's url
-    names the frame; entries without one fall back to their position and top-level timestamp."""
-    p = require_file(path, "JRDB image timestamps")
+
+def _load_timestamp_entries(path: str | Path, what: str) -> tuple[Path, list]:
+    p = require_file(path, what)
     try:
         tree = json.loads(p.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
@@ -173,32 +250,63 @@ def read_image_timestamps(path: str | Path) -> dict[int, float]:
     data = tree.get("data") if isinstance(tree, dict) else None
     if not isinstance(data, list):
         raise DataFormatError(p, "expected an object with a 'data' list", field="data")
+    return p, data
+
+
+def _named_timestamps(
+    p: Path, data: list, list_key: str, name: str, field_prefix: str = ""
+) -> dict[int, float]:
+    """{frame: seconds} of the sensor ``name`` in each entry's ``list_key`` list: its url names
+    the frame; entries without it fall back to their position and top-level timestamp."""
     out: dict[int, float] = {}
     for position, entry in enumerate(data):
-        cams = entry.get("cameras", []) if isinstance(entry, dict) else []
-        stitched = next(
-            (c for c in cams if isinstance(c, dict) and c.get("name") == STITCHED_TIMESTAMP_CAMERA),
+        sensors = entry.get(list_key, []) if isinstance(entry, dict) else []
+        mine = next(
+            (c for c in sensors if isinstance(c, dict) and c.get("name") == name),
             None,
         )
-        source = stitched if stitched is not None else entry
-        stem = Path(str(stitched.get("url", ""))).stem if stitched is not None else ""
+        source = mine if mine is not None else entry
+        stem = Path(str(mine.get("url", ""))).stem if mine is not None else ""
         frame = int(stem) if stem.isdigit() else position
         try:
             t = float(source["timestamp"])
         except (KeyError, TypeError, ValueError):
             raise DataFormatError(
-                p, f"entry {position}: no numeric timestamp", frame=frame, field="timestamp"
+                p,
+                f"entry {position}: no numeric timestamp",
+                frame=frame,
+                field=f"{field_prefix}timestamp",
             ) from None
         if not np.isfinite(t):
             raise DataFormatError(
-                p, f"entry {position}: timestamp is {t}", frame=frame, field="timestamp"
+                p,
+                f"entry {position}: timestamp is {t}",
+                frame=frame,
+                field=f"{field_prefix}timestamp",
             )
         if frame in out:
             raise DataFormatError(
-                p, f"entry {position}: frame listed twice", frame=frame, field="url"
+                p, f"entry {position}: frame listed twice", frame=frame, field=f"{field_prefix}url"
             )
         out[frame] = t
     return out
+
+
+def read_image_timestamps(path: str | Path) -> dict[int, float]:
+    """{frame: seconds} from a JRDB ``frames_img.json``: the ``stitched_image0`` entry's url
+    names the frame; entries without one fall back to their position and top-level timestamp."""
+    p, data = _load_timestamp_entries(path, "JRDB image timestamps")
+    return _named_timestamps(p, data, "cameras", STITCHED_TIMESTAMP_CAMERA)
+
+
+def read_pointcloud_timestamps(path: str | Path) -> dict[str, dict[int, float]]:
+    """{"upper_velodyne" | "lower_velodyne": {frame: seconds}} from a JRDB ``frames_pc.json``:
+    each lidar's entry's url names the frame; entries without one fall back to their position
+    and top-level timestamp."""
+    p, data = _load_timestamp_entries(path, "JRDB point-cloud timestamps")
+    return {
+        lidar: _named_timestamps(p, data, "pointclouds", lidar, f"{lidar}.") for lidar in LIDARS
+    }
 
 
 def write_image_timestamps(path: str | Path, seq: str, timestamps: dict[int, float]) -> None:
@@ -217,6 +325,34 @@ def write_image_timestamps(path: str | Path, seq: str, timestamps: dict[int, flo
         }
         for f, t in sorted(timestamps.items())
     ]
+    _dump_timestamps(path, data)
+
+
+def write_pointcloud_timestamps(
+    path: str | Path, seq: str, timestamps: dict[str, dict[int, float]]
+) -> None:
+    """Write {lidar: {frame: seconds}} as a JRDB ``frames_pc.json`` (one entry per frame listing
+    each lidar that has it; the entry's own timestamp is the upper lidar's, else the first)."""
+    frames = sorted({int(f) for stamps in timestamps.values() for f in stamps})
+    data = []
+    for f in frames:
+        clouds = [
+            {
+                "name": lidar_name(lidar),
+                "url": f"pointclouds/{lidar_name(lidar)}/{seq}/{f:06d}.pcd",
+                "timestamp": float(stamps[f]),
+            }
+            for lidar, stamps in timestamps.items()
+            if f in stamps
+        ]
+        upper = [c for c in clouds if c["name"] == LIDARS[0]]
+        data.append(
+            {"frame_id": f, "timestamp": (upper or clouds)[0]["timestamp"], "pointclouds": clouds}
+        )
+    _dump_timestamps(path, data)
+
+
+def _dump_timestamps(path: str | Path, data: list) -> None:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(json.dumps({"data": data}, indent=1), encoding="utf-8")

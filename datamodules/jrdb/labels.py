@@ -1,4 +1,5 @@
-"""JRDB label files: ``labels_3d/<seq>.json`` and ``labels_2d_stitched/<seq>.json``.
+"""JRDB label files: ``labels_3d/<seq>.json``, ``labels_2d_stitched/<seq>.json`` and the single
+cameras' ``labels_2d/<seq>_image<k>.json`` (same schema as the stitched file, raw image pixels).
 
 Both hold ``{"labels": {"<frame:06d>.<ext>": [object, ...]}}``; an object's ``label_id`` is
 ``"<category>:<id>"`` (``"pedestrian:12"``), the track identity across frames.
@@ -43,11 +44,19 @@ class JRDBBoxes3D:
     def __len__(self) -> int:
         return len(self.label_id)
 
+    @staticmethod
+    def empty() -> JRDBBoxes3D:
+        return JRDBBoxes3D(
+            np.zeros(0, np.str_), np.zeros(0, np.int64), np.zeros((0, 7)),
+            np.zeros(0, np.int64), np.zeros(0),
+        )  # fmt: skip
+
 
 @dataclass(frozen=True)
 class JRDBBoxes2D:
-    """2D stitched labels of one frame. boxes: (N, 4) float64 [x1, y1, x2, y2] panorama pixels;
-    occlusion: (N,) int64 index into ``OCCLUSION_LEVELS`` (-1 when absent); truncated: (N,) bool."""
+    """2D labels of one frame. boxes: (N, 4) float64 [x1, y1, x2, y2] pixels of the panorama
+    (stitched files) or of one raw camera image (``labels_2d``); occlusion: (N,) int64 index into
+    ``OCCLUSION_LEVELS`` (-1 when absent); truncated: (N,) bool."""
 
     label_id: NDArray[np.str_]
     track_id: NDArray[np.int64]
@@ -57,6 +66,36 @@ class JRDBBoxes2D:
 
     def __len__(self) -> int:
         return len(self.label_id)
+
+    @staticmethod
+    def empty() -> JRDBBoxes2D:
+        return JRDBBoxes2D(
+            np.zeros(0, np.str_), np.zeros(0, np.int64), np.zeros((0, 4)),
+            np.zeros(0, np.int64), np.zeros(0, bool),
+        )  # fmt: skip
+
+
+def first_duplicate(label_ids: NDArray[np.str_]) -> str | None:
+    """The first ``label_id`` (sorted) listed more than once, or None."""
+    unique, counts = np.unique(label_ids, return_counts=True)
+    return str(unique[counts > 1][0]) if (counts > 1).any() else None
+
+
+def correspond_2d_3d(boxes_2d: JRDBBoxes2D, boxes_3d: JRDBBoxes3D) -> NDArray[np.int64]:
+    """(M, 2) int64 rows ``[i_2d, i_3d]`` of the boxes of one frame with the same ``label_id``,
+    ascending in ``i_2d``; boxes seen on one side only are left out. ``ValueError`` when a
+    ``label_id`` appears twice on one side (the pairing would be ambiguous)."""
+    for side, ids in (("2D", boxes_2d.label_id), ("3D", boxes_3d.label_id)):
+        twice = first_duplicate(ids)
+        if twice is not None:
+            raise ValueError(f"label_id {twice!r} appears twice in the {side} boxes")
+    index_3d = {str(label): j for j, label in enumerate(boxes_3d.label_id)}
+    pairs = [
+        (i, index_3d[str(label)])
+        for i, label in enumerate(boxes_2d.label_id)
+        if str(label) in index_3d
+    ]
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2)
 
 
 def frame_index(name: str, path: str | Path) -> int:
@@ -148,7 +187,8 @@ def read_labels_3d(path: str | Path) -> dict[int, JRDBBoxes3D]:
 
 
 def read_labels_2d(path: str | Path) -> dict[int, JRDBBoxes2D]:
-    """{frame: 2D stitched labels}, frames ascending; boxes converted to [x1, y1, x2, y2]."""
+    """{frame: 2D labels} of a stitched or single-camera file, frames ascending; boxes converted
+    to [x1, y1, x2, y2]."""
     p, frames = _load_frames(path, "JRDB 2D labels")
     out = {}
     for f, objects in frames.items():
@@ -212,7 +252,8 @@ def write_labels_3d(path: str | Path, frames: Mapping[int, JRDBBoxes3D]) -> None
 
 
 def write_labels_2d(path: str | Path, frames: Mapping[int, JRDBBoxes2D]) -> None:
-    """Write ``{frame: JRDBBoxes2D}`` as a JRDB ``labels_2d_stitched`` JSON (``NNNNNN.jpg``)."""
+    """Write ``{frame: JRDBBoxes2D}`` as a JRDB ``labels_2d_stitched`` or single-camera
+    ``labels_2d`` JSON (frame keys ``NNNNNN.jpg``)."""
     labels = {}
     for f in sorted(frames):
         b = frames[f]
