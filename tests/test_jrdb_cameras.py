@@ -71,6 +71,38 @@ def test_points_past_the_distortion_fold_are_invalid_though_they_land_in_the_ima
     assert no_fold.fold_radius2 == np.inf
 
 
+def test_undistort_inverts_project_and_marks_unreachable_corners():
+    cam = DistortedPinholeCamera(K0, D0, 752, 480)
+    u, v = np.meshgrid(np.linspace(0, 751, 41), np.linspace(0, 479, 31))
+    uv = np.column_stack([u.ravel(), v.ravel()])
+    xy = cam.undistort(uv)
+    reachable = np.isfinite(xy).all(axis=1)
+    # the far corners lie past the largest radius r (1 + k1 r^2 + k2 r^4 + k3 r^6) reaches (0.865)
+    assert 0.95 < reachable.mean() < 0.97 and not reachable[40] and reachable[len(uv) // 2]
+    back, ok = cam.project(np.column_stack([xy[reachable], np.ones(reachable.sum())]))
+    assert ok.all()
+    np.testing.assert_allclose(back, uv[reachable], atol=1e-8)
+
+
+def test_rays_and_frustum_angle_of_a_distorted_camera():
+    from tracking.geometry.frustum import FrustumError, frustum_angle, frustum_mask
+
+    rotation = BASE_TO_CAM @ rot_z(np.radians(72.0))  # looks 72 deg to the right
+    to_cam = RigidTransform(rotation, np.array([0.0, 0.08, -0.057]))
+    cam = DistortedPinholeCamera(K0, D0, 752, 480, to_cam)
+    centre = to_cam.inverse().apply([[0.0, 0.0, 0.0]])[0]
+    point = np.array([2.0, -4.0, 0.3])  # base frame, in view
+    uv, ok = cam.project([point])
+    assert ok[0]
+    direction = (point - centre) / np.linalg.norm(point - centre)
+    np.testing.assert_allclose(cam.rays(uv)[0], direction, atol=1e-9)
+    box = np.array([uv[0, 0] - 10, uv[0, 1] - 10, uv[0, 0] + 10, uv[0, 1] + 10])
+    assert frustum_angle(cam, box) == pytest.approx(np.arctan2(direction[1], direction[0]))
+    assert frustum_mask(cam, np.array([point, -point]), box).tolist() == [True, False]
+    with pytest.raises(FrustumError, match="outside the camera's distortion model"):
+        frustum_angle(cam, np.array([740.0, 0.0, 751.0, 4.0]))
+
+
 def _calibration_with_cameras() -> JRDBCalibration:
     cams = {f"sensor_{k}": JRDBCameraIntrinsics(K0, D0, 752, 480) for k in range(10)}
     lidars = {

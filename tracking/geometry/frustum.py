@@ -7,12 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tracking.geometry.projection import CylindricalCamera, PinholeCamera
+from tracking.geometry.projection import CylindricalCamera, DistortedPinholeCamera, PinholeCamera
 from tracking.geometry.transforms import FloatArray, wrap_angle
 
 
 def pinhole_frustum_mask(
-    camera: PinholeCamera, points: NDArray, box_xyxy: NDArray
+    camera: PinholeCamera | DistortedPinholeCamera, points: NDArray, box_xyxy: NDArray
 ) -> NDArray[np.bool_]:
     """(P,) mask of points (camera's caller frame) in front of the camera and inside the box."""
     uv, ok = camera.project(points)
@@ -34,7 +34,7 @@ class FrustumError(ValueError):
     """A frustum that cannot be built (bad 2D box, no points where some are required)."""
 
 
-Camera = PinholeCamera | CylindricalCamera
+Camera = PinholeCamera | DistortedPinholeCamera | CylindricalCamera
 
 
 @dataclass(frozen=True)
@@ -71,6 +71,10 @@ def frustum_angle(camera: Camera, box_xyxy: NDArray) -> float:
         phi = np.pi - 2.0 * np.pi * u / camera.width
         d_cyl = np.array([np.cos(phi), np.sin(phi), 0.0])
         d = camera.to_cylinder.rotation.T @ d_cyl
+    elif isinstance(camera, DistortedPinholeCamera):
+        d = camera.rays(np.array([[u, v]]))[0]
+        if not np.isfinite(d).all():
+            raise FrustumError(f"box centre ({u}, {v}) is outside the camera's distortion model")
     else:
         # two points on the pixel's ray at depths 10 m and 30 m; their difference is the ray
         m_inv = np.linalg.inv(camera.P[:, :3])

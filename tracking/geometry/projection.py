@@ -89,36 +89,42 @@ class DistortedPinholeCamera:
         safe = np.where(front, depth, 1.0)
         return pc, pc[:, :2] / safe[:, None], front
 
-    def project(self, points: NDArray) -> tuple[FloatArray, NDArray[np.bool_]]:
-        """(N, 3) points -> (N, 2) distorted uv pixels, (N,) mask (in front, before the fold)."""
-        _, xy, front = self._normalised(points)
+    def distort(self, xy: NDArray) -> tuple[FloatArray, FloatArray]:
+        """(N, 2) normalised camera coordinates (X/Z, Y/Z) -> (N, 2) distorted ones and the
+        (N, 2, 2) Jacobian d(distorted) / d(xy)."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         x, y = xy[:, 0], xy[:, 1]
-        k1, k2, p1, p2, k3 = (float(v) for v in self.D)
-        r2 = x * x + y * y
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-        K = self.K
-        u = K[0, 0] * xd + K[0, 1] * yd + K[0, 2]
-        v = K[1, 1] * yd + K[1, 2]
-        return np.stack([u, v], axis=1), front & (r2 <= self.fold_radius2)
-
-    def jacobian(self, points: NDArray) -> FloatArray:
-        """(N, 2, 3) d(u, v) / d(point) in the caller's frame."""
-        pc, xy, _ = self._normalised(points)
-        x, y = xy[:, 0], xy[:, 1]
-        z = pc[:, 2]
         k1, k2, p1, p2, k3 = (float(v) for v in self.D)
         r2 = x * x + y * y
         radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
         dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)  # d radial / d r2
-        dxd_dx = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
-        dxd_dy = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
-        dyd_dx = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
-        dyd_dy = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
-        d_dist = np.stack(
-            [np.stack([dxd_dx, dxd_dy], axis=1), np.stack([dyd_dx, dyd_dy], axis=1)], axis=1
-        )  # (N, 2, 2) d(xd, yd) / d(x, y)
+        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        cross = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
+        jac = np.empty((len(xy), 2, 2))
+        jac[:, 0, 0] = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
+        jac[:, 0, 1] = cross
+        jac[:, 1, 0] = cross
+        jac[:, 1, 1] = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
+        return np.stack([xd, yd], axis=1), jac
+
+    def _pixels(self, xy_distorted: FloatArray) -> FloatArray:
+        K = self.K
+        xd, yd = xy_distorted[:, 0], xy_distorted[:, 1]
+        return np.stack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]], axis=1)
+
+    def project(self, points: NDArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """(N, 3) points -> (N, 2) distorted uv pixels, (N,) mask (in front, before the fold)."""
+        _, xy, front = self._normalised(points)
+        xy_d, _ = self.distort(xy)
+        r2 = (xy**2).sum(axis=1)
+        return self._pixels(xy_d), front & (r2 <= self.fold_radius2)
+
+    def jacobian(self, points: NDArray) -> FloatArray:
+        """(N, 2, 3) d(u, v) / d(point) in the caller's frame."""
+        pc, xy, _ = self._normalised(points)
+        x, y, z = xy[:, 0], xy[:, 1], pc[:, 2]
+        _, d_dist = self.distort(xy)
         K = self.K
         d_pix = np.array([[K[0, 0], K[0, 1]], [0.0, K[1, 1]]]) @ d_dist
         d_norm = np.zeros((len(pc), 2, 3))  # d(x, y) / d(camera point)
@@ -127,6 +133,52 @@ class DistortedPinholeCamera:
         d_norm[:, 1, 1] = 1.0 / z
         d_norm[:, 1, 2] = -y / z
         return d_pix @ d_norm @ self.to_camera.rotation
+
+    def _radial_map(self, r: NDArray) -> FloatArray:
+        """r -> r (1 + k1 r^2 + k2 r^4 + k3 r^6): the distorted radius without tangential terms."""
+        k1, k2, k3 = float(self.D[0]), float(self.D[1]), float(self.D[4])
+        r2 = r * r
+        return r * (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+
+    def undistort(self, uv: NDArray) -> FloatArray:
+        """(N, 2) raw pixels -> (N, 2) normalised undistorted (X/Z, Y/Z); NaN for pixels that no
+        point before the fold reaches (e.g. the extreme corners of a strongly distorted image).
+
+        The radius comes from bisection on the monotonic radial map, then Newton steps on the
+        full model (tangential terms included) polish it.
+        """
+        uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+        K = self.K
+        yd = (uv[:, 1] - K[1, 2]) / K[1, 1]
+        xd = (uv[:, 0] - K[0, 2] - K[0, 1] * yd) / K[0, 0]
+        target = np.stack([xd, yd], axis=1)
+        rd = np.hypot(xd, yd)
+        hi = np.sqrt(self.fold_radius2)
+        if not np.isfinite(hi):
+            hi = 1.0
+            while hi < 1e6 and (self._radial_map(np.array([hi]))[0] < rd).any():
+                hi *= 2.0
+        reachable = rd <= self._radial_map(np.array([hi]))[0] * (1.0 + 1e-9)
+        lo_r, hi_r = np.zeros_like(rd), np.full_like(rd, hi)
+        for _ in range(60):
+            mid = 0.5 * (lo_r + hi_r)
+            below = self._radial_map(mid) < rd
+            lo_r, hi_r = np.where(below, mid, lo_r), np.where(below, hi_r, mid)
+        r = 0.5 * (lo_r + hi_r)
+        scale = np.divide(r, rd, out=np.ones_like(rd), where=rd > 0)
+        xy = target * scale[:, None]
+        for _ in range(5):
+            value, jac = self.distort(xy)
+            xy = xy - np.linalg.solve(jac, (value - target)[:, :, None])[:, :, 0]
+        xy[~reachable] = np.nan
+        return xy
+
+    def rays(self, uv: NDArray) -> FloatArray:
+        """(N, 2) raw pixels -> (N, 3) unit directions of their viewing rays in the caller's frame."""
+        xy = self.undistort(uv)
+        d = np.column_stack([xy, np.ones(len(xy))])
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        return d @ self.to_camera.rotation  # = R^T d for each row
 
 
 @dataclass(frozen=True)
@@ -184,10 +236,14 @@ class CylindricalCamera:
         return np.asarray(u_ref) + d
 
 
-def project_boxes3d_pinhole(camera: PinholeCamera, boxes: NDArray) -> tuple[FloatArray, NDArray]:
+def project_boxes3d_pinhole(
+    camera: PinholeCamera | DistortedPinholeCamera, boxes: NDArray
+) -> tuple[FloatArray, NDArray]:
     """(N, 7) canonical boxes -> (N, 4) [x1, y1, x2, y2] hull of the projected corners (unclipped).
 
-    The mask is False for boxes with any corner behind the camera (their hull is undefined).
+    The mask is False for boxes with any corner behind the camera (their hull is undefined) or,
+    for a distorted camera, past its distortion fold. With distortion the hull of the corners is
+    an approximation: the box's edges bow outward near the image border.
     """
     corners = box3d_corners(boxes).reshape(-1, 3)
     uv, ok = camera.project(corners)
