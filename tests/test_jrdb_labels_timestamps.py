@@ -14,6 +14,7 @@ from datamodules.jrdb import (
     JRDBBoxes3D,
     JRDBDataset,
     correspond_2d_3d,
+    read_image_timestamps,
     read_pointcloud_timestamps,
     write_labels_2d,
     write_labels_3d,
@@ -214,3 +215,17 @@ def test_bad_pointcloud_timestamps_name_frame_and_field(tmp_path, edit, match):
     path.write_text(json.dumps(tree))
     with pytest.raises(DataFormatError, match=match):
         read_pointcloud_timestamps(path)
+
+
+def test_image_timestamps_of_a_named_single_camera(tmp_path):
+    path = tmp_path / "frames_img.json"
+    path.write_text(
+        json.dumps(
+            {"data": [{"timestamp": 7.0, "cameras": [
+                {"name": "stitched_image0", "url": "image_stitched/s/000004.jpg", "timestamp": 7.0},
+                {"name": "image2", "url": "image_2/s/000004.jpg", "timestamp": 6.98},
+            ]}]}
+        )
+    )  # fmt: skip
+    assert read_image_timestamps(path) == {4: 7.0}
+    assert read_image_timestamps(path, camera_name="image2") == {4: 6.98}

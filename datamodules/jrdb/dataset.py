@@ -292,11 +292,17 @@ def _named_timestamps(
     return out
 
 
-def read_image_timestamps(path: str | Path) -> dict[int, float]:
-    """{frame: seconds} from a JRDB ``frames_img.json``: the ``stitched_image0`` entry's url
-    names the frame; entries without one fall back to their position and top-level timestamp."""
+def read_image_timestamps(
+    path: str | Path, camera_name: str = STITCHED_TIMESTAMP_CAMERA
+) -> dict[int, float]:
+    """{frame: seconds} from a JRDB ``frames_img.json``: the ``camera_name`` entry's url names
+    the frame; entries without one fall back to their position and top-level timestamp.
+
+    camera_name: the ``name`` in each entry's ``cameras`` list; the default is the panorama's
+    (single cameras' names are whatever the file lists; none were available to check).
+    """
     p, data = _load_timestamp_entries(path, "JRDB image timestamps")
-    return _named_timestamps(p, data, "cameras", STITCHED_TIMESTAMP_CAMERA)
+    return _named_timestamps(p, data, "cameras", camera_name)
 
 
 def read_pointcloud_timestamps(path: str | Path) -> dict[str, dict[int, float]]:
