@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from datamodules.frustum import FrustumFrame, jrdb_frustum_frames, read_split
-from tracking.geometry.frustum import extract_frustum
+from models.fpointnet.inference import fpointnet_on_boxes
 from tracking.geometry.projection import CylindricalCamera
 
 log = logging.getLogger(__name__)
@@ -68,7 +68,7 @@ def colour_histogram_encoder(bins: int = 8) -> CropEncoder:
 
 
 class ReIDCropEncoder:
-    """Crops -> the re-id model's global feature. ``normalisation`` as the bundle stores it:
+    """Crops -> the re-id model's ``embed`` feature (or its output, for any other module). ``normalisation`` as the bundle stores it:
     ``{"mean": [3], "std": [3], "input_hw": [H, W], "pixel_range": 255}`` (RGB)."""
 
     def __init__(self, model: torch.nn.Module, normalisation: dict, batch_size: int = 64) -> None:
@@ -92,8 +92,9 @@ class ReIDCropEncoder:
                 for c in crops[s : s + self.batch_size]
             ]
             x = torch.from_numpy(np.stack(chunk)).permute(0, 3, 1, 2).float() / self.pixel_range
-            out = self.model((x - self.mean) / self.std)
-            g = out.global_features if hasattr(out, "global_features") else out
+            x = (x - self.mean) / self.std
+            # Aligned-ReID's ``embed`` is the tracker's f2D (unit-length global feature)
+            g = self.model.embed(x) if hasattr(self.model, "embed") else self.model(x)
             feats.append(g.float().numpy())
         return np.concatenate(feats) if feats else np.zeros((0, 0), dtype=np.float32)
 
@@ -114,30 +115,14 @@ class FPointNetShapeEncoder:
         self.seed = seed
         self.last_has_3d: NDArray[np.bool_] = np.zeros(0, dtype=bool)
 
-    @torch.no_grad()
     def __call__(self, frame: FrustumFrame) -> NDArray:
         rng = np.random.default_rng([self.seed, zlib.crc32(frame.name.encode())])
-        n = len(frame.boxes2d)
-        c = self.model.in_channels
-        feats = np.zeros((n, self.model.feature_dim), dtype=np.float32)
-        pts, hot, rows = [], [], []
-        for k in range(n):
-            fr = extract_frustum(
-                frame.camera, frame.points[:, :c], frame.boxes2d[k], self.num_points, rng,
-                self.min_points,
-            )  # fmt: skip
-            if fr is None:
-                continue
-            pts.append(fr.points.astype(np.float32))
-            one_hot = np.zeros(self.model.num_classes, dtype=np.float32)
-            one_hot[int(frame.class_ids[k])] = 1.0
-            hot.append(one_hot)
-            rows.append(k)
-        self.last_has_3d = np.isin(np.arange(n), rows)
-        if rows:
-            out = self.model(torch.from_numpy(np.stack(pts)), torch.from_numpy(np.stack(hot)))
-            feats[rows] = out.feature.numpy()
-        return feats
+        res = fpointnet_on_boxes(
+            self.model, frame.camera, frame.points, frame.boxes2d, frame.class_ids,
+            self.num_points, rng, self.min_points,
+        )  # fmt: skip
+        self.last_has_3d = res.valid
+        return res.features
 
 
 @dataclass

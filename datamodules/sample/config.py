@@ -42,7 +42,7 @@ class SampleSetConfig:
     lidar_rings: int = 16  # beams per scanner, evenly spaced over ``lidar_elevation_deg``
     lidar_elevation_deg: tuple[float, float] = (-15.0, 15.0)  # VLP-16 vertical field of view
     # Coarser than the real 0.2 deg so the default set stays small; far people still get few points.
-    lidar_azimuth_step_deg: float = 0.8
+    lidar_azimuth_step_deg: float = 1.0
     lidar_max_range: float = 30.0  # metres; no return beyond
     lidar_min_range: float = 0.4  # metres; no return closer
     lidar_range_noise: float = 0.015  # metres, Gaussian range noise (sigma)
@@ -84,6 +84,10 @@ class SampleSetConfig:
     # visible fraction thresholds -> JRDB occlusion categories (Fully_visible, Mostly_visible,
     # Severely_occluded, Fully_occluded)
     occlusion_thresholds: tuple[float, float, float] = (0.9, 0.5, 1e-9)
+    # 2D box extent: "full" = the whole body's silhouette, occluded parts included (as JRDB's
+    # annotators draw them); "visible" = only the unoccluded pixels (people hidden entirely get
+    # no 2D label then)
+    box_2d_extent: str = "full"
 
     # --- CLI/preview helpers -------------------------------------------------------------------
     write_generator_json: bool = True  # write generator.json (this config) at the dataset root
@@ -124,12 +128,19 @@ class SampleSetConfig:
             raise ValueError(f"SampleSetConfig.sequences must be >= 1, got {self.sequences}")
         if self.frames < 1:
             raise ValueError(f"SampleSetConfig.frames must be >= 1, got {self.frames}")
-        if self.width < 64:
-            raise ValueError(f"SampleSetConfig.width must be >= 64 pixels, got {self.width}")
+        if self.width < 64 or self.width % 2:
+            # JRDB's defaults.yaml puts straight ahead at column width / 2, an integer
+            raise ValueError(
+                f"SampleSetConfig.width must be even and >= 64 pixels, got {self.width}"
+            )
         if not 0 <= self.val_fraction + self.test_fraction < 1:
             raise ValueError("SampleSetConfig.val_fraction + test_fraction must lie in [0, 1)")
         if self.lidar_azimuth_step_deg <= 0:
             raise ValueError("SampleSetConfig.lidar_azimuth_step_deg must be > 0")
+        if self.box_2d_extent not in ("full", "visible"):
+            raise ValueError(
+                f"SampleSetConfig.box_2d_extent must be 'full' or 'visible', got {self.box_2d_extent!r}"
+            )
         if not 0 <= self.lidar_dropout < 1:
             raise ValueError("SampleSetConfig.lidar_dropout must lie in [0, 1)")
         for f in fields(self):

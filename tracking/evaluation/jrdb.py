@@ -21,6 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from datamodules.jrdb.labels import read_labels_3d
+from datamodules.jrdb.results import JRDBTracks, read_jrdb_tracking_file, tracks_from_labels_3d
+from tracking.evaluation.benchmark import read_sequences
 from tracking.evaluation.kitti import check_tracking_rows, split_by_frame
 from tracking.evaluation.sequence import SequenceData
 from tracking.evaluation.summary import evaluate_sequences
@@ -68,32 +71,97 @@ def jrdb_sequence(
     ).validated()
 
 
-def evaluate_jrdb_tracks(
-    gt: Mapping[str, object],
-    results: Mapping[str, object],
+def jrdb_sequences(
+    gt: Mapping[str, JRDBTracks],
+    results: Mapping[str, JRDBTracks],
     n_frames: Mapping[str, int] | None = None,
     rules: JrdbRules = JrdbRules(),
-) -> dict[str, dict[str, float]]:
-    """Metrics of in-memory ``JRDBTracks`` per sequence name: {"pedestrian": {metric: value}}.
-
-    A sequence missing from ``results`` counts as a tracker that output nothing.
-    """
-    from datamodules.jrdb.results import JRDBTracks
-
+) -> list[SequenceData]:
+    """Scored sequences from ``JRDBTracks`` per sequence name (a missing result = no output)."""
     seqs = []
     for name, g in gt.items():
         r = results.get(name) or JRDBTracks.from_arrays([], [], np.zeros((0, 7)))
-        frames = (
-            n_frames[name]
-            if n_frames
-            else int(max(g.frame.max(initial=-1), r.frame.max(initial=-1))) + 1
-        )
+        last = max(g.frame.max(initial=-1), r.frame.max(initial=-1))
+        frames = n_frames[name] if n_frames else int(last) + 1
         for rows in (g, r):
             check_tracking_rows(
                 rows.source or name, rows.frame, rows.track_id, rows.type, rows.lines, frames
             )
         seqs.append(jrdb_sequence(name, g, r, frames, rules))
+    return seqs
+
+
+def evaluate_jrdb_tracks(
+    gt: Mapping[str, JRDBTracks],
+    results: Mapping[str, JRDBTracks],
+    n_frames: Mapping[str, int] | None = None,
+    rules: JrdbRules = JrdbRules(),
+) -> dict[str, dict[str, float]]:
+    """Metrics of in-memory ``JRDBTracks`` per sequence name: {"pedestrian": {metric: value}}."""
+    seqs = jrdb_sequences(gt, results, n_frames, rules)
     return {JRDB_CLASS: evaluate_sequences(seqs, rules.clear_threshold, rules.identity_threshold)}
+
+
+def _gt_candidates(gt_dir: Path, name: str) -> list[Path]:
+    return [
+        gt_dir / "label_02" / f"{name}.txt",
+        gt_dir / f"{name}.txt",
+        gt_dir / "labels" / "labels_3d" / f"{name}.json",
+        gt_dir / "labels_3d" / f"{name}.json",
+        gt_dir / f"{name}.json",
+    ]
+
+
+def jrdb_gt_sequences(gt_dir: str | Path) -> list[str]:
+    """Sequence names of a JRDB ground-truth folder (KITTI-like ``.txt`` or JRDB ``.json``)."""
+    root = Path(gt_dir)
+    for folder, ext in (
+        (root / "label_02", "txt"), (root / "labels" / "labels_3d", "json"),
+        (root / "labels_3d", "json"), (root, "txt"), (root, "json"),
+    ):  # fmt: skip
+        names = sorted(p.stem for p in folder.glob(f"*.{ext}"))
+        if names:
+            return names
+    raise FileNotFoundError(f"no JRDB ground truth (label_02/*.txt or labels_3d/*.json) in {root}")
+
+
+def read_jrdb_gt(gt_dir: str | Path, name: str) -> JRDBTracks:
+    """Ground truth of one sequence: KITTI-like ``label_02/NAME.txt`` or JRDB ``NAME.json``."""
+    for path in _gt_candidates(Path(gt_dir), name):
+        if path.is_file():
+            if path.suffix == ".json":
+                return tracks_from_labels_3d(read_labels_3d(path), str(path))
+            return read_jrdb_tracking_file(path)
+    raise FileNotFoundError(f"ground truth for sequence {name} not found under {gt_dir}")
+
+
+def read_jrdb_layout(
+    gt_dir: str | Path,
+    results_dir: str | Path,
+    seqmap: str | Path | None = None,
+    sequences: Sequence[str] | None = None,
+) -> tuple[dict[str, JRDBTracks], dict[str, JRDBTracks], dict[str, int]]:
+    """Ground truth, results and frame counts per sequence from a JRDB layout.
+
+    Ground truth: ``gt_dir/label_02/NAME.txt`` (KITTI-like), ``gt_dir/NAME.txt``, or JRDB's JSON
+    labels ``gt_dir/labels/labels_3d/NAME.json`` (a JRDB dataset root) / ``gt_dir/NAME.json``.
+    Results: ``results_dir/NAME.txt``. Sequences from ``seqmap``, ``sequences`` or the gt files.
+    """
+    res_dir = Path(results_dir)
+    if seqmap is not None:
+        infos: dict[str, int | None] = {s.name: s.n_frames for s in read_sequences(seqmap)}
+    else:
+        infos = dict.fromkeys(sequences or jrdb_gt_sequences(gt_dir))
+    gt, res, n_frames = {}, {}, {}
+    for name, count in infos.items():
+        gt[name] = read_jrdb_gt(gt_dir, name)
+        path = res_dir / f"{name}.txt"
+        if not path.is_file():
+            raise FileNotFoundError(f"result file for sequence {name} not found: {path}")
+        res[name] = read_jrdb_tracking_file(path)
+        last = max(gt[name].frame.max(initial=-1), res[name].frame.max(initial=-1))
+        n_frames[name] = count if count is not None else int(last) + 1
+    return gt, res, n_frames
 
 
 def evaluate_jrdb(
@@ -103,30 +171,7 @@ def evaluate_jrdb(
     rules: JrdbRules = JrdbRules(),
     sequences: Sequence[str] | None = None,
 ) -> dict[str, dict[str, float]]:
-    """JRDB 3D metrics from files: ``gt_dir/label_02/SSSS.txt`` (or ``gt_dir/SSSS.txt``) and
-    ``results_dir/SSSS.txt`` in the JRDB tracking format (``datamodules.jrdb.results``).
-
-    Sequences and frame counts come from ``seqmap`` when given, else from the ground-truth files.
-    """
-    from datamodules.jrdb.results import read_jrdb_tracking_file
-    from tracking.evaluation.benchmark import label_dir, read_sequences
-
-    labels, res_dir = label_dir(gt_dir), Path(results_dir)
-    if seqmap is not None:
-        infos = {s.name: s.n_frames for s in read_sequences(seqmap)}
-    else:
-        names = sequences or sorted(p.stem for p in labels.glob("*.txt"))
-        infos = {n: None for n in names}
-    gt, res, n_frames = {}, {}, {}
-    for name, count in infos.items():
-        gt[name] = read_jrdb_tracking_file(labels / f"{name}.txt")
-        path = res_dir / f"{name}.txt"
-        if not path.is_file():
-            raise FileNotFoundError(f"result file for sequence {name} not found: {path}")
-        res[name] = read_jrdb_tracking_file(path)
-        n_frames[name] = (
-            count
-            if count is not None
-            else int(max(gt[name].frame.max(initial=-1), res[name].frame.max(initial=-1))) + 1
-        )
+    """JRDB 3D metrics from files (layout: ``read_jrdb_layout``); results in the JRDB tracking
+    format (``datamodules.jrdb.results``). Frame counts from ``seqmap``, else the files."""
+    gt, res, n_frames = read_jrdb_layout(gt_dir, results_dir, seqmap, sequences)
     return evaluate_jrdb_tracks(gt, res, n_frames, rules)
