@@ -248,8 +248,8 @@ def project_boxes3d_pinhole(
     corners = box3d_corners(boxes).reshape(-1, 3)
     uv, ok = camera.project(corners)
     uv = uv.reshape(-1, 8, 2)
-    ok = ok.reshape(-1, 8).all(axis=1)
-    return np.concatenate([uv.min(axis=1), uv.max(axis=1)], axis=1), ok
+    all_ok = np.asarray(ok.reshape(-1, 8).all(axis=1))
+    return np.concatenate([uv.min(axis=1), uv.max(axis=1)], axis=1), all_ok
 
 
 def project_boxes3d_cylindrical(camera: CylindricalCamera, boxes: NDArray) -> FloatArray:
