@@ -11,7 +11,9 @@ from shapely.geometry import Polygon
 
 from tracking.geometry.boxes import BoxError, bev_corners
 from tracking.geometry.iou import (
+    convex_hull_area,
     giou2d,
+    giou3d,
     ioa2d,
     iou2d,
     iou2d_paired,
@@ -207,3 +209,31 @@ def test_iou3d_properties(centres, sizes, yaws, turn, shift):
     moved[:, 2] += shift[2]
     moved[:, 6] += turn
     np.testing.assert_allclose(iou3d(moved, moved), iou, atol=1e-9)
+
+
+def test_convex_hull_and_giou3d_match_shapely():
+    from shapely.geometry import MultiPoint
+
+    rng = np.random.default_rng(4)
+    pts = rng.normal(size=(300, 8, 2))
+    pts[:50, 4:] = pts[:50, :4]  # repeated points
+    pts[50:60] = 0.0  # all points equal
+    ref = np.array([MultiPoint(p).convex_hull.area for p in pts])
+    np.testing.assert_allclose(convex_hull_area(pts), ref, atol=1e-12)
+    a, b = _random_boxes(rng, 25), np.r_[_random_boxes(rng, 20), _edge_cases()]
+    ca, cb = bev_corners(a), bev_corners(b)
+    iou = _shapely_iou3d(a, b)
+    expected = np.zeros_like(iou)
+    for i in range(len(a)):
+        for j in range(len(b)):
+            hull = MultiPoint(np.r_[ca[i], cb[j]]).convex_hull.area
+            top = max(a[i, 2] + a[i, 5] / 2, b[j, 2] + b[j, 5] / 2)
+            bottom = min(a[i, 2] - a[i, 5] / 2, b[j, 2] - b[j, 5] / 2)
+            enclosing = hull * (top - bottom)
+            inter_v = iou[i, j] * (np.prod(a[i, 3:6]) + np.prod(b[j, 3:6])) / (1 + iou[i, j])
+            union = np.prod(a[i, 3:6]) + np.prod(b[j, 3:6]) - inter_v
+            expected[i, j] = (
+                iou[i, j] - (enclosing - union) / enclosing if enclosing > 0 else iou[i, j]
+            )
+    np.testing.assert_allclose(giou3d(a, b), expected, atol=1e-9)
+    assert giou3d(a[:1], a[:1])[0, 0] == pytest.approx(1.0)

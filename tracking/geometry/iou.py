@@ -293,3 +293,56 @@ def ioa2d_paired(a: NDArray, regions: NDArray) -> FloatArray:
     w = np.minimum(a[:, 2], regions[:, 2]) - np.maximum(a[:, 0], regions[:, 0])
     h = np.minimum(a[:, 3], regions[:, 3]) - np.maximum(a[:, 1], regions[:, 1])
     return _ratio(np.maximum(w, 0.0) * np.maximum(h, 0.0), _area2d(a))
+
+
+def convex_hull_area(points: FloatArray) -> FloatArray:
+    """(P,) areas of the convex hulls of P point sets (P, K, 2), by vectorised gift wrapping."""
+    pts = np.asarray(points, dtype=np.float64)
+    n, k = pts.shape[:2]
+    if n == 0:
+        return np.zeros(0)
+    rows = np.arange(n)
+    start = np.lexsort((pts[..., 1], pts[..., 0]))[:, 0]  # the lowest-leftmost point is on it
+    first = pts[rows, start]
+    cur = start.copy()
+    area2 = np.zeros(n)
+    done = np.zeros(n, dtype=bool)
+    for _ in range(k):
+        p = pts[rows, cur]
+        v = pts - p[:, None, :]  # (P, K, 2): from the current hull point to every point
+        length = np.hypot(v[..., 0], v[..., 1])
+        cross = v[:, :, None, 0] * v[:, None, :, 1] - v[:, :, None, 1] * v[:, None, :, 0]
+        # j is the next hull point when no point lies right of cur -> j (relative tolerance,
+        # so tiny boxes next to big ones keep their own edges)
+        slack = 1e-12 * length[:, :, None] * length[:, None, :]
+        valid = (cross >= -slack).all(axis=2) & (length > 0)
+        nxt = np.argmax(np.where(valid, length, -1.0), axis=1)  # farthest of collinear ones
+        stuck = ~valid.any(axis=1)  # all points coincide
+        q = pts[rows, nxt]
+        area2 += np.where(done | stuck, 0.0, p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0])
+        done |= stuck | (q == first).all(axis=1)
+        cur = np.where(done, cur, nxt)
+        if done.all():
+            break
+    return 0.5 * np.abs(area2)
+
+
+def giou3d(a: NDArray, b: NDArray) -> FloatArray:
+    """(N, M) generalised 3D IoU of rotated boxes: IoU - (C - U) / C, C the volume of the convex
+    hull of both footprints times the joint vertical extent (as AB3DMOT's association), in [-1, 1]."""
+    iou = iou3d(a, b)
+    a, b = np.asarray(a, np.float64).reshape(-1, 7), np.asarray(b, np.float64).reshape(-1, 7)
+    n, m = len(a), len(b)
+    if n == 0 or m == 0:
+        return iou
+    ca, cb = bev_corners(a), bev_corners(b)
+    corners = np.concatenate(
+        [np.repeat(ca, m, axis=0), np.tile(cb, (n, 1, 1))], axis=1
+    )  # (N*M, 8, 2), pair (i, j) at row i*M + j
+    hull = convex_hull_area(corners).reshape(n, m) * _vertical_union_extent(a, b)
+    inter = bev_intersection(a, b) * _vertical_overlap(a, b)
+    union = np.prod(a[:, 3:6], axis=1)[:, None] + np.prod(b[:, 3:6], axis=1)[None, :] - inter
+    penalty = np.zeros_like(hull)
+    ok = hull > 0
+    penalty[ok] = (hull[ok] - union[ok]) / hull[ok]
+    return iou - penalty
