@@ -18,6 +18,7 @@ Files: ``label_02/SSSS.txt`` ground truth and ``SSSS.txt`` results in the KITTI 
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,6 +31,8 @@ from tracking.evaluation.clear import EPS
 from tracking.evaluation.sequence import IntArray, SequenceData
 from tracking.geometry.iou import ioa2d_paired, iou2d_paired, iou3d_paired
 from tracking.geometry.transforms import FloatArray
+
+log = logging.getLogger(__name__)
 
 # Every object type a KITTI tracking file may hold (lower case; "person" is KITTI's sitting person).
 KITTI_TYPES = frozenset(
@@ -233,6 +236,15 @@ def class_sequence(
                     f"{what} row has no 3D box (h, w, l must be > 0) for 3D evaluation",
                     "h w l",
                 )
+    flat = t_rows.boxes2d[:, 3] - t_rows.boxes2d[:, 1] <= 0
+    if len(t_rows) and flat.all():
+        # As in TrackEval and AB3DMOT: unmatched boxes under the height limit are removed, so a
+        # result file without 2D boxes has no false positives at all. Say so loudly.
+        log.warning(
+            "%s: no %s row has a 2D box (x1 y1 x2 y2); unmatched boxes will be ignored instead "
+            "of counted as false positives. Write the projected 2D boxes.",
+            t_rows.path, cls,
+        )  # fmt: skip
     ignored = (
         np.isin(g_rows.type, DISTRACTORS[cls])
         | (g_rows.occluded > rules.max_occlusion)
