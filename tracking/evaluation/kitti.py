@@ -237,7 +237,7 @@ def class_sequence(
                     "h w l",
                 )
     flat = t_rows.boxes2d[:, 3] - t_rows.boxes2d[:, 1] <= 0
-    if len(t_rows) and flat.all():
+    if len(flat) and flat.all():
         # As in TrackEval and AB3DMOT: unmatched boxes under the height limit are removed, so a
         # result file without 2D boxes has no false positives at all. Say so loudly.
         log.warning(
