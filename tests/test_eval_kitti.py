@@ -329,3 +329,13 @@ def test_empty_result_file_counts_every_gt_box_as_missed(tmp_path: Path):
     m = evaluate_kitti(gt_dir, res_dir, seqmap, classes=["car"])["car"]
     assert (m["CLR_TP"], m["CLR_FN"], m["CLR_FP"], m["ML"], m["MOTA"]) == (0, 1, 0, 1, 0.0)
     assert m["HOTA"] == 0.0
+
+
+def test_result_without_2d_boxes_is_warned_about(tmp_path: Path, caplog):
+    results = [
+        _row(0, 5, "Car", (-1, -1, -1, -1), score=1),
+        _row(1, 5, "Car", (-1, -1, -1, -1), score=1),
+    ]
+    with caplog.at_level("WARNING", logger="tracking.evaluation.kitti"):
+        evaluate_kitti(*_layout(tmp_path, GT, results), classes=["car"], mode="kitti3d")
+    assert "no car row has a 2D box" in caplog.text
