@@ -86,7 +86,7 @@ def test_frustum_of_a_2d_box_catches_the_persons_points_among_others(exact_frame
             assert inside.mean() < 0.2, "a frustum is a narrow slice of the scan"
 
 
-def _two_people_scene(xy: np.ndarray, heading: np.ndarray):
+def _two_people_scene(xy: np.ndarray, heading: np.ndarray, extent: str = "full"):
     cfg = SampleSetConfig(width=564, pillars=(0, 0), tables=(0, 0), crates=(0, 0))
     rng = np.random.default_rng(0)
     scene = sample_scene(rng, cfg)
@@ -103,7 +103,15 @@ def _two_people_scene(xy: np.ndarray, heading: np.ndarray):
     boxes = person_boxes_world(looks, xy, heading, cfg.box_margin)
     boxes[:, 2] -= cfg.base_height
     labels = frame_labels_2d(
-        cam, hits, prims, ids, boxes[:, :3], 4, cfg.occlusion_thresholds, np.ones(len(ids), bool)
+        cam,
+        hits,
+        prims,
+        ids,
+        boxes[:, :3],
+        4,
+        cfg.occlusion_thresholds,
+        np.ones(len(ids), bool),
+        extent,
     )
     return cam, boxes, labels
 
@@ -116,6 +124,16 @@ def test_occlusion_from_the_zbuffer():
     assert [OCCLUSION_LEVELS[i] for i in lab.occlusion][0] == "Fully_visible"
     assert OCCLUSION_LEVELS[lab.occlusion[1]] in ("Severely_occluded", "Fully_occluded")
     assert lab.truncated.tolist() == [False, False, False]
+
+
+def test_visible_extent_boxes_shrink_only_for_occluded_people():
+    xy = np.array([[3.0, 0.0], [6.0, 0.6], [4.0, 3.0]])
+    _, _, full = _two_people_scene(xy, np.zeros(3))
+    _, _, seen = _two_people_scene(xy, np.zeros(3), extent="visible")
+    np.testing.assert_array_equal(full.boxes[[0, 2]], seen.boxes[[0, 2]])
+    w_full, w_seen = np.diff(full.boxes[1, ::2]), np.diff(seen.boxes[1, ::2])
+    assert 0 < w_seen < w_full
+    assert full.boxes[1, 0] <= seen.boxes[1, 0] and seen.boxes[1, 2] <= full.boxes[1, 2]
 
 
 def test_occlusion_levels_pinned():
@@ -172,3 +190,21 @@ def test_rendering_is_deterministic(exact_frames):
         np.testing.assert_array_equal(f.image, g.image)
         np.testing.assert_array_equal(f.scans["upper"].points, g.scans["upper"].points)
         np.testing.assert_array_equal(f.labels_2d.boxes, g.labels_2d.boxes)
+
+
+def test_labels_stay_in_the_base_frame_while_the_robot_drives():
+    cfg = SampleSetConfig(
+        width=376,
+        frames=20,
+        ego_motion=True,
+        ego_speed=1.0,
+        lidar_range_noise=0.0,
+        lidar_dropout=0.0,
+    )
+    rng = sequence_rng(4, 0)
+    sim = simulate_sequence(rng, cfg)
+    assert np.hypot(*(sim.crowd.robot[-1, :2] - sim.crowd.robot[0, :2])) > 0.3
+    frames = list(render_frames(rng, cfg, sim))
+    for frame in (frames[0], frames[-1]):
+        for pid, box in zip(frame.labels_3d.ids, frame.labels_3d.boxes, strict=True):
+            assert points_in_boxes3d(_person_points(frame, pid), box[None]).all()

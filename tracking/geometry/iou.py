@@ -208,14 +208,6 @@ def iou3d_equal_yaw(a: NDArray, b: NDArray) -> FloatArray:
     return _ratio(inter, vol_a[:, None] + vol_b[None, :] - inter)
 
 
-def iou3d_equal_yaw_paired(a: NDArray, b: NDArray) -> FloatArray:
-    """(P,) ``iou3d_equal_yaw`` of row-paired boxes ``a[p]``, ``b[p]`` (b takes a's yaw)."""
-    a = _check3d(a, "iou3d_equal_yaw_paired: boxes a")
-    b = _check3d(b, "iou3d_equal_yaw_paired: boxes b")
-    inter = _equal_yaw_overlap(a, b)
-    return _ratio(inter, np.prod(a[:, 3:6], axis=1) + np.prod(b[:, 3:6], axis=1) - inter)
-
-
 def _intersection2d(a: FloatArray, b: FloatArray) -> FloatArray:
     w = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
     h = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
@@ -260,14 +252,38 @@ def giou2d(a: NDArray, b: NDArray) -> FloatArray:
     return _ratio(inter, union) - penalty
 
 
-def iou2d_paired(a: NDArray, b: NDArray) -> FloatArray:
-    """(P,) IoU of row-paired xyxy boxes ``a[p]``, ``b[p]`` (same rules as ``iou2d``)."""
-    a = _check2d(a, "iou2d_paired: boxes a")
-    b = _check2d(b, "iou2d_paired: boxes b")
+def iou3d_equal_yaw_pairs(a: NDArray, b: NDArray) -> FloatArray:
+    """(E,) ``iou3d_equal_yaw`` of aligned rows a[e], b[e] (E, 7), b taken at a's yaw, in O(E).
+
+    For the tracker's sparse cost on gated pairs; no input checks (the caller holds valid boxes).
+    """
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 7)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 7)
+    inter = _equal_yaw_overlap(a, b)
+    return _ratio(inter, np.prod(a[:, 3:6], axis=1) + np.prod(b[:, 3:6], axis=1) - inter)
+
+
+def iou3d_equal_yaw_paired(a: NDArray, b: NDArray) -> FloatArray:
+    """(P,) ``iou3d_equal_yaw_pairs`` with inputs checked."""
+    return iou3d_equal_yaw_pairs(
+        _check3d(a, "iou3d_equal_yaw_paired: boxes a"),
+        _check3d(b, "iou3d_equal_yaw_paired: boxes b"),
+    )
+
+
+def iou2d_pairs(a: NDArray, b: NDArray) -> FloatArray:
+    """(E,) ``iou2d`` of aligned rows a[e], b[e] (E, 4) [x1, y1, x2, y2], in O(E); no input checks."""
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
     w = np.minimum(a[:, 2], b[:, 2]) - np.maximum(a[:, 0], b[:, 0])
     h = np.minimum(a[:, 3], b[:, 3]) - np.maximum(a[:, 1], b[:, 1])
     inter = np.maximum(w, 0.0) * np.maximum(h, 0.0)
     return _ratio(inter, _area2d(a) + _area2d(b) - inter)
+
+
+def iou2d_paired(a: NDArray, b: NDArray) -> FloatArray:
+    """(P,) IoU of row-paired xyxy boxes ``a[p]``, ``b[p]``, inputs checked (same rules as ``iou2d``)."""
+    return iou2d_pairs(_check2d(a, "iou2d_paired: boxes a"), _check2d(b, "iou2d_paired: boxes b"))
 
 
 def iou3d_paired(a: NDArray, b: NDArray) -> FloatArray:
