@@ -89,13 +89,32 @@ def trackeval_kitti_2d(data_root: Path, tracker_data: Path, cls: str, split: str
     }
 
 
+def ab3dmot_3d(data_root: Path, tracker_data: Path, cls: str) -> dict:
+    """AB3DMOT's 3D protocol (3D IoU 0.25, sAMOTA over 40 recall points) by tracking.evaluation."""
+    from tracking.evaluation.benchmark import evaluate_kitti
+
+    kt = data_root / "kitti_tracking"
+    m = evaluate_kitti(kt, tracker_data, kt / "seqmaps" / "train.seqmap", [cls], mode="kitti3d")
+    m = m[cls.lower()]
+    keys = ("sAMOTA", "AMOTA", "AMOTP", "MOTA@best", "MOTP@best", "IDSW@best", "Frag@best")
+    keys += ("CLR_FP@best", "CLR_FN@best")
+    return {k: round(float(m[k]), 2) if isinstance(m[k], float) else m[k] for k in keys}
+
+
 def run_and_score(
-    data_root: Path, cls: str, preset: str, overrides: dict, no_rrc: bool = False
+    data_root: Path,
+    cls: str,
+    preset: str,
+    overrides: dict,
+    no_rrc: bool = False,
+    protocol: str = "2d",
 ) -> dict:
     cfg = load_preset(preset).override(overrides)
     rc = KittiRunnerConfig(use_rrc=not no_rrc)
     with tempfile.TemporaryDirectory() as tmp:
         run_kitti(data_root / "kitti_tracking", tmp, cls, cfg, rc)
+        if protocol == "3d":
+            return ab3dmot_3d(data_root, Path(tmp), cls)
         return trackeval_kitti_2d(data_root, Path(tmp), cls)
 
 

@@ -147,7 +147,15 @@ def test_cylindrical_residual_wraps_at_the_seam():
 def test_hull_and_jacobian_equal_the_separate_calls(make):
     model = make()
     rng = np.random.default_rng(3)
-    boxes = np.column_stack([rng.uniform(5, 20, 6), rng.uniform(-3, 3, 6), rng.uniform(-1, 0, 6), rng.uniform(0.5, 4, (6, 3)), rng.uniform(-3, 3, 6)])
+    boxes = np.column_stack(
+        [
+            rng.uniform(5, 20, 6),
+            rng.uniform(-3, 3, 6),
+            rng.uniform(-1, 0, 6),
+            rng.uniform(0.5, 4, (6, 3)),
+            rng.uniform(-3, 3, 6),
+        ]
+    )
     hull, ok, J = model.hull_and_jacobian(boxes)
     h2, ok2 = model.project(boxes)
     np.testing.assert_allclose(hull, h2, atol=1e-9)

@@ -84,7 +84,7 @@ def test_a_missed_track_is_deleted_after_n_term_and_never_reported_while_missing
     for f in range(5):
         trk.step(frame_of(f, cars(f, 1)[0], False))
     out = trk.step(FrameInput(5))
-    assert len(out) == 0 and trk.num_tracks == 1  # one miss: kept, not reported (updated_only)
+    assert len(out) == 0 and trk.num_tracks == 1  # one miss: kept, not reported (max_misses 0)
     trk.step(FrameInput(6))
     assert trk.num_tracks == 0
 
@@ -247,3 +247,16 @@ def test_random_frames_never_crash(frames):
         out = trk.step(fr)
         assert np.isfinite(out.boxes).all()
         assert len(set(out.ids.tolist())) == len(out)
+
+
+def test_hit_rule_by_detection_probability_keeps_a_split_track():
+    for hit_min_prob, survives in ((None, False), (0.5, True)):
+        cfg = load_preset("kitti").override({"lifecycle.hit_min_prob": hit_min_prob})
+        trk = Tracker(cfg)
+        trk.step(frame_of(0, cars(0, 1)[0], False))
+        # two detections inside the tentative track's gate share its probability (< p_assn each)
+        near = np.concatenate(
+            [cars(1, 1)[0] + [0.15, 0, 0, 0, 0, 0, 0], cars(1, 1)[0] - [0.15, 0, 0, 0, 0, 0, 0]]
+        )
+        trk.step(FrameInput(1, Detections3D(near, np.ones(2))))
+        assert (trk.num_tracks == 1) == survives

@@ -82,6 +82,10 @@ class LifecycleConfig:
     # a tentative track is deleted after this many misses (deep_sort / JRMOT code: 1)
     tentative_n_term: int = 1
     birth_min_score: float = float("-inf")  # detections below this score never start a track
+    # None: a frame is a hit when the Hungarian match on the marginals reaches p_assn (paper);
+    # a number: also when the track's detection probability 1 - beta0 reaches it (not in the
+    # paper: two detections splitting one track's probability no longer count as a miss)
+    hit_min_prob: float | None = None
     min_det_score: float = float("-inf")  # 3D detections below this are dropped on input
 
 
@@ -90,7 +94,9 @@ class OutputConfig:
     """Which tracks a frame reports (trackeval counts every box it is given)."""
 
     confirmed_only: bool = True
-    updated_only: bool = True  # only tracks matched to a detection in this frame
+    # report a track only while its consecutive misses are at most this: 0 = matched in this
+    # frame; more also reports the predicted box through short detector gaps
+    max_misses: int = 0
     # tracks with a mean detection score below this are not reported (AB3DMOT-style score rule)
     min_mean_score: float = float("-inf")
     # 'projected': hull of the filtered 3D box; 'detection': the matched detection's 2D box where

@@ -368,6 +368,13 @@ class Tracker:
         mt, md = hungarian_matches(beta, ac.p_assn, clusters)
         tr.matched[mt] = True
         tr.score_sum[mt] += d3.scores[md]
+        hit_p = self.cfg.lifecycle.hit_min_prob
+        if hit_p is not None:
+            extra_hit = (1.0 - beta0 >= hit_p) & ~tr.matched
+            if extra_hit.any():
+                w = beta[extra_hit]
+                tr.score_sum[extra_hit] += (w @ d3.scores) / w.sum(axis=1)
+                tr.matched[extra_hit] = True
         if d3.boxes2d is not None:
             tr.box2d[mt] = d3.boxes2d[md]
         if app_ok:
@@ -496,8 +503,7 @@ class Tracker:
         keep = np.ones(len(tr.x), dtype=bool)
         if oc.confirmed_only:
             keep &= tr.state == CONFIRMED
-        if oc.updated_only:
-            keep &= tr.matched
+        keep &= tr.misses <= oc.max_misses
         mean_score = tr.score_sum / np.maximum(tr.hits, 1)
         keep &= mean_score >= oc.min_mean_score
         t = tr.select(keep)
