@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from torch.nn import functional as F
 from torchvision.ops import box_iou
 
 from models.detection.darknet import (
@@ -225,3 +226,92 @@ def test_loss_with_an_empty_image_only_trains_objectness() -> None:
     )
     assert float(losses["loss_box"]) == 0.0 and float(losses["loss_classes"]) == 0.0
     assert float(losses["loss_objectness"]) > 0.0
+
+
+def reference_loss(model: YoloDetector, raw, boxes, labels) -> dict[str, torch.Tensor]:
+    """The YOLOv3 loss written as the obvious loop over images and ground truths."""
+    heads = model.net.heads
+    all_anchors = torch.tensor(
+        [a for h in heads for a in h.anchors], device=raw[0].device, dtype=raw[0].dtype
+    )
+    owner = [(hi, ai) for hi, h in enumerate(heads) for ai in range(len(h.anchors))]
+    h_in, w_in = model.input_size
+    bsz = raw[0].shape[0]
+    zero = raw[0].sum() * 0.0
+    loss_xy, loss_wh, loss_obj, loss_cls = zero, zero, zero, zero
+    for hi, (r, head) in enumerate(zip(raw, heads, strict=True)):
+        a = len(head.anchors)
+        gh, gw = r.shape[2:]
+        p = r.view(bsz, a, 5 + head.num_classes, gh, gw).permute(0, 1, 3, 4, 2)
+        decoded = decode_head(r, head, model.input_size).view(bsz, gh, gw, a, -1)
+        decoded = decoded.permute(0, 3, 1, 2, 4)  # (B, A, H, W, 5+C)
+        obj_target = torch.zeros_like(p[..., 4])
+        obj_mask = torch.ones_like(p[..., 4], dtype=torch.bool)
+        anchors = torch.tensor(head.anchors, device=r.device, dtype=r.dtype)
+        for b in range(bsz):
+            gt = boxes[b]
+            if gt.numel() == 0:
+                continue
+            ious = box_iou(decoded[b, ..., :4].reshape(-1, 4), gt).amax(dim=1)
+            obj_mask[b] &= (ious <= head.ignore_thresh).view(a, gh, gw)
+            wh = (gt[:, 2:] - gt[:, :2]).clamp(min=1e-3)
+            inter = torch.minimum(wh[:, None], all_anchors[None]).prod(-1)
+            shape_iou = inter / (wh.prod(-1)[:, None] + all_anchors.prod(-1)[None] - inter)
+            best = shape_iou.argmax(dim=1)
+            for n in range(len(gt)):
+                bh, ba = owner[int(best[n])]
+                if bh != hi:
+                    continue
+                cx = (gt[n, 0] + gt[n, 2]) / 2 * gw / w_in
+                cy = (gt[n, 1] + gt[n, 3]) / 2 * gh / h_in
+                gi = int(cx.clamp(0, gw - 1e-3))
+                gj = int(cy.clamp(0, gh - 1e-3))
+                weight = 2.0 - wh[n].prod() / (w_in * h_in)
+                pred = p[b, ba, gj, gi]
+                txy = torch.stack([cx - gi, cy - gj]).clamp(0, 1)
+                twh = torch.log(wh[n] / anchors[ba])
+                loss_xy = loss_xy + weight * F.binary_cross_entropy_with_logits(
+                    pred[:2], txy, reduction="sum"
+                )
+                loss_wh = loss_wh + weight * 0.5 * ((pred[2:4] - twh) ** 2).sum()
+                cls_target = torch.zeros_like(pred[5:])
+                cls_target[int(labels[b][n])] = 1.0
+                loss_cls = loss_cls + F.binary_cross_entropy_with_logits(
+                    pred[5:], cls_target, reduction="sum"
+                )
+                obj_target[b, ba, gj, gi] = 1.0
+                obj_mask[b, ba, gj, gi] = True
+        loss_obj = loss_obj + F.binary_cross_entropy_with_logits(
+            p[..., 4][obj_mask], obj_target[obj_mask], reduction="sum"
+        )
+    w = model.loss_weights
+    return {
+        "loss_box": w.box * (loss_xy + loss_wh) / bsz,
+        "loss_objectness": w.objectness * loss_obj / bsz,
+        "loss_classes": w.classes * loss_cls / bsz,
+    }
+
+
+def test_vectorised_loss_matches_the_loop() -> None:
+    torch.manual_seed(2)
+    model = YoloDetector(
+        TINY_CFG.replace("classes=1", "classes=3")
+        .replace("filters=12", "filters=16")
+        .replace("filters=6", "filters=8"),
+        input_size=(64, 96),
+    )
+    _randomise(model.net, 3)
+    raw = model.net(torch.rand(3, 3, 64, 96))
+    boxes = [
+        torch.tensor([[4.0, 4, 12, 20], [30, 10, 60, 60], [31, 11, 59, 58], [80, 2, 95, 9]]),
+        torch.zeros(0, 4),
+        torch.tensor([[0.0, 0, 96, 64], [50, 30, 54, 38]]),
+    ]
+    labels = [torch.tensor([0, 2, 1, 0]), torch.zeros(0), torch.tensor([1, 2])]
+    fast = model.loss(raw, boxes, labels)
+    slow = reference_loss(model, raw, boxes, labels)
+    for key in fast:
+        torch.testing.assert_close(fast[key], slow[key], rtol=1e-5, atol=1e-5)
+    gf = torch.autograd.grad(sum(fast.values()), raw[0], retain_graph=True)[0]
+    gs = torch.autograd.grad(sum(slow.values()), raw[0])[0]
+    torch.testing.assert_close(gf, gs, rtol=1e-5, atol=1e-6)

@@ -206,56 +206,61 @@ class YoloDetector(nn.Module):
         the classes. Sums are divided by the batch size, as in Darknet.
         """
         heads = self.net.heads
-        all_anchors = torch.tensor(
-            [a for h in heads for a in h.anchors], device=raw[0].device, dtype=raw[0].dtype
-        )
-        owner = [(hi, ai) for hi, h in enumerate(heads) for ai in range(len(h.anchors))]
+        dev, dt = raw[0].device, raw[0].dtype
+        all_anchors = torch.tensor([a for h in heads for a in h.anchors], device=dev, dtype=dt)
+        head_of = torch.tensor([hi for hi, h in enumerate(heads) for _ in h.anchors], device=dev)
+        local_of = torch.tensor([ai for h in heads for ai in range(len(h.anchors))], device=dev)
         h_in, w_in = self.input_size
         bsz = raw[0].shape[0]
+        counts = torch.tensor([len(b) for b in boxes], device=dev)
+        gt = torch.cat([b.reshape(-1, 4) for b in boxes]).to(dt)  # (G, 4) all images
+        gt_image = torch.repeat_interleave(torch.arange(bsz, device=dev), counts)
+        gt_class = torch.cat([lab.reshape(-1) for lab in labels]).long().to(dev)
+        wh = (gt[:, 2:] - gt[:, :2]).clamp(min=1e-3)
+        inter = torch.minimum(wh[:, None], all_anchors[None]).prod(-1)
+        best = (inter / (wh.prod(-1)[:, None] + all_anchors.prod(-1)[None] - inter)).argmax(1)
         zero = raw[0].sum() * 0.0
         loss_xy, loss_wh, loss_obj, loss_cls = zero, zero, zero, zero
         for hi, (r, head) in enumerate(zip(raw, heads, strict=True)):
             a = len(head.anchors)
             gh, gw = r.shape[2:]
             p = r.view(bsz, a, 5 + head.num_classes, gh, gw).permute(0, 1, 3, 4, 2)
-            decoded = decode_head(r, head, self.input_size).view(bsz, gh, gw, a, -1)
-            decoded = decoded.permute(0, 3, 1, 2, 4)  # (B, A, H, W, 5+C)
             obj_target = torch.zeros_like(p[..., 4])
             obj_mask = torch.ones_like(p[..., 4], dtype=torch.bool)
-            anchors = torch.tensor(head.anchors, device=r.device, dtype=r.dtype)
-            for b in range(bsz):
-                gt = boxes[b]
-                if gt.numel() == 0:
-                    continue
-                ious = box_iou(decoded[b, ..., :4].reshape(-1, 4), gt).amax(dim=1)
-                obj_mask[b] &= (ious <= head.ignore_thresh).view(a, gh, gw)
-                wh = (gt[:, 2:] - gt[:, :2]).clamp(min=1e-3)
-                inter = torch.minimum(wh[:, None], all_anchors[None]).prod(-1)
-                shape_iou = inter / (wh.prod(-1)[:, None] + all_anchors.prod(-1)[None] - inter)
-                best = shape_iou.argmax(dim=1)
-                for n in range(len(gt)):
-                    bh, ba = owner[int(best[n])]
-                    if bh != hi:
-                        continue
-                    cx = (gt[n, 0] + gt[n, 2]) / 2 * gw / w_in
-                    cy = (gt[n, 1] + gt[n, 3]) / 2 * gh / h_in
-                    gi = int(cx.clamp(0, gw - 1e-3))
-                    gj = int(cy.clamp(0, gh - 1e-3))
-                    weight = 2.0 - wh[n].prod() / (w_in * h_in)
-                    pred = p[b, ba, gj, gi]
-                    txy = torch.stack([cx - gi, cy - gj]).clamp(0, 1)
-                    twh = torch.log(wh[n] / anchors[ba])
-                    loss_xy = loss_xy + weight * F.binary_cross_entropy_with_logits(
-                        pred[:2], txy, reduction="sum"
-                    )
-                    loss_wh = loss_wh + weight * 0.5 * ((pred[2:4] - twh) ** 2).sum()
-                    cls_target = torch.zeros_like(pred[5:])
-                    cls_target[int(labels[b][n])] = 1.0
-                    loss_cls = loss_cls + F.binary_cross_entropy_with_logits(
-                        pred[5:], cls_target, reduction="sum"
-                    )
-                    obj_target[b, ba, gj, gi] = 1.0
-                    obj_mask[b, ba, gj, gi] = True
+            if len(gt):
+                decoded = decode_head(r.detach(), head, self.input_size).view(bsz, gh, gw, a, -1)
+                pred_boxes = decoded.permute(0, 3, 1, 2, 4)[..., :4].reshape(-1, 4)
+                pred_image = torch.arange(bsz, device=dev).repeat_interleave(a * gh * gw)
+                ious = box_iou(pred_boxes, gt)
+                ious = ious.masked_fill(pred_image[:, None] != gt_image[None, :], 0.0)
+                obj_mask &= (ious.amax(dim=1) <= head.ignore_thresh).view(bsz, a, gh, gw)
+            mine = head_of[best] == hi
+            if mine.any():
+                g, g_wh, b_i = gt[mine], wh[mine], gt_image[mine]
+                a_i = local_of[best[mine]]
+                cx = (g[:, 0] + g[:, 2]) / 2 * gw / w_in
+                cy = (g[:, 1] + g[:, 3]) / 2 * gh / h_in
+                gi = cx.clamp(0, gw - 1e-3).long()
+                gj = cy.clamp(0, gh - 1e-3).long()
+                pred = p[b_i, a_i, gj, gi]  # (S, 5 + C)
+                weight = (2.0 - g_wh.prod(-1) / (w_in * h_in))[:, None]
+                txy = torch.stack([cx - gi, cy - gj], dim=1).clamp(0, 1)
+                anchors = torch.tensor(head.anchors, device=dev, dtype=dt)
+                twh = torch.log(g_wh / anchors[a_i])
+                loss_xy = (
+                    loss_xy
+                    + (
+                        weight
+                        * F.binary_cross_entropy_with_logits(pred[:, :2], txy, reduction="none")
+                    ).sum()
+                )
+                loss_wh = loss_wh + (weight * 0.5 * (pred[:, 2:4] - twh) ** 2).sum()
+                cls_target = F.one_hot(gt_class[mine], head.num_classes).to(dt)
+                loss_cls = loss_cls + F.binary_cross_entropy_with_logits(
+                    pred[:, 5:], cls_target, reduction="sum"
+                )
+                obj_target[b_i, a_i, gj, gi] = 1.0
+                obj_mask[b_i, a_i, gj, gi] = True
             loss_obj = loss_obj + F.binary_cross_entropy_with_logits(
                 p[..., 4][obj_mask], obj_target[obj_mask], reduction="sum"
             )
