@@ -144,3 +144,33 @@ def test_recipe_fast_dev_run_and_export_round_trip(recipe, synthetic_root, tmp_p
     assert len(a.boxes) > 0
     np.testing.assert_allclose(a.boxes, b.boxes, atol=1e-4)
     np.testing.assert_allclose(a.scores, b.scores, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def generated_root(tmp_path_factory) -> Path:
+    generate = pytest.importorskip("datamodules.sample.generate", reason="sample-set generator")
+    from datamodules.sample.config import SampleSetConfig
+
+    root = tmp_path_factory.mktemp("gen") / "sample_jrdb"
+    generate.generate_sample_set(root, SampleSetConfig(sequences=3, frames=4, seed=1))
+    return root
+
+
+def test_default_recipe_fast_dev_run_on_the_generated_sample_set(generated_root, tmp_path) -> None:
+    from jrmot_train.train import train
+
+    cfg = _compose(
+        [
+            "experiment=sample_detector",
+            "model.net.weights=null",
+            "debug=fast_dev_run",
+            "trainer.detect_anomaly=false",
+            f"paths.data_dir={generated_root.parent}",
+            f"paths.log_dir={tmp_path}/logs",
+            f"paths.output_dir={tmp_path}/out",
+        ]
+    )
+    metrics, objects = train(cfg)
+    assert torch.isfinite(metrics["train/loss"]) and metrics["val/num_gt"] > 0
+    tiles = objects["datamodule"].train_set
+    assert tiles.pano_width == 1128 and tiles.tile_width == 288 and len(tiles.starts) == 6
