@@ -34,6 +34,12 @@ def main() -> None:
     parser.add_argument("--val-frames", type=int, default=20)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--no-coco-reference", action="store_true")
+    parser.add_argument(
+        "--eval-score-thresh",
+        type=float,
+        default=0.001,
+        help="inference score floor for the AP evaluations (the untrained head scores ~0.005)",
+    )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -54,6 +60,7 @@ def main() -> None:
                 f"paths.data_dir={args.data_dir}",
                 "paths.output_dir=/tmp/jrmot_bench_detector",
                 f"data.max_val_frames={args.val_frames}",
+                f"model.net.score_thresh={args.eval_score_thresh}",
                 *args.overrides,
             ],
             return_hydra_config=True,

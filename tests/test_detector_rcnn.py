@@ -63,3 +63,24 @@ def test_unknown_family_and_backbone() -> None:
         build_detector(family="ssd")
     with pytest.raises(ValueError, match="backbones"):
         build_detector(family="rcnn", backbone="vgg")
+
+
+def test_named_backbone_release_loads_from_the_torch_hub_cache(tmp_path, monkeypatch) -> None:
+    # offline stand-in for a downloaded release: a file of the release's name in torch hub's
+    # cache is what torchvision reads before it would download
+    import torchvision
+
+    monkeypatch.setenv("TORCH_HOME", str(tmp_path))
+    torch.manual_seed(4)
+    reference = torchvision.models.mobilenet_v3_large()
+    url = torchvision.models.MobileNet_V3_Large_Weights.IMAGENET1K_V1.url
+    cache = tmp_path / "hub" / "checkpoints"
+    cache.mkdir(parents=True)
+    torch.save(reference.state_dict(), cache / url.rsplit("/", 1)[1])
+    model = build_detector(
+        family="rcnn",
+        weights_backbone="torchvision:MobileNet_V3_Large_Weights.IMAGENET1K_V1",
+        **SMALL,
+    )
+    first_conv = model.model.backbone.body["0"][0].weight
+    torch.testing.assert_close(first_conv, reference.features[0][0].weight)

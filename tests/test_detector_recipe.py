@@ -17,7 +17,7 @@ from datamodules.detection import (
     TileDataset,
     read_splits,
 )
-from models.detection import TilingConfig, predict_panorama
+from models.detection import TilingConfig, predict_panorama, tiling_from_normalisation
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 TILING = ["model.tiling.tile_width=288", "model.tiling.overlap=96"]
@@ -132,7 +132,9 @@ def test_recipe_fast_dev_run_and_export_round_trip(recipe, synthetic_root, tmp_p
     write_bundle(tmp_path / "bundle", [artifact], source_checkpoint=None)
     rebuilt = load_bundle(tmp_path / "bundle").model("detector")
     frame = objects["datamodule"].val_source.frame(0)
-    tiling = TilingConfig(**artifact.normalisation["tiling"])
+    tiling = tiling_from_normalisation(
+        load_bundle(tmp_path / "bundle").entry("detector").normalisation
+    )
     module.net.eval()
     for net in (module.net, rebuilt):  # barely trained: keep every candidate for the comparison
         if hasattr(net, "score_thresh"):

@@ -18,6 +18,7 @@ from models.detection.predict import (
     Detections2DArrays,
     predict,
     predict_panorama,
+    tiling_from_normalisation,
 )
 from models.detection.tiling import TilingConfig
 
@@ -48,4 +49,5 @@ __all__ = [
     "build_detector",
     "predict",
     "predict_panorama",
+    "tiling_from_normalisation",
 ]

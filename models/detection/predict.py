@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -21,6 +23,13 @@ class Detections2DArrays:
 
     boxes: NDArray[np.float64]
     scores: NDArray[np.float64]
+
+
+def tiling_from_normalisation(normalisation: Mapping[str, Any]) -> TilingConfig:
+    """The tiling an exported detector was validated with (its bundle ``normalisation``)."""
+    if "tiling" not in normalisation:
+        raise KeyError("detector normalisation has no 'tiling' entry (exported before tiling?)")
+    return TilingConfig(**dict(normalisation["tiling"]))
 
 
 def image_to_tensor(image: NDArray, where: str = "image") -> Tensor:
