@@ -17,7 +17,7 @@ from datamodules.detection import (
     TileDataset,
     read_splits,
 )
-from models.detection import TilingConfig, predict_panorama
+from models.detection import TilingConfig, predict_panorama, tiling_from_normalisation
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 TILING = ["model.tiling.tile_width=288", "model.tiling.overlap=96"]
@@ -132,7 +132,9 @@ def test_recipe_fast_dev_run_and_export_round_trip(recipe, synthetic_root, tmp_p
     write_bundle(tmp_path / "bundle", [artifact], source_checkpoint=None)
     rebuilt = load_bundle(tmp_path / "bundle").model("detector")
     frame = objects["datamodule"].val_source.frame(0)
-    tiling = TilingConfig(**artifact.normalisation["tiling"])
+    tiling = tiling_from_normalisation(
+        load_bundle(tmp_path / "bundle").entry("detector").normalisation
+    )
     module.net.eval()
     for net in (module.net, rebuilt):  # barely trained: keep every candidate for the comparison
         if hasattr(net, "score_thresh"):
@@ -144,3 +146,33 @@ def test_recipe_fast_dev_run_and_export_round_trip(recipe, synthetic_root, tmp_p
     assert len(a.boxes) > 0
     np.testing.assert_allclose(a.boxes, b.boxes, atol=1e-4)
     np.testing.assert_allclose(a.scores, b.scores, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def generated_root(tmp_path_factory) -> Path:
+    generate = pytest.importorskip("datamodules.sample.generate", reason="sample-set generator")
+    from datamodules.sample.config import SampleSetConfig
+
+    root = tmp_path_factory.mktemp("gen") / "sample_jrdb"
+    generate.generate_sample_set(root, SampleSetConfig(sequences=3, frames=4, seed=1))
+    return root
+
+
+def test_default_recipe_fast_dev_run_on_the_generated_sample_set(generated_root, tmp_path) -> None:
+    from jrmot_train.train import train
+
+    cfg = _compose(
+        [
+            "experiment=sample_detector",
+            "model.net.weights=null",
+            "debug=fast_dev_run",
+            "trainer.detect_anomaly=false",
+            f"paths.data_dir={generated_root.parent}",
+            f"paths.log_dir={tmp_path}/logs",
+            f"paths.output_dir={tmp_path}/out",
+        ]
+    )
+    metrics, objects = train(cfg)
+    assert torch.isfinite(metrics["train/loss"]) and metrics["val/num_gt"] > 0
+    tiles = objects["datamodule"].train_set
+    assert tiles.pano_width == 1128 and tiles.tile_width == 288 and len(tiles.starts) == 6
