@@ -129,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-frames", type=int, default=None)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cache-out", type=Path, default=None, help="also save the feature caches here")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -163,6 +164,9 @@ def main(argv: list[str] | None = None) -> int:
     train_cache = cache_fusion_features(train_frames, crops, shape)
     val_cache = cache_fusion_features(val_frames, crops, shape)
     cache_s = time.perf_counter() - t0
+    if args.cache_out is not None:
+        train_cache.save(args.cache_out / "train.npz")
+        val_cache.save(args.cache_out / "val.npz")
     retrieval, fusion_training = train_fusion(
         train_cache, val_cache, args.fusion_seconds, args.seed
     )
