@@ -260,3 +260,19 @@ def test_hit_rule_by_detection_probability_keeps_a_split_track():
         )
         trk.step(FrameInput(1, Detections3D(near, np.ones(2))))
         assert (trk.num_tracks == 1) == survives
+
+
+def test_2d_variant_tracks_pixel_boxes_with_velocity():
+    from tracking.tracker2d import Tracker2D
+
+    trk = Tracker2D(load_preset("kitti"))
+    for f in range(30):
+        b = np.array(
+            [[100.0 + 5 * f, 100, 160.0 + 5 * f, 150], [600.0, 120 - 2 * f, 640, 200 - 2 * f]]
+        )
+        out = trk.step(FrameInput(f, dets2d=Detections2D(b, np.ones(2))))
+    order = np.argsort(out.ids)
+    assert out.ids[order].tolist() == [1, 2]
+    np.testing.assert_allclose(out.boxes2d[order], b, atol=2.0)
+    np.testing.assert_allclose(out.velocities[order], [[50.0, 0.0], [0.0, -20.0]], atol=5.0)
+    assert np.isnan(out.boxes).all()

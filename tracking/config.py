@@ -102,6 +102,9 @@ class OutputConfig:
     # 'projected': hull of the filtered 3D box; 'detection': the matched detection's 2D box where
     # it has one (better localised on KITTI's 2D metric), else the projected hull
     box2d: str = "projected"
+    # 'filtered': the Kalman state's box; 'detection': the matched 3D detection's box where the
+    # track has one this frame (the state lags a moving pedestrian's detections)
+    box3d: str = "filtered"
 
 
 @dataclass
@@ -139,6 +142,7 @@ _CHOICES = {
     "cost": ("entropy", "iou", "appearance"),
     "method": ("auto", "exact", "mbest"),
     "box2d": ("projected", "detection"),
+    "box3d": ("filtered", "detection"),
     "on_bad_detection": ("skip", "raise"),
 }
 

@@ -108,5 +108,6 @@ def pda_update(
     b0 = beta0[:, None, None]
     P_new = P - (1.0 - b0) * KSK + K @ spread @ Kt
     P_new = 0.5 * (P_new + P_new.transpose(0, 2, 1))
-    x_new[:, YAW] = wrap(x_new[:, YAW])
+    if x_new.shape[1] == STATE_DIM:  # the 3D box state; the 2D pixel variant has no angle
+        x_new[:, YAW] = wrap(x_new[:, YAW])
     return x_new, P_new

@@ -54,6 +54,7 @@ class _Tracks:
     score_sum: FloatArray  # (T,) sum of matched detection scores
     feat: FloatArray | None  # (T, F) appearance, NaN rows unknown
     box2d: FloatArray  # (T, 4) 2D box of this frame's matched detection, NaN if none
+    box3d: FloatArray  # (T, 7) 3D box of this frame's matched detection, NaN if none
     matched: np.ndarray  # (T,) bool, matched in the current frame
 
     @staticmethod
@@ -68,6 +69,7 @@ class _Tracks:
             np.zeros(0),
             None if feat_dim is None else np.zeros((0, feat_dim)),
             np.zeros((0, 4)),
+            np.zeros((0, 7)),
             np.zeros(0, dtype=bool),
         )
 
@@ -82,6 +84,7 @@ class _Tracks:
             self.score_sum[keep],
             None if self.feat is None else self.feat[keep],
             self.box2d[keep],
+            self.box3d[keep],
             self.matched[keep],
         )
 
@@ -105,6 +108,7 @@ class _Tracks:
             cat(self.score_sum, other.score_sum),
             feat,
             cat(self.box2d, other.box2d),
+            cat(self.box3d, other.box3d),
             cat(self.matched, other.matched),
         )
 
@@ -269,6 +273,7 @@ class Tracker:
         T, M = len(tr.x), len(d3)
         tr.matched = np.zeros(T, dtype=bool)
         tr.box2d = np.full((T, 4), np.nan)
+        tr.box3d = np.full((T, 7), np.nan)
         gate3 = np.zeros((T, M), dtype=bool)
         if T and M:
             gate3 = self._round_3d(d3)
@@ -368,6 +373,7 @@ class Tracker:
         mt, md = hungarian_matches(beta, ac.p_assn, clusters)
         tr.matched[mt] = True
         tr.score_sum[mt] += d3.scores[md]
+        tr.box3d[mt] = d3.boxes[md]
         hit_p = self.cfg.lifecycle.hit_min_prob
         if hit_p is not None:
             extra_hit = (1.0 - beta0 >= hit_p) & ~tr.matched
@@ -494,7 +500,19 @@ class Tracker:
         self._next_id += n
         feat = None if d.features is None else np.asarray(d.features, dtype=np.float64).copy()
         b2 = np.full((n, 4), np.nan) if d.boxes2d is None else d.boxes2d.copy()
-        new = _Tracks(x, P, ids, state, hits, misses, d.scores.copy(), feat, b2, np.ones(n, bool))
+        new = _Tracks(
+            x,
+            P,
+            ids,
+            state,
+            hits,
+            misses,
+            d.scores.copy(),
+            feat,
+            b2,
+            d.boxes.copy(),
+            np.ones(n, bool),
+        )
         self._tracks = self._tracks.append(new)
         self.stats.births += n
 
@@ -521,10 +539,14 @@ class Tracker:
                     hull[:, [1, 3]] = np.clip(hull[:, [1, 3]], 0, self.box_model.height - 1)
                 hull[~ok] = np.nan
                 boxes2d[need] = hull
+        boxes = t.x[:, :7].copy()
+        if oc.box3d == "detection":
+            has3 = ~np.isnan(t.box3d).any(axis=1)
+            boxes[has3] = t.box3d[has3]
         return TrackSet(
             frame=frame,
             ids=t.ids.copy(),
-            boxes=t.x[:, :7].copy(),
+            boxes=boxes,
             velocities=t.x[:, 7:9].copy(),
             boxes2d=boxes2d,
             scores=mean_score[keep],

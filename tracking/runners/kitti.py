@@ -29,6 +29,7 @@ from tracking.config import TrackerConfig
 from tracking.geometry.boxes import ground_to_kitti_camera
 from tracking.geometry.iou import iou2d
 from tracking.tracker import Tracker
+from tracking.tracker2d import Tracker2D
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackSet
 
 log = logging.getLogger(__name__)
@@ -43,6 +44,9 @@ class KittiRunnerConfig:
     iou_2d3d_min: float = 0.5  # PointRCNN-RRC pairing threshold on 2D IoU
     rrc_min_score: float = 0.5  # unpaired RRC boxes below this are not used as 2D-only detections
     use_rrc: bool = True  # False: PointRCNN only (no dual update, no 2D-only round)
+    # 'fusion': the JRMOT tracker on PointRCNN + RRC; '2d': the pixel-space 2D variant
+    # (tracking.tracker2d) on the RRC boxes alone (its result rows carry no 3D box)
+    mode: str = "fusion"
     # KITTI images are 1224-1242 x 370-376 and calib files do not say which: clipping only
     image_width: int = 1242
     image_height: int = 375
@@ -74,7 +78,11 @@ def kitti_frames(
         b3, s3, p3 = boxes3d[i3], d3.score[i3], d3.boxes2d[i3]
         b2d = np.full((len(i3), 4), np.nan)
         dets2d = Detections2D()
-        if idx2 is not None and d2 is not None:
+        if idx2 is not None and d2 is not None and rc.mode == "2d":
+            i2 = idx2[f]
+            rrc, rs = d2.boxes[i2], d2.score[i2]
+            dets2d = Detections2D(rrc[rs >= rc.rrc_min_score], rs[rs >= rc.rrc_min_score])
+        elif idx2 is not None and d2 is not None:
             i2 = idx2[f]
             rrc, rs = d2.boxes[i2], d2.score[i2]
             r, c = pair_2d_3d(p3, rrc, rc.iou_2d3d_min)
@@ -115,6 +123,8 @@ def tracksets_to_kitti(tracksets: list[TrackSet], cls: str, source: str = "") ->
     scores = np.concatenate([t.scores for t in rows])
     keep = ~np.isnan(boxes2d).any(axis=1)
     k = ground_to_kitti_camera(boxes[keep])
+    no3d = np.isnan(k).any(axis=1)
+    k[no3d] = [-1, -1, -1, -1000, -1000, -1000, -10]  # KITTI's placeholder for rows without 3D
     n = len(k)
     alpha = (k[:, 6] - np.arctan2(k[:, 3], k[:, 5]) + np.pi) % (2 * np.pi) - np.pi
     return KittiObjects(
@@ -186,8 +196,13 @@ def run_kitti(
         parts = []
         for k, cls in enumerate(classes):
             model, frames = load_kitti_sequence(root, entry.name, cls, entry.n_frames, rc)
-            tracker = Tracker(configs[cls], model)
-            objs = tracksets_to_kitti(track_sequence(frames, tracker), cls, entry.name)
+            if rc.mode == "2d":
+                tracker2d = Tracker2D(configs[cls])
+                sets = [tracker2d.step(fr) for fr in frames]
+                objs = tracksets_to_kitti(sets, cls, entry.name)
+            else:
+                tracker = Tracker(configs[cls], model)
+                objs = tracksets_to_kitti(track_sequence(frames, tracker), cls, entry.name)
             if len(classes) > 1:
                 objs = KittiObjects(
                     **{
