@@ -33,11 +33,13 @@ ABLATIONS = {
     "full": {},
     "no_2d_update": {"association.update_2d": False},
     "no_2d_only_round": {"association.second_round_2d": False},
-    "no_rrc": "no_rrc",
-    "iou_cost_only": {"association.cost": "iou"},
+    "no_rrc": "no_rrc",  # PointRCNN only: no dual update and no 2D-only detections
     "mbest_everywhere": {"association.method": "mbest", "association.m_best": 10},
     "no_heading_flip": {"kalman.heading_flip": False},
-    "output_unconfirmed": {"output.confirmed_only": False},
+    "2d_update_when_truncated": {"association.skip_2d_update_if_truncated": False},
+    "paper_n_term_2": {"lifecycle.n_term": 2},
+    "no_birth_score_rule": {"lifecycle.birth_min_score": "-inf"},
+    "no_output_score_rule": {"output.min_mean_score": "-inf"},
     "projected_2d_boxes": {"output.box2d": "projected"},
 }
 
@@ -152,8 +154,9 @@ def main() -> None:
     elif args.grid:
         for g in args.grid:
             key, _, values = g.partition("=")
-            for v in values.split(","):
-                runs.append((f"{key}={v}", {**base, key: yaml.safe_load(v)}, False))
+            # "k=1,2,3" or "k=[1,2],[3,4]": the values as one YAML flow sequence
+            for v in yaml.safe_load(f"[{values}]"):
+                runs.append((f"{key}={v}", {**base, key: v}, False))
     else:
         runs.append(("run", base, False))
     for name, ov, no_rrc in runs:
