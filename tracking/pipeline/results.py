@@ -1,7 +1,7 @@
 """Write one sequence's tracks in the project's npz, JRDB and KITTI result formats (atomically).
 
-JRDB rows use JRDB's KITTI-like 3D columns (``datamodules.jrdb.kitti_like``, what JRDB's own
-tools read); KITTI rows take the base frame as KITTI's z-up ground frame (both x forward, y left,
+JRDB rows go through the eval engineer's ``datamodules.jrdb.results`` (JRDB's KITTI-like 3D
+columns, what JRDB's own tools read); KITTI rows take the base frame as KITTI's z-up ground frame (both x forward, y left,
 z up) and convert through ``tracking.geometry.boxes.ground_to_kitti_camera``. 2D boxes are
 panorama pixels in both.
 """
@@ -65,14 +65,19 @@ def write_kitti(path: Path, tracks: SequenceTracks) -> None:
 
 
 def write_jrdb(path: Path, tracks: SequenceTracks) -> None:
-    """JRDB tracking result file: KITTI-like rows with JRDB's 3D column convention."""
-    from datamodules.kitti.labels import format_tracking_file
+    """JRDB tracking result file (``datamodules.jrdb.results``, what JRDB's toolkit reads)."""
+    from datamodules.jrdb.results import JRDBTracks, format_jrdb_tracking_file
 
-    atomic_write_text(path, format_tracking_file(kitti_objects(tracks, jrdb_columns=True)))
+    rows = JRDBTracks.from_arrays(tracks.frames, tracks.ids, tracks.boxes, tracks.scores)
+    atomic_write_text(path, format_jrdb_tracking_file(rows))
 
 
 def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: list) -> None:
-    """The detection block's per-frame output, concatenated with a ``frame`` column."""
+    """The detection block's per-frame output, concatenated with a ``frame`` column.
+
+    The format of ``tracking.runners.npz`` (``jrmot-track npz``), holding exactly what the tracker
+    was given: ``f2d`` L2-normalised as ``FrameDetections.to_frame_input`` hands it over.
+    """
     rows = {
         k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f2d", "f3d", "features")
     }
@@ -80,6 +85,12 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
         rows["frame"].append(np.full(len(d), f, np.int64))
         for k in list(rows)[1:]:
             rows[k].append(getattr(d, k))
+
+    if rows["f2d"]:
+        unit = [f.astype(np.float64) for f in rows["f2d"]]
+        rows["f2d"] = [
+            f / np.maximum(np.linalg.norm(f, axis=1, keepdims=True), 1e-12) for f in unit
+        ]
 
     def cat(k):
         parts = [p for p in rows[k] if len(p)]
