@@ -30,8 +30,11 @@ _UNIT.setflags(write=False)
 class BoxModel(Protocol):
     """What the tracker needs from a camera: hull, its Jacobian and a residual (seam-aware)."""
 
-    width: int
-    height: int
+    @property
+    def width(self) -> int: ...
+
+    @property
+    def height(self) -> int: ...
 
     def project(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray]:
         """(T, 7) ground-frame boxes -> (T, 4) hull [x1, y1, x2, y2], (T,) valid mask."""
@@ -122,7 +125,8 @@ class PinholeBoxModel:
         uv = uv.reshape(-1, 8, 2)
         jp = self.camera.jacobian(corners).reshape(len(b), 8, 2, 3)
         hull = np.concatenate([uv.min(axis=1), uv.max(axis=1)], axis=1)
-        return hull, ok.reshape(-1, 8).all(axis=1), _hull_jacobian(uv, jp, b)
+        valid = np.asarray(np.asarray(ok).reshape(-1, 8).all(axis=1), dtype=bool)
+        return hull.astype(np.float64), valid, _hull_jacobian(uv, jp, b)
 
     def residual(self, z: FloatArray, h: FloatArray) -> FloatArray:
         return z - h
@@ -150,7 +154,7 @@ class CylindricalBoxModel:
     def height(self) -> int:
         return self.camera.height
 
-    def _corners_uv(self, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def _corners_uv(self, b: FloatArray) -> tuple[FloatArray, np.ndarray]:
         corners = box3d_corners(b)
         uv, _ = self.camera.project(corners.reshape(-1, 3))
         uv = uv.reshape(-1, 8, 2)

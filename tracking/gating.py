@@ -28,7 +28,8 @@ def candidate_pairs(
     """
     d = det_pos[None, :, :] - track_pos[:, None, :]
     d2 = np.einsum("tmk,tmk->tm", d, d)
-    return np.nonzero(d2 <= threshold * s_trace[:, None])
+    ti, dj = np.nonzero(d2 <= threshold * s_trace[:, None])
+    return ti, dj
 
 
 def mahalanobis_sq(innov: FloatArray, s_inv: FloatArray, pair_track: np.ndarray) -> FloatArray:

@@ -136,7 +136,7 @@ def _marginals_from_events(
     p /= p.sum()
     idx = (np.arange(t)[None, :] * (m + 1) + events + 1).ravel()
     acc = np.bincount(idx, weights=np.repeat(p, t), minlength=t * (m + 1)).reshape(t, m + 1)
-    return acc[:, 1:], acc[:, 0]
+    return acc[:, 1:].astype(np.float64), acc[:, 0].astype(np.float64)
 
 
 def exact_cluster(

@@ -87,14 +87,17 @@ def pda_update(
     """
     T = len(x)
     E = len(innov)
+    S_inv: FloatArray
     if H is None:
         PHt = P[:, :, :MEAS3D_DIM]
         if s_inv is None:
-            s_inv = np.linalg.inv(P[:, :MEAS3D_DIM, :MEAS3D_DIM] + R)
+            S_inv = np.asarray(np.linalg.inv(P[:, :MEAS3D_DIM, :MEAS3D_DIM] + R), np.float64)
+        else:
+            S_inv = s_inv
     else:
         PHt = P @ H.transpose(0, 2, 1)
-        s_inv = np.linalg.inv(H @ PHt + R)
-    K = PHt @ s_inv
+        S_inv = np.asarray(np.linalg.inv(H @ PHt + R), np.float64)
+    K = PHt @ S_inv
     W = np.zeros((T, E))
     W[pair_track, np.arange(E)] = beta
     nu_bar = W @ innov

@@ -94,7 +94,9 @@ class _Tracks:
 
         feat = None
         if self.feat is not None or other.feat is not None:
-            dim = (self.feat if self.feat is not None else other.feat).shape[1]
+            some = self.feat if self.feat is not None else other.feat
+            assert some is not None
+            dim = some.shape[1]
             fa = self.feat if self.feat is not None else np.full((len(self.x), dim), np.nan)
             fb = other.feat if other.feat is not None else np.full((len(other.x), dim), np.nan)
             feat = cat(fa, fb)
@@ -527,11 +529,11 @@ class Tracker:
         t = tr.select(keep)
         boxes2d = np.full((len(t.x), 4), np.nan)
         if self.box_model is not None and len(t.x):
-            need = np.ones(len(t.x), dtype=bool)
+            need: np.ndarray = np.ones(len(t.x), dtype=bool)
             if oc.box2d == "detection":
                 has = ~np.isnan(t.box2d).any(axis=1)
                 boxes2d[has] = t.box2d[has]
-                need = ~has
+                need = np.logical_not(has)
             if need.any():
                 hull, ok = self.box_model.project(t.x[need, :7])
                 if not isinstance(self.box_model, CylindricalBoxModel):

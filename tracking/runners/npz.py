@@ -52,10 +52,15 @@ def read_detections_npz(
     """(sequence name, one FrameInput per frame) from a detection NPZ."""
     p = Path(path)
     with np.load(p, allow_pickle=False) as z:
-        frame = _get(z, p, "frame", (), None, True).astype(np.int64)
+        frame_raw = _get(z, p, "frame", (), None, True)
+        assert frame_raw is not None
+        frame = frame_raw.astype(np.int64)
         n = len(frame)
-        scores = _get(z, p, "scores", (), n, True).astype(np.float64)
-        boxes3d = _get(z, p, "boxes3d", (7,), n, True).astype(np.float64)
+        scores_raw = _get(z, p, "scores", (), n, True)
+        boxes_raw = _get(z, p, "boxes3d", (7,), n, True)
+        assert scores_raw is not None and boxes_raw is not None
+        scores = scores_raw.astype(np.float64)
+        boxes3d = boxes_raw.astype(np.float64)
         has3d = _get(z, p, "has3d", (), n, False)
         has3d = np.ones(n, dtype=bool) if has3d is None else has3d.astype(bool)
         boxes2d = _get(z, p, "boxes2d", (4,), n, False)
@@ -68,11 +73,12 @@ def read_detections_npz(
     if not has3d.all() and boxes2d is None:
         raise DetectionsFileError(f"{p}: rows without a 3D box need key 'boxes2d'")
 
-    def usable(f):
-        return f is not None and f.ndim == 2 and f.shape[1] > 0
+    def usable(f: np.ndarray | None) -> np.ndarray | None:
+        if f is None or f.ndim != 2 or f.shape[1] == 0:
+            return None
+        return f.astype(np.float64)
 
-    feats = feats.astype(np.float64) if usable(feats) else None
-    f2d = f2d.astype(np.float64) if usable(f2d) else None
+    feats, f2d = usable(feats), usable(f2d)
     total = int(frame.max()) + 1 if n else 0
     if n_frames is not None:
         if total > n_frames:
@@ -112,8 +118,10 @@ def write_detections_npz(path: str | Path, frames: list[FrameInput], sequence: s
         rows["scores"].append(np.concatenate([d3.scores, d2.scores]))
         rows["has3d"].append(np.concatenate([np.ones(n3, bool), np.zeros(n2, bool)]))
         rows["boxes3d"].append(np.concatenate([d3.boxes.reshape(n3, 7), np.zeros((n2, 7))]))
-    arrays = {k: np.concatenate(v) if v else np.zeros(0) for k, v in rows.items()}
+    arrays: dict[str, np.ndarray] = {
+        k: np.concatenate(v) if v else np.zeros(0) for k, v in rows.items()
+    }
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     with open(p, "wb") as fh:
-        np.savez(fh, sequence=sequence or p.stem, **arrays)
+        np.savez(fh, sequence=np.array(sequence or p.stem), **arrays)  # type: ignore[arg-type]
