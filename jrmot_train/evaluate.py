@@ -31,6 +31,7 @@ def evaluate(cfg: DictConfig) -> dict[str, float]:
     )
     metrics = {k: float(v) for k, v in results[0].items()} if results else {}
     out = Path(cfg.paths.output_dir) / "metrics.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(metrics, indent=2) + "\n")
     log.info("metrics of %s: %s (written to %s)", ckpt, metrics, out)
     return metrics

@@ -11,7 +11,9 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from jrmot_train.evaluate import evaluate
 from jrmot_train.export import ExportError, export, load_module
 from jrmot_train.train import train
 from tests.test_framework_helpers import CONF_DIR, compose_config
@@ -64,7 +66,9 @@ def test_train_then_resume_continues_exactly(tmp_path):
             resumed_objects["model"].state_dict()[key], value, atol=1e-5, rtol=1e-4
         )
     assert (tmp_path / "full" / "run_info_rank0.json").is_file()
-    assert list((tmp_path / "full" / "tensorboard").glob("events.out.tfevents.*"))
+    events = EventAccumulator(str(tmp_path / "full" / "tensorboard"))
+    events.Reload()
+    assert "val/rankings" in events.Tags()["images"] and "train/loss" in events.Tags()["scalars"]
 
 
 def test_export_round_trip(tmp_path):
@@ -83,6 +87,15 @@ def test_export_round_trip(tmp_path):
     torch.testing.assert_close(
         deployed.embed(x), objects["model"].net.eval().embed(x), rtol=0, atol=0
     )
+    # jrmot-evaluate on the same checkpoint reproduces the metrics recorded at training time
+    cfg = compose_config(
+        tmp_path / "eval",
+        ["experiment=synthetic_reid", f"ckpt_path={ckpt}"],
+        config_name="eval.yaml",
+    )
+    evaluated = evaluate(cfg)
+    assert evaluated["val/mAP"] == pytest.approx(entry.metrics["val/mAP"], abs=1e-6)
+    assert (tmp_path / "eval" / "metrics.json").is_file()
     with pytest.raises(ExportError, match="not found"):
         export([tmp_path / "absent.ckpt"], tmp_path / "bundle")
 
