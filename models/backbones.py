@@ -203,8 +203,9 @@ def build_backbone(
 ) -> Backbone:
     """``name``: ``resnet18|resnet34|resnet50|mobilenet_v2``.
 
-    last_stride: the stride of ResNet's last stage; 1 (a common re-id choice, not torchvision's 2)
-    keeps a taller feature map, i.e. more horizontal stripes for the aligned local feature.
+    last_stride: the stride of the last downsampling stage; 1 (a common re-id choice, not
+    torchvision's 2) halves the total stride to 16, a taller feature map, i.e. more real
+    horizontal stripes for the aligned local feature.
     """
     if name in RESNET_DEPTHS.values():
         net = getattr(torchvision.models, name)(weights=None)
@@ -221,6 +222,9 @@ def build_backbone(
     if name == "mobilenet_v2":
         net = torchvision.models.mobilenet_v2(weights=None)
         load_weights(net, weights)
+        if last_stride != 2:
+            # features[14] opens the last stride-2 stage (160 channels); its depthwise conv strides.
+            net.features[14].conv[1][0].stride = (last_stride, last_stride)
         return Backbone(trunk=net.features, channels=net.last_channel)
     raise ValueError(
         f"unknown backbone {name!r}; use one of {[*RESNET_DEPTHS.values(), 'mobilenet_v2']}"

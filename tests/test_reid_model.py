@@ -30,6 +30,8 @@ def test_resnet_last_stride_keeps_feature_map_taller():
     assert build_backbone("resnet18", last_stride=1).trunk(x).shape[-2:] == (8, 4)
     assert build_backbone("resnet18", last_stride=2).trunk(x).shape[-2:] == (4, 2)
     assert build_backbone("resnet50", last_stride=1).trunk(x).shape[1:] == (2048, 8, 4)
+    assert build_backbone("mobilenet_v2", last_stride=1).trunk(x).shape[1:] == (1280, 8, 4)
+    assert build_backbone("mobilenet_v2", last_stride=2).trunk(x).shape[1:] == (1280, 4, 2)
     with pytest.raises(ValueError, match="unknown backbone"):
         build_backbone("vgg")
 

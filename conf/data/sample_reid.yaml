@@ -10,7 +10,7 @@ source:
   group_frames: 5
   val_fraction: 0.25
   seed: ${seed}
-input_hw: [128, 64]  # small for CPU training; JRDB recipes use 256 x 128
+input_hw: [64, 32]  # CPU-sized (sample-set people are 30-100 px tall); JRDB recipes use 256 x 128
 p: 8
 k: 4
 batches_per_epoch: null

@@ -7,8 +7,14 @@ task_name: sample_reid
 tags: [sample, reid]
 seed: 0
 optimized_metric: val/mAP
+model:
+  net:
+    weights: null  # jrmot:mobilenetv2_imagenet after scripts/fetch_weights.py (ImageNet start)
+    num_stripes: 4  # a 64 x 32 input gives a 4 x 2 feature map at stride 16
+data:
+  batches_per_epoch: 10
 trainer:
-  max_epochs: 8
+  max_epochs: 4
   # the P x K sampler shards batches over ranks itself
   use_distributed_sampler: false
 callbacks:
