@@ -198,7 +198,8 @@ def test_loss_learns_one_box() -> None:
     image[:, 20:36, 28:36] = 0.9  # 8 x 16: the shape of anchor (8, 16) of the first head
     target = {"boxes": torch.tensor([[28.0, 20, 36, 36]]), "labels": torch.tensor([0])}
     model.eval()
-    start_score = float(model([image])[0]["scores"].max())
+    with torch.no_grad():
+        start_score = float(model([image])[0]["scores"].max())
     model.train()
     opt = torch.optim.Adam(model.parameters(), lr=0.01)
     first = None
