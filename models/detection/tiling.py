@@ -127,8 +127,6 @@ def merge_tile_detections(
     for tb, ts, start in zip(tile_boxes, tile_scores, starts, strict=True):
         tb = np.asarray(tb, dtype=np.float64).reshape(-1, 4)
         touches = (tb[:, 0] <= config.edge_margin) | (tb[:, 2] >= width - config.edge_margin)
-        if len(starts) == 1 and width > pano_width:
-            touches[:] = False  # one strip over the whole turn: no cut person exists
         shifted = tb + np.array([start, 0, start, 0], dtype=np.float64)
         boxes.append(normalise_panorama_boxes(shifted, pano_width))
         scores.append(np.asarray(ts, dtype=np.float64).reshape(-1))
