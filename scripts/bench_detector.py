@@ -26,6 +26,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
+def set_score_floor(net: torch.nn.Module, floor: float) -> None:
+    """Inference keeps candidates down to ``floor`` (training is unaffected)."""
+    if hasattr(net, "score_thresh"):
+        net.score_thresh = floor  # YOLO
+    else:
+        net.model.roi_heads.score_thresh = floor  # torchvision R-CNN
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data-dir", default=str(ROOT / "data"), help="holds sample_jrdb/")
@@ -60,7 +68,6 @@ def main() -> None:
                 f"paths.data_dir={args.data_dir}",
                 "paths.output_dir=/tmp/jrmot_bench_detector",
                 f"data.max_val_frames={args.val_frames}",
-                f"model.net.score_thresh={args.eval_score_thresh}",
                 *args.overrides,
             ],
             return_hydra_config=True,
@@ -69,6 +76,7 @@ def main() -> None:
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     datamodule, module = build_data_and_model(cfg)
     datamodule.setup("fit")
+    set_score_floor(module.net, args.eval_score_thresh)
     frames = [datamodule.val_source.frame(i) for i in range(len(datamodule.val_source))]
     tiling = module.tiling
     result: dict = {
