@@ -68,7 +68,8 @@ def colour_histogram_encoder(bins: int = 8) -> CropEncoder:
 
 
 class ReIDCropEncoder:
-    """Crops -> the re-id model's ``embed`` feature (or its output, for any other module). ``normalisation`` as the bundle stores it:
+    """Crops -> the re-id model's global feature (``ReIDOutput.global_features``, before any
+    normalisation; the fusion MLP normalises its inputs) or the output of any other module. ``normalisation`` as the bundle stores it:
     ``{"mean": [3], "std": [3], "input_hw": [H, W], "pixel_range": 255}`` (RGB)."""
 
     def __init__(self, model: torch.nn.Module, normalisation: dict, batch_size: int = 64) -> None:
@@ -92,9 +93,9 @@ class ReIDCropEncoder:
                 for c in crops[s : s + self.batch_size]
             ]
             x = torch.from_numpy(np.stack(chunk)).permute(0, 3, 1, 2).float() / self.pixel_range
-            x = (x - self.mean) / self.std
-            # Aligned-ReID's ``embed`` is the tracker's f2D (unit-length global feature)
-            g = self.model.embed(x) if hasattr(self.model, "embed") else self.model(x)
+            out = self.model((x - self.mean) / self.std)
+            # the global feature before normalisation, as the tracker's BundleReid passes it
+            g = out.global_features if hasattr(out, "global_features") else out
             feats.append(g.float().numpy())
         return np.concatenate(feats) if feats else np.zeros((0, 0), dtype=np.float32)
 

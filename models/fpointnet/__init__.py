@@ -17,6 +17,7 @@ __all__ = [
     "FPointNetTargets",
     "box_corners",
     "build_fpointnet",
+    "decode_boxes",
     "decode_heading",
     "encode_heading",
     "fpointnet_loss",
@@ -48,6 +49,11 @@ def build_fpointnet(
     if weights is not None:
         model.load_state_dict(_read_state_dict(Path(weights)))
     return model
+
+
+def decode_boxes(model: FPointNet, out: FPointNetOutput):
+    """(B, 7) float64 numpy boxes [x, y, z, l, w, h, yaw] in the frustum frame (argmax bins)."""
+    return model.decode(out)[0].double().cpu().numpy()
 
 
 def _read_state_dict(path: Path) -> dict[str, torch.Tensor]:
