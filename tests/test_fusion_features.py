@@ -87,3 +87,26 @@ def test_identity_sampler_builds_p_by_k_batches_from_distinct_frames():
     assert list(s) != batches  # a new order each epoch
     with pytest.raises(ValueError, match="need >= 2 identities"):
         IdentityBatchSampler(np.array([0, 0, 1]), np.array([0, 1, 0]))
+
+
+def test_fusion_datamodule_names_a_model_missing_from_the_bundle(tmp_path):
+    from datamodules.fusion_features import FusionDataModule
+    from tracking.bundle import ExportArtifact, write_bundle
+
+    cfg = {"class_names": ["pedestrian"], "size_clusters": [[0.6, 0.5, 1.7]], "width": 0.25,
+           "num_object_points": 16, "feature_dim": 32}  # fmt: skip
+    model = build_fpointnet(**cfg)
+    write_bundle(
+        tmp_path / "b", [ExportArtifact("fpointnet", "fpointnet", cfg, model.state_dict())]
+    )
+    dm = FusionDataModule(
+        root=str(tmp_path), bundle_dir=str(tmp_path / "b"), cache_dir=str(tmp_path)
+    )
+    with pytest.raises(FeatureCacheError, match="the bundle has no 'reid' model"):
+        dm.cache_path("train")
+    hist = FusionDataModule(str(tmp_path), str(tmp_path / "b"), str(tmp_path), "colour_histogram")
+    assert hist.cache_path("val").name.startswith("val-s1-") and "colour_histogram" in str(
+        hist.cache_path("val")
+    )
+    with pytest.raises(ValueError, match="crop_encoder must be"):
+        FusionDataModule(str(tmp_path), "b", "c", crop_encoder="sift")
