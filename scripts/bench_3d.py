@@ -81,23 +81,22 @@ def train_fpointnet(model, dataset, seconds: float, batch_size: int, lr: float, 
             "frustums_per_s": round(seen / elapsed, 2), "last_loss": round(float(loss.detach()), 4)}  # fmt: skip
 
 
-def train_fusion(train_cache, val_cache, seconds: float, seed: int) -> tuple[dict, dict]:
+def train_fusion(train_cache, val_cache, epochs: int, seed: int) -> tuple[dict, dict]:
     torch.manual_seed(seed)
     train = FusionFeatureDataset(train_cache)
     model = build_fusion(train_cache.f2d.shape[1], train_cache.f3d.shape[1])
-    opt = torch.optim.Adam(model.parameters(), lr=1e-3, weight_decay=1e-5)
+    opt = torch.optim.Adam(model.parameters(), lr=3e-4, weight_decay=1e-5)  # conf/model/fusion.yaml
     loss_fn = SemiHardTripletLoss(margin=0.2, squared=True)
     sampler = IdentityBatchSampler(train.labels, train.frames, p=16, k=4, seed=seed)
     loader = DataLoader(train, batch_sampler=sampler)
-    t0, epochs = time.perf_counter(), 0
-    while time.perf_counter() - t0 < seconds:
+    t0 = time.perf_counter()
+    for _ in range(epochs):
         model.train()
         for b in loader:
             loss, _ = loss_fn(model(b["f2d"], b["f3d"]), b["label"])
             opt.zero_grad()
             loss.backward()
             opt.step()
-        epochs += 1
     model.eval()
     val = FusionFeatureDataset(val_cache)
     with torch.no_grad():
@@ -120,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--root", default="data/sample_jrdb")
     ap.add_argument("--bundle", default=None, help="bundle with a `reid` model for f2D")
     ap.add_argument("--train-seconds", type=float, default=120.0)
-    ap.add_argument("--fusion-seconds", type=float, default=20.0)
+    ap.add_argument("--fusion-epochs", type=int, default=100)
     ap.add_argument("--num-points", type=int, default=256)
     ap.add_argument("--num-object-points", type=int, default=128)
     ap.add_argument("--width", type=float, default=0.25, help="F-PointNet channel multiplier")
@@ -129,7 +128,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-frames", type=int, default=None)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--cache-out", type=Path, default=None, help="also save the feature caches here")
+    ap.add_argument("--fusion-train-split", default="train", help="split the fusion MLP trains on")
+    ap.add_argument("--fusion-eval-split", default="val", help="split its retrieval is scored on")
+    ap.add_argument(
+        "--cache-out", type=Path, default=None, help="also save the feature caches here"
+    )
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -161,15 +164,17 @@ def main(argv: list[str] | None = None) -> int:
         crops, f2d_name = colour_histogram_encoder(), "colour histogram (no re-id bundle given)"
     shape = FPointNetShapeEncoder(model, args.num_points, 5, args.seed)
     t0 = time.perf_counter()
-    train_cache = cache_fusion_features(train_frames, crops, shape)
-    val_cache = cache_fusion_features(val_frames, crops, shape)
+    by_split = {"train": train_frames, "val": val_frames}
+    for split in (args.fusion_train_split, args.fusion_eval_split):
+        if split not in by_split:
+            by_split[split] = frames(split)
+    train_cache = cache_fusion_features(by_split[args.fusion_train_split], crops, shape)
+    val_cache = cache_fusion_features(by_split[args.fusion_eval_split], crops, shape)
     cache_s = time.perf_counter() - t0
     if args.cache_out is not None:
-        train_cache.save(args.cache_out / "train.npz")
-        val_cache.save(args.cache_out / "val.npz")
-    retrieval, fusion_training = train_fusion(
-        train_cache, val_cache, args.fusion_seconds, args.seed
-    )
+        train_cache.save(args.cache_out / f"{args.fusion_train_split}.npz")
+        val_cache.save(args.cache_out / f"{args.fusion_eval_split}.npz")
+    retrieval, fusion_training = train_fusion(train_cache, val_cache, args.fusion_epochs, args.seed)
 
     print(json.dumps({
         "data": {"root": args.root, "train_frustums": len(train_ds), "val_frustums": len(val_ds),
@@ -180,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         "fpointnet": {"untrained": before, "trained": after, "training": training},
         "fusion": {"f2d": f2d_name, "f2d_dim": int(train_cache.f2d.shape[1]),
                    "f3d_dim": int(train_cache.f3d.shape[1]), "val_detections": len(val_cache.f2d),
+                   "train_split": args.fusion_train_split, "eval_split": args.fusion_eval_split,
                    "feature_cache_seconds": round(cache_s, 1), "training": fusion_training,
                    "retrieval": retrieval},
         "threads": args.threads,

@@ -7,12 +7,14 @@ net:
   hidden: [512, 256]
   out_dim: 128
   dropout: 0.1
-  normalize_inputs: true  # deviation: L2-normalise each input first (their scales differ a lot)
+  # deviation: standardise each input dimension (running training statistics), then L2-normalise
+  # each input; raw post-ReLU features start the MLP near a collapsed embedding
+  input_norm: standardize_l2  # none | l2 | standardize_l2
   weights: null
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true
-  lr: 1.0e-3
+  lr: 3.0e-4
   weight_decay: 1.0e-5
 scheduler: null
 loss:

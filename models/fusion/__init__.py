@@ -18,14 +18,14 @@ def build_fusion(
     hidden: list[int] | tuple[int, int] = (512, 256),
     out_dim: int = 128,
     dropout: float = 0.1,
-    normalize_inputs: bool = True,
+    input_norm: str = "standardize_l2",
     weights: str | Path | None = None,
 ) -> FusionMLP:
     """Build the fusion MLP; ``weights`` is None (random init) or a safetensors / state-dict path."""
     hidden = tuple(int(h) for h in hidden)
     if len(hidden) != 2:
         raise ValueError(f"build_fusion: hidden needs two sizes (three layers), got {hidden}")
-    model = FusionMLP(dim_2d, dim_3d, hidden, out_dim, dropout, normalize_inputs)
+    model = FusionMLP(dim_2d, dim_3d, hidden, out_dim, dropout, input_norm)
     if weights is not None:
         path = Path(weights)
         if not path.exists():
