@@ -38,3 +38,30 @@ def test_cross_frame_retrieval_hand_example():
     # an identity seen in one frame only is skipped and counted
     s = cross_frame_retrieval(f[:3], ids[:3], frames[:3])
     assert s.num_skipped == 1 and s.num_queries == 2
+
+
+def test_standardize_l2_matches_a_hand_computation_and_travels_in_the_state_dict():
+    torch.manual_seed(1)
+    model = build_fusion(3, 2, hidden=[8, 6], out_dim=4)
+    model.train()
+    data2, data3 = torch.rand(200, 3) * 5, torch.rand(200, 2)
+    for _ in range(200):  # running statistics converge to the data's
+        model(data2, data3)
+    model.eval()
+    x2, x3 = torch.rand(4, 3), torch.rand(4, 2)
+    mean = model.standardize.running_mean
+    std = (model.standardize.running_var + model.standardize.eps).sqrt()
+    x = (torch.cat([x2, x3], 1) - mean) / std
+    x = torch.cat(
+        [
+            x[:, :3] / x[:, :3].norm(dim=1, keepdim=True),
+            x[:, 3:] / x[:, 3:].norm(dim=1, keepdim=True),
+        ],
+        1,
+    )
+    expected = model.layers(x)
+    torch.testing.assert_close(model(x2, x3), expected / expected.norm(dim=1, keepdim=True))
+    torch.testing.assert_close(mean, torch.cat([data2, data3], 1).mean(0), atol=0.05, rtol=0)
+    assert "standardize.running_mean" in model.state_dict()
+    with pytest.raises(ValueError, match="input_norm must be one of"):
+        build_fusion(3, 2, input_norm="zscore")
