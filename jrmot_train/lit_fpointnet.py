@@ -14,7 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from jrmot_train.modules.base import ExportableModule
 from models.fpointnet import FPointNetLossWeights, FPointNetTargets, build_fpointnet, fpointnet_loss
-from models.fpointnet.metrics import box_metrics
+from models.fpointnet.metrics import box_metrics, paired_iou
 from tracking.bundle import ExportArtifact
 
 # metric name in the logs -> key of BoxMetrics.as_dict()
@@ -96,33 +96,24 @@ class FPointNetModule(ExportableModule):
     def on_validation_epoch_end(self) -> None:
         if not self._val:
             return
+        pred = np.concatenate([v["pred"] for v in self._val])
+        gt = np.concatenate([v["gt"] for v in self._val])
         seg = np.sum([v["seg"] for v in self._val], axis=0)
-        m = box_metrics(
-            np.concatenate([v["pred"] for v in self._val]),
-            np.concatenate([v["gt"] for v in self._val]),
-            np.concatenate([v["score"] for v in self._val]),
-            int(seg[0]),
-            int(seg[1]),
-        )
-        values = m.as_dict()
+        score = np.concatenate([v["score"] for v in self._val])
+        values = box_metrics(pred, gt, score, int(seg[0]), int(seg[1])).as_dict()
         metrics = {name: float(values[key]) for name, key in VAL_METRICS.items()}
         for name, value in metrics.items():
             self.log(name, value, prog_bar=name == "val/ap3d_50")
         if not self.trainer.sanity_checking:
             self.record_export_metrics(metrics)
-            self._log_iou_histogram(m)
+            self._log_iou_histogram(pred, gt)
         self._val = []
 
-    def _log_iou_histogram(self, m) -> None:
-        from models.fpointnet.metrics import paired_iou
-
+    def _log_iou_histogram(self, pred: np.ndarray, gt: np.ndarray) -> None:
         loggers = [lg for lg in self.loggers if isinstance(lg, TensorBoardLogger)]
         if not loggers:
             return
-        _, iou3 = paired_iou(
-            np.concatenate([v["pred"] for v in self._val]),
-            np.concatenate([v["gt"] for v in self._val]),
-        )
+        _, iou3 = paired_iou(pred, gt)
         for logger in loggers:
             logger.experiment.add_histogram("val/iou3d", iou3, self.global_step)
 

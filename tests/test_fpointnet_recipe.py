@@ -107,3 +107,21 @@ def test_a_model_trained_on_the_sample_set_runs_on_a_real_kitti_frustum(
         box, score = net.decode(out)
     assert out.feature.shape == (1, net.feature_dim) and torch.isfinite(out.feature).all()
     assert torch.isfinite(box).all() and (box[0, 3:6] > 0).all() and 0 <= score.item() <= 1
+
+
+@pytest.mark.parametrize(
+    "experiment, target, monitor",
+    [
+        ("sample_fpointnet", "datamodules.frustum.FrustumDataModule", "val/ap3d_50"),
+        ("jrdb_fpointnet", "datamodules.frustum.FrustumDataModule", "val/ap3d_50"),
+        ("kitti_fpointnet", "datamodules.frustum.FrustumDataModule", "val/ap3d_50"),
+        ("sample_fusion", "datamodules.fusion_features.FusionDataModule", "val/mAP"),
+        ("jrdb_fusion", "datamodules.fusion_features.FusionDataModule", "val/mAP"),
+    ],
+)
+def test_every_3d_recipe_composes(experiment, target, monitor, tmp_path):
+    with initialize_config_dir(str(PROJECT_ROOT / "conf"), version_base="1.3"):
+        cfg = compose("train.yaml", overrides=[f"experiment={experiment}",
+                                               f"paths.output_dir={tmp_path}", f"paths.root_dir={tmp_path}"])  # fmt: skip
+    assert cfg.data._target_ == target
+    assert cfg.callbacks.model_checkpoint.monitor == cfg.optimized_metric == monitor
