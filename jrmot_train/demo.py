@@ -43,6 +43,7 @@ class Demo:
     results: dict = field(default_factory=dict)
     status: dict = field(default_factory=dict)  # stage -> "ok" | "skipped (...)" | "failed: ..."
     seconds: dict = field(default_factory=dict)
+    resume: bool = False
 
     @property
     def data(self) -> Path:
@@ -191,11 +192,20 @@ def variant_argv(spec: dict | None) -> list[str]:
     return argv
 
 
+def _variant_done(d: Demo, name: str) -> bool:
+    return (d.out / "tracks" / name / "timings.json").exists()
+
+
 def stage_track(d: Demo) -> None:
+    """Every variant; with --resume the finished ones are kept. One failing variant does not stop
+    the others; the stage fails at the end naming them."""
     from jrmot_train import track_raw
 
     c = d.cfg["track"]
+    failed = []
     for name, spec in c["variants"].items():
+        if d.resume and _variant_done(d, name):
+            continue
         argv = [
             "--root",
             str(d.data),
@@ -211,18 +221,26 @@ def stage_track(d: Demo) -> None:
         ]
         if name == "jrmot":
             argv += ["--bev", "--panorama", "--mp4"]
-        if track_raw.main(argv) != 0:
-            raise StageFailed(f"tracking variant {name} failed")
+        try:
+            track_raw.main(argv)
+        except (ValueError, OSError, RuntimeError) as err:
+            failed.append(f"{name}: {str(err).splitlines()[0]}")
+    if failed:
+        raise StageFailed("tracking variants failed: " + "; ".join(failed))
 
 
 def stage_evaluate(d: Demo) -> None:
+    """JRDB 3D metrics of every variant that was tracked."""
     from tracking.pipeline.evaluate import evaluate_run
 
     c = d.cfg["track"]
     d.results["tracking"] = {
         name: evaluate_run(d.data, d.out / "tracks" / name, split=c["split"])
         for name in c["variants"]
+        if _variant_done(d, name)
     }
+    if not d.results["tracking"]:
+        raise StageFailed("no tracking variant has outputs to evaluate")
     (d.out / "metrics.json").write_text(json.dumps(d.results["tracking"], indent=2))
 
 
@@ -295,9 +313,10 @@ STAGES = [
         stage_track,
         ("export",),
         ("tracking.tracker",),
-        lambda d: (d.out / "tracks" / "jrmot" / "timings.json").exists(),
+        lambda d: all(_variant_done(d, n) for n in d.cfg["track"]["variants"]),
     ),
-    Stage("evaluate", stage_evaluate, ("track",), ("tracking.evaluation",), lambda d: False),
+    # the variants that were tracked are scored even when another one failed
+    Stage("evaluate", stage_evaluate, ("export",), ("tracking.evaluation",), lambda d: False),
 ]
 
 # stages whose failure blocks nothing (the detector then trains from scratch)
@@ -458,7 +477,7 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"{out} exists and is not empty: pass --resume {out} to continue it")
     out.mkdir(parents=True, exist_ok=True)
     cfg = yaml.safe_load(args.config.read_text())
-    d = Demo(out.resolve(), cfg)
+    d = Demo(out.resolve(), cfg, resume=args.resume is not None)
     only = None if args.only is None else {s.strip() for s in args.only.split(",")}
     if only is not None and (unknown := only - {s.name for s in STAGES}):
         raise SystemExit(

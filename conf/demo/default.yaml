@@ -56,7 +56,7 @@ track:
       pipeline: {appearance: reid}
     f3d_feature_only:
       pipeline: {appearance: f3d}
-    centroid_3d:
-      pipeline: {box3d: centroid}
+    centroid_3d:  # the centroid's 6 numbers are no F-PointNet feature: re-id appearance
+      pipeline: {box3d: centroid, appearance: reid}
     oracle_2d:
       pipeline: {detector: labels}

@@ -236,6 +236,11 @@ def build_block(
 
     fuse = None
     if appearance == "fused":
+        if fusion == "bundle" and box3d != "fpointnet":
+            raise PipelineError(
+                "the bundle's fusion MLP takes F-PointNet features: with box3d='centroid' use "
+                "appearance 'reid' or fusion 'concat'"
+            )
         if fusion == "bundle":
             fuse = BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
         else:
