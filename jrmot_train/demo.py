@@ -155,14 +155,26 @@ def export_stage(models: tuple[str, ...]) -> Callable[[Demo], None]:
 
 
 def _bundle_has(*kinds: str) -> Callable[[Demo], bool]:
+    """Done when the bundle holds each kind, exported from the checkpoint training left now
+    (a model retrained since its export makes the export stage run again)."""
+
     def done(d: Demo) -> bool:
         try:
             from tracking.bundle import load_bundle
 
-            have = {e.kind for e in load_bundle(d.bundle).entries.values()}
+            entries = {e.kind: e for e in load_bundle(d.bundle).entries.values()}
         except Exception:  # no (valid) bundle yet
             return False
-        return set(kinds) <= have
+        for kind in kinds:
+            ck = _find_checkpoint(d.out / "train" / kind)
+            e = entries.get(kind)
+            if (
+                e is None
+                or ck is None
+                or (e.source_checkpoint and Path(e.source_checkpoint) != ck.resolve())
+            ):
+                return False
+        return True
 
     return done
 
