@@ -62,6 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--split", default="train", help="seqmaps/<split>.seqmap")
     k.add_argument("--sequences", nargs="*", default=None)
     k.add_argument("--no-rrc", action="store_true", help="3D detections only")
+    k.add_argument(
+        "--protocol", choices=["2d", "3d"], default="2d",
+        help="default presets: kitti_<class> (KITTI 2D / HOTA) or kitti_<class>_3d (AB3DMOT 3D)",
+    )  # fmt: skip
+    k.add_argument(
+        "--mode", choices=["fusion", "2d"], default="fusion", help="2d: RRC-only pixel tracker"
+    )
     _tracker_args(k, None)
 
     n = sub.add_parser(
