@@ -103,19 +103,13 @@ def run_kitti_cmd(args) -> int:
     from tracking.runners.kitti import KittiRunnerConfig, run_kitti
 
     overrides = parse_overrides(args.set)
+    suffix = "_3d" if args.protocol == "3d" else ""
     configs = {
-        c: load_preset(args.preset or f"kitti_{c.lower()}").override(overrides)
+        c: load_preset(args.preset or f"kitti_{c.lower()}{suffix}").override(overrides)
         for c in args.classes
     }
-    paths = run_kitti(
-        args.root,
-        args.out,
-        args.classes,
-        configs,
-        KittiRunnerConfig(use_rrc=not args.no_rrc),
-        args.split,
-        args.sequences,
-    )
+    rc = KittiRunnerConfig(use_rrc=not args.no_rrc, mode=args.mode)
+    paths = run_kitti(args.root, args.out, args.classes, configs, rc, args.split, args.sequences)
     log.info("wrote %d sequence files to %s", len(paths), args.out)
     print(f"wrote {len(paths)} files to {args.out}")
     return 0
