@@ -61,7 +61,7 @@ class AssociationConfig:
     )
     exact_max_tracks: int = 6  # clusters with more tracks use m-best (auto)
     exact_max_events: int = 20000  # or with more joint events than this (bound on the product)
-    m_best: int = 50  # number of best joint events (Murty) for large clusters
+    m_best: int = 20  # number of best joint events (Murty) for large clusters
     p_assn: float = 0.65  # minimum JPDA probability of a Hungarian match (appearance refresh)
     appearance_momentum: float = 0.0  # 0 = replace the track feature by the matched one (paper)
     update_2d: bool = True  # dual update: PDA EKF with the 2D box after the 3D update (paper)
