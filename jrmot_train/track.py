@@ -104,10 +104,13 @@ def run_kitti_cmd(args) -> int:
 
     overrides = parse_overrides(args.set)
     suffix = "_3d" if args.protocol == "3d" else ""
-    configs = {
-        c: load_preset(args.preset or f"kitti_{c.lower()}{suffix}").override(overrides)
-        for c in args.classes
-    }
+
+    def preset(c: str) -> str:
+        if args.preset:
+            return args.preset
+        return "kitti_2d" if args.mode == "2d" else f"kitti_{c.lower()}{suffix}"
+
+    configs = {c: load_preset(preset(c)).override(overrides) for c in args.classes}
     rc = KittiRunnerConfig(use_rrc=not args.no_rrc, mode=args.mode)
     paths = run_kitti(args.root, args.out, args.classes, configs, rc, args.split, args.sequences)
     log.info("wrote %d sequence files to %s", len(paths), args.out)

@@ -276,3 +276,53 @@ def test_2d_variant_tracks_pixel_boxes_with_velocity():
     np.testing.assert_allclose(out.boxes2d[order], b, atol=2.0)
     np.testing.assert_allclose(out.velocities[order], [[50.0, 0.0], [0.0, -20.0]], atol=5.0)
     assert np.isnan(out.boxes).all()
+
+
+def test_2d_only_round_uses_2d_appearance():
+    m = model()
+    fa, fb = np.array([[1.0, 0.0]]), np.array([[0.0, 1.0]])
+    chosen = {}
+    for cost in ("appearance", "iou"):
+        cfg = load_preset("kitti").override(
+            {"association.cost": cost, "output.box2d": "detection", "lifecycle.n_term": 5}
+        )
+        trk = Tracker(cfg, m)
+        b = np.array([[15.0, 0.0, -0.8, 0.8, 0.6, 1.7, 0.0]])
+        for f in range(4):
+            b2, _ = m.project(b)
+            trk.step(FrameInput(f, Detections3D(b, np.ones(1), b2, None, fa)))
+        hull, _ = m.project(b)
+        near_b = hull + [4.0, 0, 4.0, 0]  # closer, wrong person
+        far_a = hull + [-9.0, 0, -9.0, 0]  # farther, the tracked person's feature
+        out = trk.step(
+            FrameInput(
+                4,
+                dets2d=Detections2D(
+                    np.concatenate([near_b, far_a]), np.ones(2), np.concatenate([fb, fa])
+                ),
+            )
+        )
+        assert len(out) == 1
+        chosen[cost] = (
+            "a"
+            if np.allclose(out.boxes2d[0], far_a[0])
+            else "b"
+            if np.allclose(out.boxes2d[0], near_b[0])
+            else "?"
+        )
+    assert chosen == {"appearance": "a", "iou": "b"}
+
+
+def test_2d_feature_length_must_not_change():
+    trk = Tracker(TrackerConfig())
+    trk.step(
+        FrameInput(0, dets2d=Detections2D(np.array([[1.0, 1, 5, 5]]), np.ones(1), np.ones((1, 3))))
+    )
+    with pytest.raises(
+        TrackerInputError, match="dets2d.features has length 2, earlier frames had 3"
+    ):
+        trk.step(
+            FrameInput(
+                1, dets2d=Detections2D(np.array([[1.0, 1, 5, 5]]), np.ones(1), np.ones((1, 2)))
+            )
+        )

@@ -13,6 +13,7 @@ One instance tracks one sequence; track ids come from its own counter.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,13 @@ from tracking.costs import appearance_cost, iou2d_cost, iou3d_cost
 from tracking.gating import candidate_pairs, chi2_gate, mahalanobis_sq
 from tracking.geometry.boxes import BOX2D_FIELDS, BOX3D_FIELDS
 from tracking.geometry.transforms import FloatArray
-from tracking.jpda import gate_clusters, hungarian_matches, jpda_marginals, row_entropy
+from tracking.jpda import (
+    Clusters,
+    gate_clusters,
+    hungarian_matches,
+    jpda_marginals,
+    row_entropy,
+)
 from tracking.lifecycle import CONFIRMED, DELETED, Lifecycle, birth_mask
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackerInputError, TrackSet
 
@@ -41,6 +48,36 @@ def _rows_of(pair_track: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return rows, lookup[pair_track]
 
 
+def _choose_cost(
+    mode: str,
+    app: FloatArray,
+    iou_cost: Callable[[], FloatArray],
+    marginals: Callable[[FloatArray], tuple[FloatArray, FloatArray]],
+    clusters: Clusters,
+    pair_track: np.ndarray,
+) -> tuple[FloatArray, FloatArray]:
+    """Marginals from the appearance cost ('appearance'), or per cluster whichever of appearance
+    and IoU gives the lower entropy ('entropy', the paper's rule).
+
+    app: (E,) appearance pair costs, NaN where a track has no feature yet: a cluster holding such
+    a pair uses the IoU cost.
+    """
+    finite = np.isfinite(app)
+    beta_a, beta0_a = marginals(np.where(finite, app, 0.0))
+    bad_cl = np.unique(clusters.track_label[pair_track[~finite]])
+    beta, beta0 = marginals(iou_cost())
+    if mode == "appearance":
+        use_a = np.ones(clusters.n, dtype=bool)
+    else:
+        h_a = np.bincount(clusters.track_label, row_entropy(beta_a, beta0_a), clusters.n)
+        h_i = np.bincount(clusters.track_label, row_entropy(beta, beta0), clusters.n)
+        use_a = h_a < h_i
+    use_a[bad_cl] = False
+    rows = use_a[clusters.track_label]
+    beta[rows], beta0[rows] = beta_a[rows], beta0_a[rows]
+    return beta, beta0
+
+
 @dataclass
 class _Tracks:
     """The tracker's live tracks as aligned arrays (T rows)."""
@@ -53,6 +90,7 @@ class _Tracks:
     misses: np.ndarray  # (T,) int64 consecutive
     score_sum: FloatArray  # (T,) sum of matched detection scores
     feat: FloatArray | None  # (T, F) appearance, NaN rows unknown
+    feat2d: FloatArray | None  # (T, F2) 2D appearance (for 2D-only detections), NaN rows unknown
     box2d: FloatArray  # (T, 4) 2D box of this frame's matched detection, NaN if none
     box3d: FloatArray  # (T, 7) 3D box of this frame's matched detection, NaN if none
     matched: np.ndarray  # (T,) bool, matched in the current frame
@@ -68,6 +106,7 @@ class _Tracks:
             np.zeros(0, dtype=np.int64),
             np.zeros(0),
             None if feat_dim is None else np.zeros((0, feat_dim)),
+            None,
             np.zeros((0, 4)),
             np.zeros((0, 7)),
             np.zeros(0, dtype=bool),
@@ -83,6 +122,7 @@ class _Tracks:
             self.misses[keep],
             self.score_sum[keep],
             None if self.feat is None else self.feat[keep],
+            None if self.feat2d is None else self.feat2d[keep],
             self.box2d[keep],
             self.box3d[keep],
             self.matched[keep],
@@ -92,14 +132,16 @@ class _Tracks:
         def cat(a, b):
             return np.concatenate([a, b])
 
-        feat = None
-        if self.feat is not None or other.feat is not None:
-            some = self.feat if self.feat is not None else other.feat
+        def cat_feat(a: FloatArray | None, b: FloatArray | None) -> FloatArray | None:
+            if a is None and b is None:
+                return None
+            some = a if a is not None else b
             assert some is not None
             dim = some.shape[1]
-            fa = self.feat if self.feat is not None else np.full((len(self.x), dim), np.nan)
-            fb = other.feat if other.feat is not None else np.full((len(other.x), dim), np.nan)
-            feat = cat(fa, fb)
+            fa = a if a is not None else np.full((len(self.x), dim), np.nan)
+            fb = b if b is not None else np.full((len(other.x), dim), np.nan)
+            return cat(fa, fb)
+
         return _Tracks(
             cat(self.x, other.x),
             cat(self.P, other.P),
@@ -108,7 +150,8 @@ class _Tracks:
             cat(self.hits, other.hits),
             cat(self.misses, other.misses),
             cat(self.score_sum, other.score_sum),
-            feat,
+            cat_feat(self.feat, other.feat),
+            cat_feat(self.feat2d, other.feat2d),
             cat(self.box2d, other.box2d),
             cat(self.box3d, other.box3d),
             cat(self.matched, other.matched),
@@ -156,6 +199,7 @@ class Tracker:
         self._next_id = 1
         self._last_frame: int | None = None
         self._feat_dim: int | None = None
+        self._feat2d_dim: int | None = None
         self.stats = TrackerStats()
 
     # ------------------------------------------------------------------ input checks
@@ -228,9 +272,28 @@ class Tracker:
                     "dropped_boxes2d",
                 )
                 b2[row] = np.nan
-        out = Detections3D(boxes, scores, b2, feats)
+        f2 = self._check_feat2d(d.features2d, n, frame, "dets3d.features2d")
+        out = Detections3D(boxes, scores, b2, feats, f2)
         keep &= scores >= self.cfg.lifecycle.min_det_score
         return out if keep.all() else out.select(keep)
+
+    def _check_feat2d(
+        self, f: np.ndarray | None, n: int, frame: int, what: str
+    ) -> FloatArray | None:
+        """(n, F2) float64 2D features with the length of earlier frames, else TrackerInputError."""
+        if f is None:
+            return None
+        arr = np.asarray(f, dtype=np.float64)
+        if arr.ndim != 2 or len(arr) != n:
+            raise TrackerInputError(f"frame {frame}: {what} must be (N={n}, F2), got {arr.shape}")
+        if n and self._feat2d_dim is None:
+            self._feat2d_dim = arr.shape[1]
+        if n and arr.shape[1] != self._feat2d_dim:
+            raise TrackerInputError(
+                f"frame {frame}: {what} has length {arr.shape[1]}, earlier frames had "
+                f"{self._feat2d_dim}"
+            )
+        return arr
 
     def _clean2d(self, d: Detections2D, frame: int) -> Detections2D:
         boxes = np.asarray(d.boxes, dtype=np.float64)
@@ -247,13 +310,17 @@ class Tracker:
             )
         bad = ~np.isfinite(boxes).all(axis=1) | ~np.isfinite(scores)
         bad |= (boxes[:, 2] <= boxes[:, 0]) | (boxes[:, 3] <= boxes[:, 1])
+        f2 = self._check_feat2d(d.features, len(boxes), frame, "dets2d.features")
+        if f2 is not None:
+            bad |= ~np.isfinite(f2).all(axis=1)
         for row in np.nonzero(bad)[0]:
             self._bad(
                 f"frame {frame}: 2D detection row {row} box {boxes[row].tolist()} score "
-                f"{scores[row]} ({', '.join(BOX2D_FIELDS)} finite, x1 < x2, y1 < y2)",
+                f"{scores[row]} ({', '.join(BOX2D_FIELDS)} finite, x1 < x2, y1 < y2, "
+                "finite feature)",
                 "skipped_rows_2d",
             )
-        out = Detections2D(boxes, scores, d.features)
+        out = Detections2D(boxes, scores, f2)
         return out.select(~bad) if bad.any() else out
 
     # ------------------------------------------------------------------ the frame
@@ -351,21 +418,14 @@ class Tracker:
         if app_ok:
             assert tr.feat is not None and d3.features is not None
             app = appearance_cost(tr.feat[ti], d3.features[dj]) / ac.appearance_temperature
-            finite = np.isfinite(app)
-            app = np.where(finite, app, 0.0)
-            beta_a, beta0_a = marginals(app)
-            # a cluster may use appearance only if every pair in it has both features
-            bad_cl = np.unique(clusters.track_label[ti[~finite]])
-            if ac.cost == "appearance":
-                beta, beta0 = beta_a, beta0_a
-            else:
-                beta, beta0 = marginals(iou3d_cost(tr.x[ti, :7], d3.boxes[dj]) / ac.iou_temperature)
-                h_a = np.bincount(clusters.track_label, row_entropy(beta_a, beta0_a), clusters.n)
-                h_i = np.bincount(clusters.track_label, row_entropy(beta, beta0), clusters.n)
-                use_a = h_a < h_i
-                use_a[bad_cl] = False
-                rows = use_a[clusters.track_label]
-                beta[rows], beta0[rows] = beta_a[rows], beta0_a[rows]
+            beta, beta0 = _choose_cost(
+                ac.cost,
+                app,
+                lambda: iou3d_cost(tr.x[ti, :7], d3.boxes[dj]) / ac.iou_temperature,
+                marginals,
+                clusters,
+                ti,
+            )
         else:
             beta, beta0 = marginals(iou3d_cost(tr.x[ti, :7], d3.boxes[dj]) / ac.iou_temperature)
 
@@ -393,6 +453,10 @@ class Tracker:
             tr.feat[mt] = np.where(np.isfinite(old), m * old + (1.0 - m) * new, new)
         elif d3.features is not None and tr.feat is not None:
             tr.feat[mt] = d3.features[md]
+        if d3.features2d is not None:
+            if tr.feat2d is None:
+                tr.feat2d = np.full((len(tr.x), d3.features2d.shape[1]), np.nan)
+            tr.feat2d[mt] = d3.features2d[md]
         return gate
 
     def _update_3d(self, ti, dj, nu, beta, beta0, s_inv) -> None:
@@ -461,19 +525,31 @@ class Tracker:
             return
         gate = np.zeros((U, M), dtype=bool)
         gate[li, dj] = True
-        C = np.zeros((U, M))
-        C[li, dj] = iou2d_cost(hull[li], d2.boxes[dj]) / ac.iou2d_temperature + self._pair
         clusters = gate_clusters(gate)
-        beta, beta0 = jpda_marginals(
-            C,
-            gate,
-            np.full(U, self._miss),
-            ac.m_best,
-            method=ac.method,
-            exact_max_tracks=ac.exact_max_tracks,
-            exact_max_events=ac.exact_max_events,
-            clusters=clusters,
-        )
+
+        def marginals(pair_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
+            C = np.zeros((U, M))
+            C[li, dj] = pair_cost + self._pair
+            return jpda_marginals(
+                C,
+                gate,
+                np.full(U, self._miss),
+                ac.m_best,
+                method=ac.method,
+                exact_max_tracks=ac.exact_max_tracks,
+                exact_max_events=ac.exact_max_events,
+                clusters=clusters,
+            )
+
+        def iou_cost() -> FloatArray:
+            return iou2d_cost(hull[li], d2.boxes[dj]) / ac.iou2d_temperature
+
+        f2 = tr.feat2d
+        if ac.use_appearance and ac.cost != "iou" and d2.features is not None and f2 is not None:
+            app = appearance_cost(f2[cand[li]], d2.features[dj]) / ac.appearance_temperature
+            beta, beta0 = _choose_cost(ac.cost, app, iou_cost, marginals, clusters, li)
+        else:
+            beta, beta0 = marginals(iou_cost())
         rows, local = _rows_of(li, U)
         x, P = kalman.pda_update(
             tr.x[cand[rows]],
@@ -492,6 +568,10 @@ class Tracker:
             tr.matched[cand[mt]] = True
             tr.score_sum[cand[mt]] += d2.scores[md]
         tr.box2d[cand[mt]] = d2.boxes[md]
+        if d2.features is not None:
+            if tr.feat2d is None:
+                tr.feat2d = np.full((len(tr.x), d2.features.shape[1]), np.nan)
+            tr.feat2d[cand[mt]] = d2.features[md]
 
     # ------------------------------------------------------------------ births and output
     def _birth(self, d: Detections3D) -> None:
@@ -502,6 +582,7 @@ class Tracker:
         self._next_id += n
         feat = None if d.features is None else np.asarray(d.features, dtype=np.float64).copy()
         b2 = np.full((n, 4), np.nan) if d.boxes2d is None else d.boxes2d.copy()
+        f2 = None if d.features2d is None else np.asarray(d.features2d, dtype=np.float64).copy()
         new = _Tracks(
             x,
             P,
@@ -511,6 +592,7 @@ class Tracker:
             misses,
             d.scores.copy(),
             feat,
+            f2,
             b2,
             d.boxes.copy(),
             np.ones(n, bool),

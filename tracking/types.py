@@ -31,12 +31,15 @@ class Detections3D:
     boxes2d: (N, 4) float64 [x1, y1, x2, y2] image box of the same object, NaN rows where the
         detection has none (then only the 3D update runs for it). None: no 2D boxes at all.
     features: (N, F) float32/float64 appearance embedding (fused 2D+3D), or None.
+    features2d: (N, F2) the 2D (re-id) embedding of the same boxes, or None: it keeps the tracks'
+        2D appearance current for the 2D-only round.
     """
 
     boxes: FloatArray = field(default_factory=lambda: _empty(7))
     scores: FloatArray = field(default_factory=lambda: np.zeros(0))
     boxes2d: FloatArray | None = None
     features: np.ndarray | None = None
+    features2d: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.boxes)
@@ -47,6 +50,7 @@ class Detections3D:
             self.scores[keep],
             None if self.boxes2d is None else self.boxes2d[keep],
             None if self.features is None else self.features[keep],
+            None if self.features2d is None else self.features2d[keep],
         )
 
 
