@@ -9,7 +9,7 @@ over all frames, one per detection:
     has3d     (R,)   bool     the row has a 3D box (else it is a 2D-only detection)
     boxes3d   (R, 7) float64  [x, y, z, l, w, h, yaw], ground/base frame (ignored where ~has3d)
     features  (R, F) float    fused appearance feature of 3D rows (optional; zero columns: none)
-    f2d       (R, F2) float   2D appearance feature (optional)
+    f2d       (R, F2) float   2D appearance feature (optional; used by the 2D-only round)
     sequence  ()     str      sequence name (optional; the file stem otherwise)
 
 Optional keys may be absent. A file of only 3D rows needs just ``frame``, ``scores``,
@@ -95,6 +95,7 @@ def read_detections_npz(
             scores[i3],
             None if boxes2d is None else boxes2d[i3].astype(np.float64),
             None if feats is None else feats[i3],
+            None if f2d is None else f2d[i3],
         )
         d2 = Detections2D()
         if len(i2):
