@@ -357,7 +357,9 @@ class Tracker:
 
         st, hits, misses = self.lifecycle.advance(tr.state, tr.hits, tr.misses, tr.matched)
         tr.state, tr.hits, tr.misses = st, hits, misses
-        self._tracks = tr.select(st != DELETED)
+        alive = st != DELETED
+        if not alive.all():
+            self._tracks = tr.select(alive)
         if M:
             born = birth_mask(gate3, d3.scores, self.cfg.lifecycle.birth_min_score)
             if born.any():
@@ -608,35 +610,38 @@ class Tracker:
         keep &= tr.misses <= oc.max_misses
         mean_score = tr.score_sum / np.maximum(tr.hits, 1)
         keep &= mean_score >= oc.min_mean_score
-        t = tr.select(keep)
-        boxes2d = np.full((len(t.x), 4), np.nan)
-        if self.box_model is not None and len(t.x):
-            need: np.ndarray = np.ones(len(t.x), dtype=bool)
+        x = tr.x[keep]
+        k = len(x)
+        boxes2d = np.full((k, 4), np.nan)
+        if self.box_model is not None and k:
+            need: np.ndarray = np.ones(k, dtype=bool)
             if oc.box2d == "detection":
-                has = ~np.isnan(t.box2d).any(axis=1)
-                boxes2d[has] = t.box2d[has]
+                det2d = tr.box2d[keep]
+                has = ~np.isnan(det2d[:, 0])
+                boxes2d[has] = det2d[has]
                 need = np.logical_not(has)
             if need.any():
-                hull, ok = self.box_model.project(t.x[need, :7])
+                hull, ok = self.box_model.project(x[need, :7])
                 if not isinstance(self.box_model, CylindricalBoxModel):
                     hull[:, [0, 2]] = np.clip(hull[:, [0, 2]], 0, self.box_model.width - 1)
                     hull[:, [1, 3]] = np.clip(hull[:, [1, 3]], 0, self.box_model.height - 1)
                 hull[~ok] = np.nan
                 boxes2d[need] = hull
-        boxes = t.x[:, :7].copy()
+        boxes = x[:, :7]
         if oc.box3d == "detection":
-            has3 = ~np.isnan(t.box3d).any(axis=1)
-            boxes[has3] = t.box3d[has3]
+            det3d = tr.box3d[keep]
+            has3 = ~np.isnan(det3d[:, 0])
+            boxes[has3] = det3d[has3]
         return TrackSet(
             frame=frame,
-            ids=t.ids.copy(),
+            ids=tr.ids[keep],
             boxes=boxes,
-            velocities=t.x[:, 7:9].copy(),
+            velocities=x[:, 7:9],
             boxes2d=boxes2d,
             scores=mean_score[keep],
-            confirmed=t.state == CONFIRMED,
-            hits=t.hits.copy(),
-            updated=t.matched.copy(),
+            confirmed=tr.state[keep] == CONFIRMED,
+            hits=tr.hits[keep],
+            updated=tr.matched[keep],
         )
 
     @property
