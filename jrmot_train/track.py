@@ -62,6 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--split", default="train", help="seqmaps/<split>.seqmap")
     k.add_argument("--sequences", nargs="*", default=None)
     k.add_argument("--no-rrc", action="store_true", help="3D detections only")
+    k.add_argument(
+        "--protocol", choices=["2d", "3d"], default="2d",
+        help="default presets: kitti_<class> (KITTI 2D / HOTA) or kitti_<class>_3d (AB3DMOT 3D)",
+    )  # fmt: skip
+    k.add_argument(
+        "--mode", choices=["fusion", "2d"], default="fusion", help="2d: RRC-only pixel tracker"
+    )
     _tracker_args(k, None)
 
     n = sub.add_parser(
@@ -96,19 +103,16 @@ def run_kitti_cmd(args) -> int:
     from tracking.runners.kitti import KittiRunnerConfig, run_kitti
 
     overrides = parse_overrides(args.set)
-    configs = {
-        c: load_preset(args.preset or f"kitti_{c.lower()}").override(overrides)
-        for c in args.classes
-    }
-    paths = run_kitti(
-        args.root,
-        args.out,
-        args.classes,
-        configs,
-        KittiRunnerConfig(use_rrc=not args.no_rrc),
-        args.split,
-        args.sequences,
-    )
+    suffix = "_3d" if args.protocol == "3d" else ""
+
+    def preset(c: str) -> str:
+        if args.preset:
+            return args.preset
+        return "kitti_2d" if args.mode == "2d" else f"kitti_{c.lower()}{suffix}"
+
+    configs = {c: load_preset(preset(c)).override(overrides) for c in args.classes}
+    rc = KittiRunnerConfig(use_rrc=not args.no_rrc, mode=args.mode)
+    paths = run_kitti(args.root, args.out, args.classes, configs, rc, args.split, args.sequences)
     log.info("wrote %d sequence files to %s", len(paths), args.out)
     print(f"wrote {len(paths)} files to {args.out}")
     return 0
