@@ -121,3 +121,15 @@ def test_failed_write_leaves_the_old_bundle(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b"]
     with pytest.raises(BundleError, match="duplicate"):
         write_bundle(tmp_path / "c", [artifact, artifact])
+
+
+def test_writes_into_an_empty_folder_but_never_over_a_foreign_one(tmp_path):
+    artifact, _ = _artifact()
+    (tmp_path / "empty").mkdir()
+    write_bundle(tmp_path / "empty", [artifact])
+    assert load_bundle(tmp_path / "empty").names == ["reid"]
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "notes.txt").write_text("mine")
+    with pytest.raises(BundleError, match="no manifest.json"):
+        write_bundle(tmp_path / "foreign", [artifact])
+    assert (tmp_path / "foreign" / "notes.txt").read_text() == "mine"

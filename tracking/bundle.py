@@ -186,7 +186,9 @@ def write_bundle(
     names = [a.name for a in artifacts]
     if len(set(names)) != len(names):
         raise BundleError(f"duplicate artifact names {names}")
-    existing = load_bundle(directory).entries if directory.exists() else {}
+    # A non-empty folder that is not a bundle is refused (load_bundle says why), never replaced.
+    fresh = not directory.exists() or (directory.is_dir() and not any(directory.iterdir()))
+    existing = {} if fresh else load_bundle(directory).entries
 
     directory.parent.mkdir(parents=True, exist_ok=True)
     staging = directory.parent / f".{directory.name}.tmp-{uuid.uuid4().hex[:8]}"
