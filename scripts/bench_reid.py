@@ -1,8 +1,8 @@
 """Does the re-id recipe learn? Train it briefly on the CPU and print JSON: rank-1 / mAP on the
 held-out identities before and after, and the training throughput (images/s).
 
-    python scripts/bench_reid.py                                   # experiment=sample_reid
-    python scripts/bench_reid.py --weights none --epochs 6         # from scratch
+    python scripts/bench_reid.py                                   # experiment=sample_reid (from scratch)
+    python scripts/bench_reid.py --experiment sample_reid_finetune # from ImageNet (fetch_weights.py first)
     python scripts/bench_reid.py --experiment synthetic_reid       # no data files needed
 
 Uses the real recipe config (``conf/experiment/<name>.yaml``) with the overrides given; no
@@ -63,9 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=4)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument(
-        "--weights",
-        default="auto",
-        help="auto (the cached ImageNet MobileNetV2 when present, else none), none, or a weights spec",
+        "--weights", default=None, help="override model.net.weights: none or a spec"
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides, e.g. data.p=4")
@@ -76,24 +74,21 @@ def main(argv: list[str] | None = None) -> int:
     from hydra.utils import instantiate
 
     from jrmot_train.utils import build_data_and_model
-    from models.backbones import OFFLINE_RELEASES, weights_cache_dir
 
     torch.set_num_threads(args.threads)
-    weights = args.weights
-    if weights == "auto":
-        cached = weights_cache_dir() / OFFLINE_RELEASES["mobilenetv2_imagenet"].filename
-        weights = "jrmot:mobilenetv2_imagenet" if cached.is_file() else "none"
-    weights_override = "null" if weights == "none" else weights
     overrides = [
         f"seed={args.seed}",
         f"trainer.max_epochs={args.epochs}",
         "+trainer.limit_val_batches=0",
         "+trainer.num_sanity_val_steps=0",
-        f"model.net.weights={weights_override}",
         "callbacks=none",
         "~logger",
         *args.overrides,
     ]
+    if args.weights is not None:
+        overrides.append(
+            "model.net.weights=" + ("null" if args.weights == "none" else args.weights)
+        )
     with tempfile.TemporaryDirectory(prefix="bench_reid-") as tmp:
         cfg = compose_recipe(args.experiment, overrides, tmp)
         L.seed_everything(cfg.seed, workers=True, verbose=False)
@@ -125,7 +120,9 @@ def main(argv: list[str] | None = None) -> int:
             "identities": len(datamodule.val_set.identity_names),
         },
         "backbone": cfg.model.net.backbone,
-        "weights": weights,
+        "weights": cfg.model.net.weights,
+        "trunk_lr_scale": cfg.model.trunk_lr_scale,
+        "freeze_trunk_bn": cfg.model.freeze_trunk_bn,
         "input_hw": list(datamodule.input_hw),
         "batch": f"P{datamodule.p} x K{datamodule.k}",
         "epochs": args.epochs,

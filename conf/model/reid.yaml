@@ -22,5 +22,8 @@ loss:
   local_mining: global
 normalisation: {}  # set from the data
 export_name: reid
+# Fine-tuning aids, off as in the paper: trunk learning rate = lr x trunk_lr_scale; BN stats fixed.
+trunk_lr_scale: 1.0
+freeze_trunk_bn: false
 ranking_rows: 4
 ranking_top: 5

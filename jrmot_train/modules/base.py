@@ -35,8 +35,13 @@ class ExportableModule(L.LightningModule):
         self.scheduler_monitor = monitor
         self.export_metrics: dict[str, float] = {}
 
+    def optimizer_parameters(self) -> Any:
+        """What the optimizer gets: trainable parameters, or param groups (override for per-part
+        learning rates)."""
+        return [p for p in self.parameters() if p.requires_grad]
+
     def configure_optimizers(self) -> Any:
-        optimizer = self.optimizer_factory(params=[p for p in self.parameters() if p.requires_grad])
+        optimizer = self.optimizer_factory(params=self.optimizer_parameters())
         if self.scheduler_factory is None:
             return optimizer
         scheduler = {

@@ -29,7 +29,9 @@ class ReIDModule(ExportableModule):
     """net: ``models.reid.build_reid`` keyword arguments (``num_classes`` comes from the data);
     loss: ``ReIDLossWeights`` fields; normalisation: the data's input normalisation (recorded in
     the bundle); export_name: the bundle key (``reid``, ``reid_vehicle``); ranking_rows: queries
-    shown in the TensorBoard ranking grid (0 = none)."""
+    shown in the TensorBoard ranking grid (0 = none); trunk_lr_scale: the trunk's learning rate
+    relative to the heads' (the paper trains all at one rate: 1.0); freeze_trunk_bn: keep the
+    trunk's BatchNorm statistics fixed (fine-tuning pretrained weights with small batches)."""
 
     def __init__(
         self,
@@ -41,6 +43,8 @@ class ReIDModule(ExportableModule):
         export_name: str = "reid",
         ranking_rows: int = 4,
         ranking_top: int = 5,
+        trunk_lr_scale: float = 1.0,
+        freeze_trunk_bn: bool = False,
     ) -> None:
         super().__init__(optimizer=optimizer, scheduler=scheduler)
         self.save_hyperparameters(logger=False)
@@ -50,7 +54,29 @@ class ReIDModule(ExportableModule):
         self.normalisation = dict(_plain(normalisation) or {})
         self.export_name = export_name
         self.ranking_rows, self.ranking_top = ranking_rows, ranking_top
+        self.trunk_lr_scale, self.freeze_trunk_bn = trunk_lr_scale, freeze_trunk_bn
         self._val: list[dict[str, torch.Tensor]] = []
+
+    def optimizer_parameters(self) -> Any:
+        if self.trunk_lr_scale == 1.0:
+            return super().optimizer_parameters()
+        base_lr = self.optimizer_factory.keywords["lr"]
+        trunk = [p for p in self.net.trunk.parameters() if p.requires_grad]
+        trunk_ids = {id(p) for p in trunk}
+        heads = [p for p in self.parameters() if p.requires_grad and id(p) not in trunk_ids]
+        return [
+            {"params": trunk, "lr": base_lr * self.trunk_lr_scale},
+            {"params": heads, "lr": base_lr},
+        ]
+
+    def train(self, mode: bool = True) -> ReIDModule:
+        super().train(mode)
+        if mode and self.freeze_trunk_bn:
+            # Fine-tuning with small batches of small crops: keep the pretrained BN statistics.
+            for module in self.net.trunk.modules():
+                if isinstance(module, torch.nn.modules.batchnorm._BatchNorm):
+                    module.eval()
+        return self
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         return self.net.embed(images)
