@@ -21,6 +21,7 @@ import torch
 from numpy.typing import NDArray
 from torch.utils.data import DataLoader, Dataset
 
+from models.detection.predict import image_to_tensor
 from models.detection.tiling import TilingConfig, boxes_to_tile, cut_tile, tile_layout
 
 log = logging.getLogger(__name__)
@@ -63,7 +64,7 @@ class InMemoryPanoramas:
         return self.frames[index]
 
 
-def check_boxes(boxes: NDArray, width: int, height: int, where: str) -> NDArray[np.float64]:
+def check_boxes(boxes: NDArray, width: int, where: str) -> NDArray[np.float64]:
     """(N, 4) finite panorama boxes with x1 < x2, y1 < y2; raise naming ``where`` and the row."""
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     names = ("x1", "y1", "x2", "y2")
@@ -135,7 +136,7 @@ class JRDBPanoramas:
             boxes, occ = np.zeros((0, 4)), np.zeros(0, dtype=np.int64)
         else:
             boxes, occ = labels.boxes, np.asarray(labels.occlusion)
-        boxes = check_boxes(boxes, image.shape[1], image.shape[0], where + " labels_2d_stitched")
+        boxes = check_boxes(boxes, image.shape[1], where + " labels_2d_stitched")
         ignore = (boxes[:, 3] - boxes[:, 1]) < self.min_height
         if self.ignore_occlusion >= 0:
             ignore |= occ >= self.ignore_occlusion
@@ -157,11 +158,6 @@ def read_splits(root: str | Path) -> dict[str, list[str]]:
         if not isinstance(splits.get(key), list):
             raise DetectionDataError(f"{path}: field '{key}' must be a list of sequence names")
     return splits
-
-
-def image_tensor(image: NDArray[np.uint8]) -> torch.Tensor:
-    """(H, W, 3) uint8 RGB -> (3, H, W) float32 in [0, 1]."""
-    return torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).float() / 255.0
 
 
 class TileDataset(Dataset):
@@ -230,7 +226,7 @@ class TileDataset(Dataset):
             "boxes": torch.as_tensor(boxes, dtype=torch.float32).reshape(-1, 4),
             "labels": torch.full((len(boxes),), self.label_id, dtype=torch.int64),
         }
-        return image_tensor(image), target
+        return image_to_tensor(np.ascontiguousarray(image), frame.where), target
 
 
 class PanoramaEvalDataset(Dataset):

@@ -27,7 +27,7 @@ def _plain(value: Any) -> Any:
     return OmegaConf.to_container(value, resolve=True) if isinstance(value, DictConfig) else value
 
 
-def export_config(net_config: Mapping[str, Any], num_classes_out: int | None = None) -> dict:
+def export_config(net_config: Mapping[str, Any]) -> dict:
     """The builder config that rebuilds the trained network with no files at hand."""
     config = {k: v for k, v in net_config.items() if k not in _PRETRAINED_KEYS}
     if config.get("family", "yolo") == "yolo" and config.get("cfg"):
