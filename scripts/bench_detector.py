@@ -26,6 +26,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
+def set_score_floor(net: torch.nn.Module, floor: float) -> None:
+    """Inference keeps candidates down to ``floor`` (training is unaffected)."""
+    if hasattr(net, "score_thresh"):
+        net.score_thresh = floor  # YOLO
+    else:
+        net.model.roi_heads.score_thresh = floor  # torchvision R-CNN
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data-dir", default=str(ROOT / "data"), help="holds sample_jrdb/")
@@ -34,6 +42,12 @@ def main() -> None:
     parser.add_argument("--val-frames", type=int, default=20)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--no-coco-reference", action="store_true")
+    parser.add_argument(
+        "--eval-score-thresh",
+        type=float,
+        default=0.001,
+        help="inference score floor for the AP evaluations (the untrained head scores ~0.005)",
+    )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -62,6 +76,7 @@ def main() -> None:
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     datamodule, module = build_data_and_model(cfg)
     datamodule.setup("fit")
+    set_score_floor(module.net, args.eval_score_thresh)
     frames = [datamodule.val_source.frame(i) for i in range(len(datamodule.val_source))]
     tiling = module.tiling
     result: dict = {

@@ -33,11 +33,13 @@ ABLATIONS = {
     "full": {},
     "no_2d_update": {"association.update_2d": False},
     "no_2d_only_round": {"association.second_round_2d": False},
-    "no_rrc": "no_rrc",
-    "iou_cost_only": {"association.cost": "iou"},
+    "no_rrc": "no_rrc",  # PointRCNN only: no dual update and no 2D-only detections
     "mbest_everywhere": {"association.method": "mbest", "association.m_best": 10},
     "no_heading_flip": {"kalman.heading_flip": False},
-    "output_unconfirmed": {"output.confirmed_only": False},
+    "2d_update_when_truncated": {"association.skip_2d_update_if_truncated": False},
+    "paper_n_term_2": {"lifecycle.n_term": 2},
+    "no_birth_score_rule": {"lifecycle.birth_min_score": "-inf"},
+    "no_output_score_rule": {"output.min_mean_score": "-inf"},
     "projected_2d_boxes": {"output.box2d": "projected"},
 }
 
@@ -89,13 +91,32 @@ def trackeval_kitti_2d(data_root: Path, tracker_data: Path, cls: str, split: str
     }
 
 
+def ab3dmot_3d(data_root: Path, tracker_data: Path, cls: str) -> dict:
+    """AB3DMOT's 3D protocol (3D IoU 0.25, sAMOTA over 40 recall points) by tracking.evaluation."""
+    from tracking.evaluation.benchmark import evaluate_kitti
+
+    kt = data_root / "kitti_tracking"
+    m = evaluate_kitti(kt, tracker_data, kt / "seqmaps" / "train.seqmap", [cls], mode="kitti3d")
+    m = m[cls.lower()]
+    keys = ("sAMOTA", "AMOTA", "AMOTP", "MOTA@best", "MOTP@best", "IDSW@best", "Frag@best")
+    keys += ("CLR_FP@best", "CLR_FN@best")
+    return {k: round(float(m[k]), 2) if isinstance(m[k], float) else m[k] for k in keys}
+
+
 def run_and_score(
-    data_root: Path, cls: str, preset: str, overrides: dict, no_rrc: bool = False
+    data_root: Path,
+    cls: str,
+    preset: str,
+    overrides: dict,
+    no_rrc: bool = False,
+    protocol: str = "2d",
 ) -> dict:
     cfg = load_preset(preset).override(overrides)
     rc = KittiRunnerConfig(use_rrc=not no_rrc)
     with tempfile.TemporaryDirectory() as tmp:
         run_kitti(data_root / "kitti_tracking", tmp, cls, cfg, rc)
+        if protocol == "3d":
+            return ab3dmot_3d(data_root, Path(tmp), cls)
         return trackeval_kitti_2d(data_root, Path(tmp), cls)
 
 
@@ -133,8 +154,9 @@ def main() -> None:
     elif args.grid:
         for g in args.grid:
             key, _, values = g.partition("=")
-            for v in values.split(","):
-                runs.append((f"{key}={v}", {**base, key: yaml.safe_load(v)}, False))
+            # "k=1,2,3" or "k=[1,2],[3,4]": the values as one YAML flow sequence
+            for v in yaml.safe_load(f"[{values}]"):
+                runs.append((f"{key}={v}", {**base, key: v}, False))
     else:
         runs.append(("run", base, False))
     for name, ov, no_rrc in runs:

@@ -104,15 +104,15 @@ class BundleReid:
 
 @dataclass
 class BundleFPointNet:
-    """F-PointNet v1 on each 2D box's frustum (all frustums of a frame in one batch).
+    """F-PointNet v1 on each 2D box's frustum, through ``models.fpointnet.fpointnet_on_boxes``
+    (the same code as the fusion feature cache and training's frustums): one batch per frame,
+    boxes rotated back to the base frame, the penultimate layer as the 3D feature.
 
-    Frustums come from ``tracking.geometry.frustum.extract_frustum`` (the training data's code):
-    rotated to the centre view, sampled to ``num_points`` with a seeded rng. The predicted box is
-    rotated back to the base frame; the penultimate layer is the 3D feature.
+    The model stays on the CPU: the shared helper builds CPU tensors (the heavy image models
+    still use the GPU).
     """
 
     model: torch.nn.Module
-    device: torch.device
     num_points: int = 1024
     min_points: int = 5
     intensity_scale: float = DEFAULT_INTENSITY_SCALE
@@ -123,11 +123,9 @@ class BundleFPointNet:
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(self.seed)
 
-    @torch.no_grad()
     def __call__(self, points: FloatArray, boxes2d: FloatArray, camera: CylindricalCamera):
-        from tracking.geometry.frustum import extract_frustum, rotate_boxes_z
+        from models.fpointnet.inference import fpointnet_on_boxes
 
-        n = len(boxes2d)
         c = self.model.in_channels
         pts = np.asarray(points, dtype=np.float64)
         if pts.shape[1] < c:
@@ -135,43 +133,12 @@ class BundleFPointNet:
         pts = pts[:, :c].copy()
         if c > 3:
             pts[:, 3] *= self.intensity_scale
-        frustums = [
-            extract_frustum(camera, pts, b, self.num_points, self.rng, self.min_points)
-            for b in boxes2d
-        ]
-        valid = np.array([f is not None for f in frustums], bool)
-        boxes = np.full((n, 7), np.nan)
-        feats = np.zeros((n, self.model.feature_dim), np.float32)
-        if not valid.any():
-            return boxes, feats, valid
-        batch = np.stack([f.points for f in frustums if f is not None]).astype(np.float32)
-        one_hot = torch.zeros(len(batch), self.model.num_classes, device=self.device)
-        one_hot[:, self.class_index] = 1.0
-        out = self.model(torch.from_numpy(batch).to(self.device), one_hot)
-        local = decode_fpointnet_boxes(self.model, out)  # (B, 7) frustum frame
-        angles = [f.angle for f in frustums if f is not None]
-        boxes[valid] = np.concatenate(
-            [rotate_boxes_z(b[None], a) for b, a in zip(local, angles, strict=True)]
+        classes = np.full(len(boxes2d), self.class_index)
+        res = fpointnet_on_boxes(
+            self.model, camera, pts, boxes2d, classes, self.num_points, self.rng, self.min_points
         )
-        feats[valid] = out.feature.float().cpu().numpy()
-        return boxes, feats, valid
-
-
-def decode_fpointnet_boxes(model, out) -> FloatArray:
-    """F-PointNet heads -> (B, 7) [x, y, z, l, w, h, yaw] in the frustum frame (the argmax bins)."""
-    import models.fpointnet as fp
-
-    if hasattr(fp, "decode_boxes"):
-        return np.asarray(fp.decode_boxes(model, out), dtype=np.float64)
-    from models.fpointnet.box_coder import decode_heading
-
-    hb = out.heading_scores.argmax(dim=1)
-    yaw = decode_heading(
-        hb, out.heading_residuals.gather(1, hb[:, None])[:, 0], model.num_heading_bins
-    )
-    sc = out.size_scores.argmax(dim=1)
-    size = model.size_clusters[sc] + out.size_residuals[torch.arange(len(sc)), sc]
-    return torch.cat([out.center, size, yaw[:, None]], dim=1).double().cpu().numpy()
+        boxes = np.where(res.valid[:, None], res.boxes3d, np.nan)
+        return boxes, res.features, res.valid
 
 
 @dataclass
@@ -189,55 +156,90 @@ class BundleFusion:
 
 
 def build_block(
-    bundle_dir: str | Path,
+    bundle_dir: str | Path | None,
     *,
     device: torch.device | str = "cpu",
+    detector: str = "bundle",
+    reid: str = "bundle",
     box3d: str = "fpointnet",
+    fusion: str = "bundle",
     appearance: str = "fused",
     score_threshold: float | None = None,
 ) -> DetectionBlock:
-    """A ``DetectionBlock`` from the bundle's detector, re-id, F-PointNet and fusion models."""
-    from models.detection.tiling import TilingConfig
-    from tracking.bundle import load_bundle
+    """A ``DetectionBlock`` from the bundle's detector, re-id, F-PointNet and fusion models.
 
+    Each stage can instead be model-free (ablations, or a first run before any training):
+    detector "labels" (``LabelDetector``; the caller sets its labels per sequence), reid
+    "histogram", box3d "centroid", fusion "concat". ``bundle_dir`` may be None when no stage
+    reads it.
+    """
+    from tracking.pipeline.reference import ColourHistogramEncoder, ConcatFusion, LabelDetector
+
+    choices = {
+        "detector": (detector, ("bundle", "labels")),
+        "reid": (reid, ("bundle", "histogram")),
+        "box3d": (box3d, ("fpointnet", "centroid")),
+        "fusion": (fusion, ("bundle", "concat")),
+    }
+    for key, (value, allowed) in choices.items():
+        if value not in allowed:
+            raise PipelineError(f"{key}: {value!r} is not one of {allowed}")
     device = torch.device(device) if isinstance(device, str) else device
-    bundle = load_bundle(bundle_dir)
-    det_name = _entry_by_kind(bundle, "detector")
-    det_entry = bundle.entry(det_name)
-    tiling = TilingConfig(**dict(det_entry.normalisation.get("tiling", {})))
-    threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)
-    detector = BundleDetector(bundle.model(det_name, device), tiling, device, min_score=threshold)
+    uses_bundle = "bundle" in (detector, reid, fusion) or box3d == "fpointnet"
+    if uses_bundle and bundle_dir is None:
+        raise PipelineError("a bundle is needed (--bundle) unless every stage is model-free")
+    bundle = None
+    if uses_bundle:
+        from tracking.bundle import load_bundle
 
-    reid_name = _entry_by_kind(bundle, "reid")
-    norm = bundle.entry(reid_name).normalisation
-    reid = BundleReid(
-        bundle.model(reid_name, device),
-        tuple(norm.get("input_hw", (256, 128))),
-        np.asarray(norm.get("mean", (0.485, 0.456, 0.406)), np.float32),
-        np.asarray(norm.get("std", (0.229, 0.224, 0.225)), np.float32),
-        device,
-    )
+        bundle = load_bundle(bundle_dir)
+    threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)
+
+    if detector == "bundle":
+        from models.detection.tiling import TilingConfig
+
+        det_name = _entry_by_kind(bundle, "detector")
+        tiling = TilingConfig(**dict(bundle.entry(det_name).normalisation.get("tiling", {})))
+        det = BundleDetector(bundle.model(det_name, device), tiling, device, min_score=threshold)
+    else:
+        det = LabelDetector({})
+
+    if reid == "bundle":
+        reid_name = _entry_by_kind(bundle, "reid")
+        norm = bundle.entry(reid_name).normalisation
+        encoder = BundleReid(
+            bundle.model(reid_name, device),
+            tuple(norm.get("input_hw", (256, 128))),
+            np.asarray(norm.get("mean", (0.485, 0.456, 0.406)), np.float32),
+            np.asarray(norm.get("std", (0.229, 0.224, 0.225)), np.float32),
+            device,
+            float(norm.get("pixel_range", 255.0)),
+        )
+    else:
+        encoder = ColourHistogramEncoder()
+
     if box3d == "fpointnet":
         fp_name = _entry_by_kind(bundle, "fpointnet")
         fp_entry = bundle.entry(fp_name)
-        model = bundle.model(fp_name, device)
+        model = bundle.model(fp_name, "cpu")
         classes = [c.lower() for c in (fp_entry.class_names or model.class_names)]
         fnorm = fp_entry.normalisation
         estimator = BundleFPointNet(
             model,
-            device,
             num_points=int(fnorm.get("num_points", 1024)),
             min_points=int(fnorm.get("min_points", 5)),
             intensity_scale=float(fnorm.get("intensity_scale", DEFAULT_INTENSITY_SCALE)),
             class_index=classes.index(PERSON) if PERSON in classes else 0,
         )
-    elif box3d == "centroid":
-        estimator = FrustumCentroidEstimator()
     else:
-        raise PipelineError(f"box3d: {box3d!r} is not 'fpointnet' or 'centroid'")
-    fusion = None
+        estimator = FrustumCentroidEstimator()
+
+    fuse = None
     if appearance == "fused":
-        fusion = BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
+        if fusion == "bundle":
+            fuse = BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
+        else:
+            fuse = ConcatFusion()
     return DetectionBlock(
-        detector, reid, estimator, fusion, score_threshold=threshold, appearance=appearance
+        det, encoder, estimator, fuse, score_threshold=threshold, appearance=appearance
     )
