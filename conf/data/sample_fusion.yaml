@@ -8,7 +8,7 @@ crop_encoder: reid  # reid | colour_histogram (a fixed stand-in, no re-id needed
 train_split: train
 val_split: val
 class_names: [pedestrian]
-frame_stride: 1
+frame_stride: 2  # 15 fps: neighbouring frames are near-duplicates; halves the re-id crop time
 max_frames: null
 intensity_scale: 0.00392156862745098
 p: 16
