@@ -326,3 +326,19 @@ def test_2d_feature_length_must_not_change():
                 1, dets2d=Detections2D(np.array([[1.0, 1, 5, 5]]), np.ones(1), np.ones((1, 2)))
             )
         )
+
+
+def test_mahalanobis_weight_prefers_the_kinematically_closer_detection():
+    # two detections with the same IoU-free cost (far from overlapping) in one track's gate
+    base = {"kalman.meas_std_3d": [1.0] * 6 + [0.3]}
+    picks = {}
+    for w in (0.0, 1.0):
+        trk = Tracker(load_preset("kitti").override({**base, "association.mahalanobis_weight": w}))
+        for f in range(3):
+            trk.step(frame_of(f, cars(f, 1)[0], False))
+        b = cars(3, 1)[0]
+        two = np.concatenate([b + [0, 4.4, 0, 0, 0, 0, 0], b + [0, -2.3, 0, 0, 0, 0, 0]])
+        trk.step(FrameInput(3, Detections3D(two, np.ones(2))))
+        picks[w] = float(trk._tracks.x[0, 1] - b[0, 1])
+    # with the kinematic term the update leans to the nearer detection (-2.3 m)
+    assert picks[1.0] < picks[0.0]

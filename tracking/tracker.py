@@ -383,9 +383,9 @@ class Tracker:
             tr.x[:, :3], d3.boxes[:, :3], np.trace(S, axis1=1, axis2=2), self._gate3
         )
         nu = kalman.innovation_3d(d3.boxes[dj], tr.x[ti], self.cfg.kalman.heading_flip)
-        d2 = mahalanobis_sq(nu, s_inv, ti)
-        ok = d2 <= self._gate3
-        ti, dj, nu, d2 = ti[ok], dj[ok], nu[ok], d2[ok]
+        maha = mahalanobis_sq(nu, s_inv, ti)
+        ok = maha <= self._gate3
+        ti, dj, nu, maha = ti[ok], dj[ok], nu[ok], maha[ok]
         gate = np.zeros((T, M), dtype=bool)
         gate[ti, dj] = True
         if not len(ti):
@@ -395,7 +395,7 @@ class Tracker:
             self.stats.multi_track_clusters += len(clusters.multi)
             big = int(np.bincount(clusters.track_label).max())
             self.stats.largest_cluster = max(self.stats.largest_cluster, big)
-        extra = self._pair + 0.5 * ac.mahalanobis_weight * d2
+        extra = self._pair + 0.5 * ac.mahalanobis_weight * maha
 
         def marginals(pair_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
             C = np.zeros((T, M))
