@@ -11,7 +11,7 @@ import pytest
 
 from models.backbones import weights_cache_dir
 from models.detection import TilingConfig, build_detector, predict, predict_panorama
-from tracking.geometry.boxes import box_iou_2d
+from tracking.geometry.iou import iou2d
 
 pytestmark = pytest.mark.data
 
@@ -48,8 +48,8 @@ def test_coco_yolov3_tiny_finds_the_kitti_pedestrian(shared_data, coco_weights) 
     assert len(det.boxes) >= 1
     best = int(np.argmax(det.scores))
     assert det.scores[best] > 0.9
-    assert box_iou_2d(det.boxes[best : best + 1], gt)[0, 0] > 0.75
-    assert (det.scores[box_iou_2d(det.boxes, gt)[:, 0] < 0.1] < 0.5).all()  # no other person
+    assert iou2d(det.boxes[best : best + 1], gt)[0, 0] > 0.75
+    assert (det.scores[iou2d(det.boxes, gt)[:, 0] < 0.1] < 0.5).all()  # no other person
 
 
 def test_coco_yolov3_tiny_finds_people_on_the_jrdb_panorama(shared_data, coco_weights) -> None:

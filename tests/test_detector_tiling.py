@@ -14,7 +14,7 @@ from models.detection.tiling import (
     panorama_nms,
     tile_layout,
 )
-from tracking.geometry.boxes import box_iou_2d, panorama_box_iou_2d
+from tracking.geometry.iou import iou2d, panorama_iou2d
 
 
 def test_layout_covers_the_turn_with_the_overlap() -> None:
@@ -67,7 +67,7 @@ def test_round_trip_labels_to_tiles_and_back() -> None:
     assert seen == set(range(30))
     merged, _ = merge_tile_detections(tile_boxes, tile_scores, starts, tile_w, pano, cfg)
     assert len(merged) == 30
-    iou = panorama_box_iou_2d(merged, boxes, pano)
+    iou = panorama_iou2d(merged, boxes, pano)
     assert (iou.max(axis=1) > 0.999).all() and (iou.max(axis=0) > 0.999).all()
     assert ((merged[:, 0] >= 0) & (merged[:, 0] < pano)).all()
 
@@ -83,7 +83,7 @@ def test_person_wider_than_the_overlap_is_kept_from_its_cut_views() -> None:
         scores.append(np.full(len(tb), 0.8))
     merged, _ = merge_tile_detections(boxes, scores, starts, width, pano, cfg)
     assert len(merged) == 1  # found once, from a cut view, not duplicated
-    assert panorama_box_iou_2d(merged, wide, pano)[0, 0] > 0.5
+    assert panorama_iou2d(merged, wide, pano)[0, 0] > 0.5
 
 
 def test_panorama_nms_suppresses_twins_across_the_seam() -> None:
@@ -98,8 +98,8 @@ def test_panorama_nms_suppresses_twins_across_the_seam() -> None:
     assert keep.tolist() == [1, 2]
 
 
-def test_box_iou_2d_exact_values() -> None:
-    iou = box_iou_2d(np.array([[0, 0, 10, 10.0]]), np.array([[5, 0, 15, 10.0], [20, 20, 30, 30]]))
+def test_iou2d_exact_values() -> None:
+    iou = iou2d(np.array([[0, 0, 10, 10.0]]), np.array([[5, 0, 15, 10.0], [20, 20, 30, 30]]))
     np.testing.assert_allclose(iou, [[50 / 150, 0.0]])
 
 

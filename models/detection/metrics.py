@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tracking.geometry.boxes import box_iou_2d, panorama_box_iou_2d
+from tracking.geometry.iou import iou2d, panorama_iou2d
 
 COCO_IOU_THRESHOLDS = np.linspace(0.5, 0.95, 10)
 RECALL_POINTS = np.linspace(0.0, 1.0, 101)
@@ -47,7 +47,7 @@ def _match_image(
     gt, ign = gt[gt_order], ign[gt_order]
     order = np.argsort(-scores, kind="stable")[:max_detections]
     det, scores = det[order], scores[order]
-    ious = box_iou_2d(det, gt) if pano_width is None else panorama_box_iou_2d(det, gt, pano_width)
+    ious = iou2d(det, gt) if pano_width is None else panorama_iou2d(det, gt, pano_width)
     matched = np.zeros((len(thresholds), len(det)), bool)
     ignored = np.zeros((len(thresholds), len(det)), bool)
     for t, thr in enumerate(thresholds):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tracking.geometry.boxes import box_iou_2d, panorama_box_iou_2d
+from tracking.geometry.iou import panorama_iou2d
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,7 @@ def normalise_panorama_boxes(boxes: NDArray, pano_width: int) -> NDArray:
 def panorama_nms(boxes: NDArray, scores: NDArray, pano_width: int, iou: float) -> NDArray[np.int64]:
     """Greedy NMS with the seam-aware IoU; indices of kept boxes, best score first."""
     order = np.argsort(-np.asarray(scores), kind="stable")
-    ious = panorama_box_iou_2d(boxes, boxes, pano_width)
+    ious = panorama_iou2d(boxes, boxes, pano_width)
     suppressed = np.zeros(len(order), dtype=bool)
     keep = []
     for i in order:
@@ -144,7 +144,7 @@ def merge_tile_detections(
     for i in cut[np.argsort(-all_scores[cut], kind="stable")]:
         if kept:
             k = np.asarray(kept)
-            ious = panorama_box_iou_2d(all_boxes[i : i + 1], all_boxes[k], pano_width)[0]
+            ious = panorama_iou2d(all_boxes[i : i + 1], all_boxes[k], pano_width)[0]
             inside = _fraction_inside(all_boxes[i], all_boxes[k], pano_width)
             if (ious > config.nms_iou).any() or (inside >= 0.5).any():
                 continue
@@ -169,7 +169,6 @@ def _fraction_inside(box: NDArray, others: NDArray, pano_width: int) -> NDArray:
 
 __all__ = [
     "TilingConfig",
-    "box_iou_2d",
     "boxes_to_tile",
     "cut_tile",
     "merge_tile_detections",

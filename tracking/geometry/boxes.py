@@ -119,30 +119,3 @@ def xyxy_to_xywh(boxes: NDArray) -> FloatArray:
     """(N, 4) [x1, y1, x2, y2] -> (N, 4) [x, y, w, h]."""
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     return np.concatenate([b[:, :2], b[:, 2:] - b[:, :2]], axis=1)
-
-
-def box_iou_2d(a: NDArray, b: NDArray) -> FloatArray:
-    """(N, M) intersection over union of (N, 4) and (M, 4) [x1, y1, x2, y2] boxes (0 if empty)."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    iw = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
-    ih = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
-    inter = np.clip(iw, 0.0, None) * np.clip(ih, 0.0, None)
-    area_a = np.clip(a[:, 2] - a[:, 0], 0.0, None) * np.clip(a[:, 3] - a[:, 1], 0.0, None)
-    area_b = np.clip(b[:, 2] - b[:, 0], 0.0, None) * np.clip(b[:, 3] - b[:, 1], 0.0, None)
-    union = area_a[:, None] + area_b[None, :] - inter
-    return np.divide(inter, union, out=np.zeros_like(inter), where=union > 0)
-
-
-def panorama_box_iou_2d(a: NDArray, b: NDArray, width: float) -> FloatArray:
-    """(N, M) IoU of 2D boxes on a 360-degree panorama ``width`` pixels wide, seam-aware.
-
-    Columns are periodic: the best of comparing ``b`` shifted by -width, 0 and +width, so a box
-    across the seam (x2 > width) matches its twin written near column 0 or near ``width``.
-    """
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    shifts = np.array([-width, 0.0, width])
-    out = np.zeros((len(np.asarray(a).reshape(-1, 4)), len(b)))
-    for s in shifts:
-        out = np.maximum(out, box_iou_2d(a, b + np.array([s, 0.0, s, 0.0])))
-    return out

@@ -229,6 +229,22 @@ def iou2d(a: NDArray, b: NDArray) -> FloatArray:
     return _ratio(inter, _area2d(a)[:, None] + _area2d(b)[None, :] - inter)
 
 
+def panorama_iou2d(a: NDArray, b: NDArray, width: float) -> FloatArray:
+    """(N, M) IoU of 2D boxes on a 360-degree panorama ``width`` pixels wide, seam-aware.
+
+    Columns are periodic: the best of comparing ``b`` shifted by -width, 0 and +width, so a box
+    across the seam (x2 > width) matches its twin written near column 0 or near ``width``.
+    """
+    a = _check2d(a, "panorama_iou2d: boxes a")
+    b = _check2d(b, "panorama_iou2d: boxes b")
+    area = _area2d(a)[:, None] + _area2d(b)[None, :]
+    out = np.zeros((len(a), len(b)))
+    for shift in (-width, 0.0, width):
+        inter = _intersection2d(a, b + np.array([shift, 0.0, shift, 0.0]))
+        out = np.maximum(out, _ratio(inter, area - inter))
+    return out
+
+
 def ioa2d(a: NDArray, regions: NDArray) -> FloatArray:
     """(N, M) share of each box's area (N, 4) inside each region (M, 4), xyxy; 0 for empty boxes."""
     a = _check2d(a, "ioa2d: boxes")
