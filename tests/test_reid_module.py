@@ -39,3 +39,9 @@ def test_export_artifact_drops_the_classifier():
     assert artifact.kind == "reid" and artifact.name == "reid"
     assert artifact.config["num_classes"] == 0 and artifact.config["weights"] is None
     assert not [k for k in artifact.state_dict if k.startswith("classifier.")]
+
+
+def test_bn_momentum_reaches_every_batch_norm():
+    module = _module(bn_momentum=None)
+    norms = [m for m in module.net.modules() if isinstance(m, torch.nn.BatchNorm2d)]
+    assert norms and all(m.momentum is None for m in norms)

@@ -11,3 +11,4 @@ model:
   # a pretrained trunk moves slower than the new heads, and keeps its BN statistics
   trunk_lr_scale: 0.1
   freeze_trunk_bn: true
+  bn_momentum: 0.1

@@ -25,5 +25,6 @@ export_name: reid
 # Fine-tuning aids, off as in the paper: trunk learning rate = lr x trunk_lr_scale; BN stats fixed.
 trunk_lr_scale: 1.0
 freeze_trunk_bn: false
+bn_momentum: 0.1  # null: cumulative average (short runs from scratch)
 ranking_rows: 4
 ranking_top: 5

@@ -31,7 +31,10 @@ class ReIDModule(ExportableModule):
     the bundle); export_name: the bundle key (``reid``, ``reid_vehicle``); ranking_rows: queries
     shown in the TensorBoard ranking grid (0 = none); trunk_lr_scale: the trunk's learning rate
     relative to the heads' (the paper trains all at one rate: 1.0); freeze_trunk_bn: keep the
-    trunk's BatchNorm statistics fixed (fine-tuning pretrained weights with small batches)."""
+    trunk's BatchNorm statistics fixed (fine-tuning pretrained weights with small batches);
+    bn_momentum: BatchNorm running-statistics momentum, ``None`` = the cumulative average (short
+    runs from scratch: after 40 steps at 0.1 the initial var = 1 still dominates and eval-mode
+    features collapse)."""
 
     def __init__(
         self,
@@ -45,6 +48,7 @@ class ReIDModule(ExportableModule):
         ranking_top: int = 5,
         trunk_lr_scale: float = 1.0,
         freeze_trunk_bn: bool = False,
+        bn_momentum: float | None = 0.1,
     ) -> None:
         super().__init__(optimizer=optimizer, scheduler=scheduler)
         self.save_hyperparameters(logger=False)
@@ -55,6 +59,9 @@ class ReIDModule(ExportableModule):
         self.export_name = export_name
         self.ranking_rows, self.ranking_top = ranking_rows, ranking_top
         self.trunk_lr_scale, self.freeze_trunk_bn = trunk_lr_scale, freeze_trunk_bn
+        for module in self.net.modules():
+            if isinstance(module, torch.nn.modules.batchnorm._BatchNorm):
+                module.momentum = bn_momentum
         self._val: list[dict[str, torch.Tensor]] = []
 
     def optimizer_parameters(self) -> Any:
