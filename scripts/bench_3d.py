@@ -81,11 +81,12 @@ def train_fpointnet(model, dataset, seconds: float, batch_size: int, lr: float, 
             "frustums_per_s": round(seen / elapsed, 2), "last_loss": round(float(loss.detach()), 4)}  # fmt: skip
 
 
-def train_fusion(train_cache, val_cache, epochs: int, seed: int) -> tuple[dict, dict]:
+def train_fusion(train_cache, epochs: int, seed: int):
+    """The fusion MLP with conf/model/fusion.yaml's settings, trained for ``epochs``."""
     torch.manual_seed(seed)
     train = FusionFeatureDataset(train_cache)
     model = build_fusion(train_cache.f2d.shape[1], train_cache.f3d.shape[1])
-    opt = torch.optim.Adam(model.parameters(), lr=3e-4, weight_decay=1e-5)  # conf/model/fusion.yaml
+    opt = torch.optim.Adam(model.parameters(), lr=1e-4, weight_decay=1e-5)
     loss_fn = SemiHardTripletLoss(margin=0.2, squared=True)
     sampler = IdentityBatchSampler(train.labels, train.frames, p=16, k=4, seed=seed)
     loader = DataLoader(train, batch_sampler=sampler)
@@ -97,21 +98,25 @@ def train_fusion(train_cache, val_cache, epochs: int, seed: int) -> tuple[dict, 
             opt.zero_grad()
             loss.backward()
             opt.step()
-    model.eval()
-    val = FusionFeatureDataset(val_cache)
+    return model.eval(), {"epochs": epochs, "seconds": round(time.perf_counter() - t0, 1)}
+
+
+def retrieval(model, cache) -> dict:
+    """rank-1 / mAP across frames of the fused embedding and of each input alone."""
+    ds = FusionFeatureDataset(cache)
     with torch.no_grad():
-        fused = model(torch.from_numpy(val_cache.f2d), torch.from_numpy(val_cache.f3d)).numpy()
+        fused = model(torch.from_numpy(cache.f2d), torch.from_numpy(cache.f3d)).numpy()
     feats = {
         "fused": fused,
-        "2d_only": F.normalize(torch.from_numpy(val_cache.f2d), dim=1).numpy(),
-        "3d_only": F.normalize(torch.from_numpy(val_cache.f3d), dim=1).numpy(),
+        "2d_only": F.normalize(torch.from_numpy(cache.f2d), dim=1).numpy(),
+        "3d_only": F.normalize(torch.from_numpy(cache.f3d), dim=1).numpy(),
     }
     result = {}
     for name, f in feats.items():
-        r = cross_frame_retrieval(f, val.labels, val.frames, val.sequences)
+        r = cross_frame_retrieval(f, ds.labels, ds.frames, ds.sequences)
         result[name] = {"rank1": round(r.rank1, 4), "mAP": round(r.mAP, 4),
                         "num_queries": r.num_queries}  # fmt: skip
-    return result, {"epochs": epochs, "seconds": round(time.perf_counter() - t0, 1)}
+    return result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--root", default="data/sample_jrdb")
     ap.add_argument("--bundle", default=None, help="bundle with a `reid` model for f2D")
     ap.add_argument("--train-seconds", type=float, default=120.0)
-    ap.add_argument("--fusion-epochs", type=int, default=100)
+    ap.add_argument("--fusion-epochs", type=int, default=30)
     ap.add_argument("--num-points", type=int, default=256)
     ap.add_argument("--num-object-points", type=int, default=128)
     ap.add_argument("--width", type=float, default=0.25, help="F-PointNet channel multiplier")
@@ -129,7 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--fusion-train-split", default="train", help="split the fusion MLP trains on")
-    ap.add_argument("--fusion-eval-split", default="val", help="split its retrieval is scored on")
+    ap.add_argument("--fusion-eval-split", default="val,test",
+                    help="comma-separated splits its retrieval is scored on")  # fmt: skip
     ap.add_argument(
         "--cache-out", type=Path, default=None, help="also save the feature caches here"
     )
@@ -165,16 +171,20 @@ def main(argv: list[str] | None = None) -> int:
     shape = FPointNetShapeEncoder(model, args.num_points, 5, args.seed)
     t0 = time.perf_counter()
     by_split = {"train": train_frames, "val": val_frames}
-    for split in (args.fusion_train_split, args.fusion_eval_split):
+    eval_splits = [x for x in args.fusion_eval_split.split(",") if x]
+    for split in (args.fusion_train_split, *eval_splits):
         if split not in by_split:
             by_split[split] = frames(split)
-    train_cache = cache_fusion_features(by_split[args.fusion_train_split], crops, shape)
-    val_cache = cache_fusion_features(by_split[args.fusion_eval_split], crops, shape)
+    caches = {split: cache_fusion_features(by_split[split], crops, shape)
+              for split in dict.fromkeys([args.fusion_train_split, *eval_splits])}  # fmt: skip
     cache_s = time.perf_counter() - t0
     if args.cache_out is not None:
-        train_cache.save(args.cache_out / f"{args.fusion_train_split}.npz")
-        val_cache.save(args.cache_out / f"{args.fusion_eval_split}.npz")
-    retrieval, fusion_training = train_fusion(train_cache, val_cache, args.fusion_epochs, args.seed)
+        for split, cache in caches.items():
+            cache.save(args.cache_out / f"{split}.npz")
+    train_cache = caches[args.fusion_train_split]
+    fusion, fusion_training = train_fusion(train_cache, args.fusion_epochs, args.seed)
+    scores = {split: {"detections": len(caches[split].f2d), **retrieval(fusion, caches[split])}
+              for split in eval_splits}  # fmt: skip
 
     print(json.dumps({
         "data": {"root": args.root, "train_frustums": len(train_ds), "val_frustums": len(val_ds),
@@ -184,10 +194,9 @@ def main(argv: list[str] | None = None) -> int:
                              "batch_size": args.batch_size, "lr": 1e-3},
         "fpointnet": {"untrained": before, "trained": after, "training": training},
         "fusion": {"f2d": f2d_name, "f2d_dim": int(train_cache.f2d.shape[1]),
-                   "f3d_dim": int(train_cache.f3d.shape[1]), "val_detections": len(val_cache.f2d),
-                   "train_split": args.fusion_train_split, "eval_split": args.fusion_eval_split,
+                   "f3d_dim": int(train_cache.f3d.shape[1]), "train_split": args.fusion_train_split,
                    "feature_cache_seconds": round(cache_s, 1), "training": fusion_training,
-                   "retrieval": retrieval},
+                   "retrieval": scores},
         "threads": args.threads,
     }, indent=2))  # fmt: skip
     return 0

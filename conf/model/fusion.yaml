@@ -14,7 +14,7 @@ net:
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true
-  lr: 3.0e-4
+  lr: 1.0e-4
   weight_decay: 1.0e-5
 scheduler: null
 loss:
