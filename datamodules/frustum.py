@@ -505,11 +505,12 @@ def frame_from_detections(
     detections matched to them (one-to-one, Hungarian on 2D IoU, IoU >= ``min_iou``); each
     matched detection keeps its label's 3D box, class and identity. Unmatched boxes are dropped.
 
-    On a panorama a detection is compared at its column offset nearest the label (seam-safe).
+    On a panorama the IoU is seam-aware (``panorama_iou2d``); a detection keeps its own columns
+    (frustum masks and angles are periodic in the panorama's columns).
     """
     from scipy.optimize import linear_sum_assignment
 
-    from tracking.geometry.iou import iou2d
+    from tracking.geometry.iou import iou2d, panorama_iou2d
 
     det = np.asarray(detections_xyxy, dtype=np.float64).reshape(-1, 4)
     if not np.isfinite(det).all():
@@ -517,20 +518,11 @@ def frame_from_detections(
         raise FrustumDataError(f"{frame.name}: detection row {r} is not finite: {det[r]}")
     if len(det) == 0 or len(frame.boxes2d) == 0:
         keep_l, keep_d = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        shifted = det
     else:
-        shifted = det.copy()
-        iou = iou2d(frame.boxes2d, det)
         if isinstance(frame.camera, CylindricalCamera):
-            w = frame.camera.width
-            for k in (-1.0, 1.0):
-                alt = iou2d(frame.boxes2d, det + np.array([k * w, 0.0, k * w, 0.0]))
-                better = alt > iou
-                iou = np.where(better, alt, iou)
-                # a detection's best offset is taken against its best-matching label
-                best_label = alt.argmax(axis=0)
-                use = better[best_label, np.arange(len(det))]
-                shifted[use] = det[use] + np.array([k * w, 0.0, k * w, 0.0])
+            iou = panorama_iou2d(frame.boxes2d, det, frame.camera.width)
+        else:
+            iou = iou2d(frame.boxes2d, det)
         rows, cols = linear_sum_assignment(-iou)
         ok = iou[rows, cols] >= min_iou
         keep_l, keep_d = rows[ok], cols[ok]
@@ -538,7 +530,7 @@ def frame_from_detections(
         name=frame.name,
         points=frame.points,
         camera=frame.camera,
-        boxes2d=shifted[keep_d].reshape(-1, 4),
+        boxes2d=det[keep_d].reshape(-1, 4),
         boxes3d=frame.boxes3d[keep_l].reshape(-1, 7),
         class_ids=frame.class_ids[keep_l],
         identities=frame.identities[keep_l],

@@ -113,9 +113,15 @@ def test_frames_from_detections_match_labels_one_to_one_across_the_seam():
     )
     out = frame_from_detections(frame, det, min_iou=0.5)
     assert out.identities.tolist() == ["p0", "p2"]
-    np.testing.assert_allclose(out.boxes2d[0], labels[0])
+    np.testing.assert_allclose(out.boxes2d[0], labels[0] - [w, 0, w, 0])
     np.testing.assert_allclose(out.boxes2d[1], labels[2] + [2, 1, 2, 1])
     np.testing.assert_array_equal(out.boxes3d, frame.boxes3d[[0, 2]])
+    # the detection written one width to the left sees the same frustum as its label
+    from datamodules.frustum import FrustumDataset
+
+    a = FrustumDataset([frame_from_detections(frame, det[1:2])], 1, num_points=64)[0]
+    b = FrustumDataset([frame_from_detections(frame, labels[0:1])], 1, num_points=64)[0]
+    torch.testing.assert_close(a["points"], b["points"])
     assert len(frame_from_detections(frame, np.zeros((0, 4))).boxes2d) == 0
     with pytest.raises(FrustumDataError, match="detection row 1 is not finite"):
         frame_from_detections(frame, np.array([[0, 0, 1, 1], [np.nan, 0, 1, 1]]))
