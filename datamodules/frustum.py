@@ -11,8 +11,9 @@ without holding whole clouds. Frustum geometry (mask, centre view, sampling) is
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from itertools import islice
 from pathlib import Path
 
 import lightning as L
@@ -174,6 +175,17 @@ class FrustumDataset(Dataset):
     def class_ids(self) -> NDArray[np.int64]:
         return np.array([p.class_id for p in self._pools], dtype=np.int64)
 
+    def mean_sizes(self, class_names: Sequence[str]) -> list[list[float]]:
+        """(K, 3) mean [l, w, h] of each class's boxes among the kept objects; raises naming a
+        class with none."""
+        out = []
+        for k, name in enumerate(class_names):
+            sizes = [p.box3d[3:6] for p in self._pools if p.class_id == k]
+            if not sizes:
+                raise FrustumDataError(f"no training box of class '{name}' for its size cluster")
+            out.append([float(v) for v in np.mean(sizes, axis=0)])
+        return out
+
     def _item_rng(self, index: int) -> np.random.Generator:
         if self.jitter is None:
             # evaluation items are the same every epoch
@@ -234,7 +246,17 @@ def kitti_object_frustum_frames(
     indices: Sequence[int] | None = None,
     split: str = "training",
 ) -> list[FrustumFrame]:
-    """KITTI object frames (velodyne + camera 2) -> frames in the KITTI ground frame.
+    """All of ``iter_kitti_object_frustum_frames`` in a list (small sets only)."""
+    return list(iter_kitti_object_frustum_frames(root, class_names, indices, split))
+
+
+def iter_kitti_object_frustum_frames(
+    root: str | Path,
+    class_names: Sequence[str],
+    indices: Sequence[int] | None = None,
+    split: str = "training",
+) -> Iterator[FrustumFrame]:
+    """KITTI object frames (velodyne + camera 2), read one at a time, in the KITTI ground frame.
 
     Objects of ``class_names`` (KITTI types, e.g. "Pedestrian") with a 3D box are kept; the
     reflectance channel is already in [0, 1].
@@ -249,7 +271,6 @@ def kitti_object_frustum_frames(
     )
 
     layout = KittiObjectLayout(root, split)
-    out = []
     for idx in layout.indices() if indices is None else indices:
         calib = read_kitti_calib(layout.calib(idx))
         image = cv2.imread(str(layout.image(idx)), cv2.IMREAD_COLOR)
@@ -264,18 +285,15 @@ def kitti_object_frustum_frames(
         keep = np.isin(objs.type, list(class_names)) & objs.has_box3d
         objs = objs.select(np.flatnonzero(keep))
         names = list(class_names)
-        out.append(
-            FrustumFrame(
-                name=f"{layout.label(idx)}",
-                points=points,
-                camera=camera,
-                boxes2d=objs.boxes2d,
-                boxes3d=objs.boxes3d(),
-                class_ids=np.array([names.index(t) for t in objs.type], dtype=np.int64),
-                image=image[:, :, ::-1].copy(),
-            )
+        yield FrustumFrame(
+            name=f"{layout.label(idx)}",
+            points=points,
+            camera=camera,
+            boxes2d=objs.boxes2d,
+            boxes3d=objs.boxes3d(),
+            class_ids=np.array([names.index(t) for t in objs.type], dtype=np.int64),
+            image=image[:, :, ::-1].copy(),
         )
-    return out
 
 
 def jrdb_frustum_frames(
@@ -286,7 +304,23 @@ def jrdb_frustum_frames(
     intensity_scale: float = 1.0 / 255.0,
     with_images: bool = False,
 ) -> list[FrustumFrame]:
-    """JRDB-format sequences -> frames in the base frame, stitched panorama camera.
+    """All of ``iter_jrdb_frustum_frames`` in a list (small sets only: frames hold clouds)."""
+    return list(
+        iter_jrdb_frustum_frames(
+            root, sequences, class_names, frame_stride, intensity_scale, with_images
+        )
+    )
+
+
+def iter_jrdb_frustum_frames(
+    root: str | Path,
+    sequences: Sequence[str],
+    class_names: Sequence[str] = ("pedestrian",),
+    frame_stride: int = 1,
+    intensity_scale: float = 1.0 / 255.0,
+    with_images: bool = False,
+) -> Iterator[FrustumFrame]:
+    """JRDB-format sequences -> frames (read one at a time) in the base frame, stitched camera.
 
     2D and 3D labels correspond through their shared ``label_id`` ("pedestrian:12"); objects
     with only one of the two, or of another category, are left out. Points are both velodynes
@@ -300,7 +334,6 @@ def jrdb_frustum_frames(
     calib = ds.calibration()
     camera = calib.stitched_camera()
     names = list(class_names)
-    out = []
     for seq_name in sequences:
         seq = ds.sequence(seq_name)
         labels3d, labels2d = seq.labels_3d(), seq.labels_2d()
@@ -323,19 +356,16 @@ def jrdb_frustum_frames(
                 if bgr is None:
                     raise FrustumDataError(f"{path}: cannot read the stitched image")
                 image = bgr[:, :, ::-1].copy()
-            out.append(
-                FrustumFrame(
-                    name=f"{seq_name}/{frame:06d}",
-                    points=pts,
-                    camera=camera,
-                    boxes2d=l2.boxes[[p[0] for p in pairs]].reshape(-1, 4),
-                    boxes3d=l3.boxes[[p[1] for p in pairs]].reshape(-1, 7),
-                    class_ids=np.array([names.index(p[2]) for p in pairs], dtype=np.int64),
-                    identities=np.array([str(l2.label_id[p[0]]) for p in pairs], dtype=object),
-                    image=image,
-                )
+            yield FrustumFrame(
+                name=f"{seq_name}/{frame:06d}",
+                points=pts,
+                camera=camera,
+                boxes2d=l2.boxes[[p[0] for p in pairs]].reshape(-1, 4),
+                boxes3d=l3.boxes[[p[1] for p in pairs]].reshape(-1, 7),
+                class_ids=np.array([names.index(p[2]) for p in pairs], dtype=np.int64),
+                identities=np.array([str(l2.label_id[p[0]]) for p in pairs], dtype=object),
+                image=image,
             )
-    return out
 
 
 def read_split(root: str | Path, split: str) -> list[str]:
@@ -399,25 +429,25 @@ class FrustumDataModule(L.LightningDataModule):
         self.num_workers, self.seed = num_workers, seed
         self.datasets: dict[str, FrustumDataset] = {}
 
-    def frames(self, split: str) -> list[FrustumFrame]:
+    def frames(self, split: str) -> Iterator[FrustumFrame]:
+        """The split's frames, read one at a time (the datasets keep only frustum points)."""
         name = self.splits[split]
         if self.source == "kitti_object":
-            frames = kitti_object_frustum_frames(
+            frames = iter_kitti_object_frustum_frames(
                 self.root, self.class_names, kitti_split_indices(self.root, str(name))
             )
         else:
-            frames = jrdb_frustum_frames(
+            frames = iter_jrdb_frustum_frames(
                 self.root, read_split(self.root, name), self.class_names, self.frame_stride,
                 self.intensity_scale,
             )  # fmt: skip
-        return frames if self.max_frames is None else frames[: self.max_frames]
+        return frames if self.max_frames is None else islice(frames, self.max_frames)
 
     def _prepare(self) -> None:
         if self.datasets:
             return
-        train_frames = self.frames("train")
         self.datasets["train"] = FrustumDataset(
-            train_frames, len(self.class_names), self.num_points, self.in_channels,
+            self.frames("train"), len(self.class_names), self.num_points, self.in_channels,
             self.min_points, self.jitter, self.seed,
         )  # fmt: skip
         self.datasets["val"] = FrustumDataset(
@@ -425,7 +455,7 @@ class FrustumDataModule(L.LightningDataModule):
             self.min_points, None, self.seed,
         )  # fmt: skip
         if self.size_clusters is None:
-            self.size_clusters = mean_sizes(train_frames, len(self.class_names), self.class_names)
+            self.size_clusters = self.datasets["train"].mean_sizes(self.class_names)
 
     def setup(self, stage: str | None = None) -> None:
         self._prepare()
@@ -461,22 +491,6 @@ class FrustumDataModule(L.LightningDataModule):
         return DataLoader(
             self.datasets["val"], batch_size=self.val_batch_size, num_workers=self.num_workers
         )
-
-
-def mean_sizes(
-    frames: Sequence[FrustumFrame], num_classes: int, class_names: Sequence[str]
-) -> list[list[float]]:
-    """(K, 3) mean [l, w, h] of each class's boxes; raises naming a class with no box."""
-    out = []
-    for k in range(num_classes):
-        sizes = [f.boxes3d[f.class_ids == k, 3:6] for f in frames]
-        sizes = np.concatenate(sizes) if sizes else np.zeros((0, 3))
-        if len(sizes) == 0:
-            raise FrustumDataError(
-                f"no training box of class '{class_names[k]}' for its size cluster"
-            )
-        out.append([float(v) for v in sizes.mean(axis=0)])
-    return out
 
 
 def kitti_split_indices(root: str | Path, split: str) -> list[int]:

@@ -14,6 +14,7 @@ import logging
 import zlib
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from itertools import islice
 from pathlib import Path
 
 import lightning as L
@@ -22,7 +23,7 @@ import torch
 from numpy.typing import NDArray
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from datamodules.frustum import FrustumFrame, jrdb_frustum_frames, read_split
+from datamodules.frustum import FrustumFrame, iter_jrdb_frustum_frames, read_split
 from models.fpointnet.inference import fpointnet_on_boxes
 from tracking.geometry.projection import CylindricalCamera
 
@@ -353,11 +354,11 @@ class FusionDataModule(L.LightningDataModule):
         else:
             crops = colour_histogram_encoder()
         seqs = read_split(self.root, self.splits[split])
-        frames = jrdb_frustum_frames(
+        frames = iter_jrdb_frustum_frames(
             self.root, seqs, self.class_names, self.frame_stride, self.intensity_scale, True
         )
         if self.max_frames is not None:
-            frames = frames[: self.max_frames]
+            frames = islice(frames, self.max_frames)
         return cache_fusion_features(frames, crops, shape)
 
     def _prepare(self) -> None:

@@ -25,7 +25,6 @@ from datamodules.frustum import (
     FrustumDataset,
     JitterConfig,
     jrdb_frustum_frames,
-    mean_sizes,
     read_split,
 )
 from datamodules.fusion_features import (
@@ -151,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     train_frames, val_frames = frames("train"), frames("val")
     train_ds = FrustumDataset(train_frames, 1, args.num_points, 4, 5, JitterConfig(), args.seed)
     val_ds = FrustumDataset(val_frames, 1, args.num_points, 4, 5, None, args.seed)
-    clusters = mean_sizes(train_frames, 1, ["pedestrian"])
+    clusters = train_ds.mean_sizes(["pedestrian"])
     model = build_fpointnet(["pedestrian"], clusters, in_channels=4, width=args.width,
                             num_object_points=args.num_object_points)  # fmt: skip
     before = evaluate_fpointnet(model, val_ds)

@@ -125,3 +125,12 @@ def test_frames_from_detections_match_labels_one_to_one_across_the_seam():
     assert len(frame_from_detections(frame, np.zeros((0, 4))).boxes2d) == 0
     with pytest.raises(FrustumDataError, match="detection row 1 is not finite"):
         frame_from_detections(frame, np.array([[0, 0, 1, 1], [np.nan, 0, 1, 1]]))
+
+
+def test_size_clusters_are_the_mean_of_kept_boxes_and_a_missing_class_is_named():
+    frames = [synthetic_frame(np.random.default_rng(s), name=f"s/{s}") for s in (6, 7)]
+    ds = FrustumDataset(iter(frames), num_classes=2, num_points=32)  # frames may stream
+    expected = np.concatenate([f.boxes3d[:, 3:6] for f in frames]).mean(axis=0)
+    with pytest.raises(FrustumDataError, match="no training box of class 'cyclist'"):
+        ds.mean_sizes(["pedestrian", "cyclist"])
+    np.testing.assert_allclose(ds.mean_sizes(["pedestrian"])[0], expected)
