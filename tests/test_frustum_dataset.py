@@ -113,9 +113,24 @@ def test_frames_from_detections_match_labels_one_to_one_across_the_seam():
     )
     out = frame_from_detections(frame, det, min_iou=0.5)
     assert out.identities.tolist() == ["p0", "p2"]
-    np.testing.assert_allclose(out.boxes2d[0], labels[0])
+    np.testing.assert_allclose(out.boxes2d[0], labels[0] - [w, 0, w, 0])
     np.testing.assert_allclose(out.boxes2d[1], labels[2] + [2, 1, 2, 1])
     np.testing.assert_array_equal(out.boxes3d, frame.boxes3d[[0, 2]])
+    # the detection written one width to the left sees the same frustum as its label
+    from datamodules.frustum import FrustumDataset
+
+    a = FrustumDataset([frame_from_detections(frame, det[1:2])], 1, num_points=64)[0]
+    b = FrustumDataset([frame_from_detections(frame, labels[0:1])], 1, num_points=64)[0]
+    torch.testing.assert_close(a["points"], b["points"])
     assert len(frame_from_detections(frame, np.zeros((0, 4))).boxes2d) == 0
     with pytest.raises(FrustumDataError, match="detection row 1 is not finite"):
         frame_from_detections(frame, np.array([[0, 0, 1, 1], [np.nan, 0, 1, 1]]))
+
+
+def test_size_clusters_are_the_mean_of_kept_boxes_and_a_missing_class_is_named():
+    frames = [synthetic_frame(np.random.default_rng(s), name=f"s/{s}") for s in (6, 7)]
+    ds = FrustumDataset(iter(frames), num_classes=2, num_points=32)  # frames may stream
+    expected = np.concatenate([f.boxes3d[:, 3:6] for f in frames]).mean(axis=0)
+    with pytest.raises(FrustumDataError, match="no training box of class 'cyclist'"):
+        ds.mean_sizes(["pedestrian", "cyclist"])
+    np.testing.assert_allclose(ds.mean_sizes(["pedestrian"])[0], expected)
