@@ -82,3 +82,26 @@ def test_a_fresh_run_refuses_a_non_empty_folder(tmp_path):
         demo.main(["--out", str(tmp_path)])
     with pytest.raises(SystemExit, match="no such run folder"):
         demo.main(["--resume", str(tmp_path / "missing")])
+
+
+def test_resume_re_exports_a_model_retrained_after_its_export(tmp_path):
+    import torch
+
+    from tracking.bundle import ExportArtifact, write_bundle
+
+    ck_dir = tmp_path / "train" / "fusion" / "checkpoints"
+    ck_dir.mkdir(parents=True)
+    old = ck_dir / "epoch_000.ckpt"
+    old.write_text("x")
+    art = ExportArtifact("fusion", "fusion", {"dim_2d": 2, "dim_3d": 2}, {"w": torch.zeros(1)})
+    write_bundle(tmp_path / "bundle", [art], source_checkpoint=old.resolve())
+    d = demo.Demo(tmp_path, {})
+    done = demo._bundle_has("fusion")
+    assert done(d)
+    import os
+
+    new = ck_dir / "epoch_009.ckpt"
+    new.write_text("y")
+    os.utime(new, (old.stat().st_mtime + 10, old.stat().st_mtime + 10))
+    assert not done(d)  # the newest checkpoint is not the exported one
+    assert not demo._bundle_has("fusion", "detector")(d)
