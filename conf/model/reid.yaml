@@ -8,8 +8,10 @@ net:
   num_stripes: 8  # horizontal stripes of the aligned local feature
   local_dim: 128
   last_stride: 1
+# AdamW, not the paper's Adam + L2: coupled L2 (5e-4) drags every weight with a small gradient
+# toward zero at the full Adam step, which cost the ImageNet start 0.1 mAP in 40 sample-set steps.
 optimizer:
-  _target_: torch.optim.Adam
+  _target_: torch.optim.AdamW
   _partial_: true
   lr: 3.0e-4
   weight_decay: 5.0e-4
