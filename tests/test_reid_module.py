@@ -5,8 +5,11 @@ from __future__ import annotations
 import functools
 
 import torch
+from hydra.utils import instantiate
 
 from jrmot_train.modules.reid import ReIDModule
+from jrmot_train.utils import build_data_and_model
+from tests.test_framework_helpers import compose_config
 
 NET = {"num_classes": 5, "num_stripes": 4, "local_dim": 8}
 
@@ -45,3 +48,14 @@ def test_bn_momentum_reaches_every_batch_norm():
     module = _module(bn_momentum=None)
     norms = [m for m in module.net.modules() if isinstance(m, torch.nn.BatchNorm2d)]
     assert norms and all(m.momentum is None for m in norms)
+
+
+def test_frozen_trunk_bn_holds_during_a_lightning_fit(tmp_path):
+    overrides = ["experiment=synthetic_reid", "debug=fast_dev_run", "model.freeze_trunk_bn=true"]
+    cfg = compose_config(tmp_path, overrides)
+    datamodule, model = build_data_and_model(cfg)
+    before = model.net.trunk[0][1].running_mean.clone()
+    head_before = model.net.local_reduction[1].running_mean.clone()
+    instantiate(cfg.trainer, logger=False).fit(model, datamodule=datamodule)
+    torch.testing.assert_close(model.net.trunk[0][1].running_mean, before)
+    assert not torch.equal(model.net.local_reduction[1].running_mean, head_before)

@@ -78,12 +78,20 @@ class ReIDModule(ExportableModule):
 
     def train(self, mode: bool = True) -> ReIDModule:
         super().train(mode)
-        if mode and self.freeze_trunk_bn:
+        if mode:
+            self._hold_trunk_bn()
+        return self
+
+    def on_train_batch_start(self, batch: Any, batch_idx: int) -> None:
+        # Lightning sets module modes itself (not through train()): hold the trunk BN every batch.
+        self._hold_trunk_bn()
+
+    def _hold_trunk_bn(self) -> None:
+        if self.freeze_trunk_bn:
             # Fine-tuning with small batches of small crops: keep the pretrained BN statistics.
             for module in self.net.trunk.modules():
                 if isinstance(module, torch.nn.modules.batchnorm._BatchNorm):
                     module.eval()
-        return self
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         return self.net.embed(images)
