@@ -12,3 +12,7 @@ model:
   trunk_lr_scale: 0.1
   freeze_trunk_bn: true
   bn_momentum: 0.1
+data:
+  batches_per_epoch: 20
+trainer:
+  max_epochs: 8  # 160 steps of 8 x 4 crops: ~1-2.5 min on 2 CPU cores
