@@ -61,7 +61,7 @@ class AssociationConfig:
     )
     exact_max_tracks: int = 6  # clusters with more tracks use m-best (auto)
     exact_max_events: int = 20000  # or with more joint events than this (bound on the product)
-    m_best: int = 50  # number of best joint events (Murty) for large clusters
+    m_best: int = 20  # number of best joint events (Murty) for large clusters
     p_assn: float = 0.65  # minimum JPDA probability of a Hungarian match (appearance refresh)
     appearance_momentum: float = 0.0  # 0 = replace the track feature by the matched one (paper)
     update_2d: bool = True  # dual update: PDA EKF with the 2D box after the 3D update (paper)
@@ -102,6 +102,9 @@ class OutputConfig:
     # 'projected': hull of the filtered 3D box; 'detection': the matched detection's 2D box where
     # it has one (better localised on KITTI's 2D metric), else the projected hull
     box2d: str = "projected"
+    # 'filtered': the Kalman state's box; 'detection': the matched 3D detection's box where the
+    # track has one this frame (the state lags a moving pedestrian's detections)
+    box3d: str = "filtered"
 
 
 @dataclass
@@ -139,6 +142,7 @@ _CHOICES = {
     "cost": ("entropy", "iou", "appearance"),
     "method": ("auto", "exact", "mbest"),
     "box2d": ("projected", "detection"),
+    "box3d": ("filtered", "detection"),
     "on_bad_detection": ("skip", "raise"),
 }
 
