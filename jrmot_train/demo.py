@@ -205,35 +205,66 @@ def variant_argv(spec: dict | None) -> list[str]:
 
 
 def _variant_done(d: Demo, name: str) -> bool:
-    return (d.out / "tracks" / name / "timings.json").exists()
+    folder = d.out / "tracks" / name
+    return (folder / "timings.json").exists() or (folder / "from_detections.json").exists()
+
+
+def _track_variant_from_detections(d: Demo, name: str, spec: dict, detections: Path) -> None:
+    """A tracker-only variant re-tracks the full pipeline's saved detections (``jrmot-track npz``):
+    the detection block is by far the slowest stage and its output does not depend on the tracker."""
+    from jrmot_train import track as track_cli
+
+    out = d.out / "tracks" / name
+    argv = [
+        "npz",
+        "--detections",
+        str(detections),
+        "--jrdb-calib",
+        str(d.data / "calibration"),
+        "--out",
+        str(out),
+        "--preset",
+        d.cfg["track"]["preset"],
+        *variant_argv(spec),
+    ]
+    if track_cli.main(argv) != 0:
+        raise RuntimeError(f"jrmot-track npz failed for variant {name}")
+    (out / "from_detections.json").write_text(json.dumps({"detections": str(detections)}))
 
 
 def stage_track(d: Demo) -> None:
     """Every variant; with --resume the finished ones are kept. One failing variant does not stop
-    the others; the stage fails at the end naming them."""
+    the others; the stage fails at the end naming them. The first variant runs the detection block
+    and saves its detections; variants that change only the tracker reuse them."""
     from jrmot_train import track_raw
 
     c = d.cfg["track"]
     failed = []
+    base = next(iter(c["variants"]))
+    detections = d.out / "tracks" / base / "detections"
     for name, spec in c["variants"].items():
         if d.resume and _variant_done(d, name):
             continue
-        argv = [
-            "--root",
-            str(d.data),
-            "--split",
-            c["split"],
-            "--bundle",
-            str(d.bundle),
-            "--out",
-            str(d.out / "tracks" / name),
-            "--preset",
-            c["preset"],
-            *variant_argv(spec),
-        ]
-        if name == "jrmot":
-            argv += ["--bev", "--panorama", "--mp4"]
+        spec = spec or {}
         try:
+            if name != base and not spec.get("pipeline") and detections.is_dir():
+                _track_variant_from_detections(d, name, spec, detections)
+                continue
+            argv = [
+                "--root",
+                str(d.data),
+                "--split",
+                c["split"],
+                "--bundle",
+                str(d.bundle),
+                "--out",
+                str(d.out / "tracks" / name),
+                "--preset",
+                c["preset"],
+                *variant_argv(spec),
+            ]
+            if name == base:
+                argv += ["--bev", "--panorama", "--mp4", "--save-detections"]
             track_raw.main(argv)
         except (ValueError, OSError, RuntimeError) as err:
             failed.append(f"{name}: {str(err).splitlines()[0]}")

@@ -15,8 +15,10 @@ train:
     overrides: ["trainer.max_epochs=2", "+trainer.limit_train_batches=30", "+trainer.max_time=00:00:02:30"]
   reid:
     budget_s: 90
-    experiment: sample_reid
-    overrides: ["trainer.max_epochs=3", "+trainer.limit_train_batches=20", "+trainer.max_time=00:00:01:30"]
+    # fine-tuned from the ImageNet MobileNetV2 that the weights stage fetched: from scratch, a
+    # few CPU minutes end below the untrained start (docs/training.md)
+    experiment: sample_reid_finetune
+    overrides: ["trainer.max_epochs=4", "data.batches_per_epoch=10", "+trainer.max_time=00:00:01:30"]
   fpointnet:
     budget_s: 120
     experiment: sample_fpointnet
