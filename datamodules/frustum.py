@@ -389,6 +389,9 @@ class FrustumDataModule(L.LightningDataModule):
     indices, relative to ``root`` or absolute, or are comma-separated indices). size_clusters: null = the mean [l, w, h] of each class's training boxes.
     jitter_shift / jitter_scale: training-time 2D box jitter (fractions of the box size).
     max_frames: cap on frames per split (tiny test configs).
+    train_detections: null, or a folder of ``<sequence>.json`` 2D detections in JRDB's stitched
+    label schema (``datamodules.jrdb.write_labels_2d``): training frustums then come from the
+    detections matched to labels (2D IoU >= ``detection_min_iou``) instead of the labels' boxes.
     """
 
     def __init__(
@@ -407,6 +410,8 @@ class FrustumDataModule(L.LightningDataModule):
         frame_stride: int = 1,
         max_frames: int | None = None,
         intensity_scale: float = 1.0 / 255.0,
+        train_detections: str | None = None,
+        detection_min_iou: float = 0.5,
         batch_size: int = 32,
         val_batch_size: int = 64,
         num_workers: int = 0,
@@ -424,6 +429,9 @@ class FrustumDataModule(L.LightningDataModule):
         self.num_points, self.in_channels, self.min_points = num_points, in_channels, min_points
         self.jitter = JitterConfig(jitter_shift, jitter_scale)
         self.frame_stride, self.max_frames = frame_stride, max_frames
+        if train_detections is not None and source != "jrdb":
+            raise ValueError("FrustumDataModule: train_detections needs source=jrdb")
+        self.train_detections, self.detection_min_iou = train_detections, detection_min_iou
         self.intensity_scale = intensity_scale
         self.batch_size, self.val_batch_size = batch_size, val_batch_size
         self.num_workers, self.seed = num_workers, seed
@@ -441,6 +449,8 @@ class FrustumDataModule(L.LightningDataModule):
                 self.root, read_split(self.root, name), self.class_names, self.frame_stride,
                 self.intensity_scale,
             )  # fmt: skip
+        if split == "train" and self.train_detections is not None:
+            frames = detection_frames(frames, Path(self.train_detections), self.detection_min_iou)
         return frames if self.max_frames is None else islice(frames, self.max_frames)
 
     def _prepare(self) -> None:
@@ -491,6 +501,32 @@ class FrustumDataModule(L.LightningDataModule):
         return DataLoader(
             self.datasets["val"], batch_size=self.val_batch_size, num_workers=self.num_workers
         )
+
+
+def detection_frames(
+    frames: Iterable[FrustumFrame], folder: Path, min_iou: float
+) -> Iterator[FrustumFrame]:
+    """Each frame with its labelled 2D boxes swapped for the matched detections of
+    ``folder/<sequence>.json`` (JRDB stitched 2D label schema); a frame without detections
+    keeps none (counted in the log)."""
+    from datamodules.jrdb import read_labels_2d
+
+    cache: dict[str, dict] = {}
+    missing = 0
+    for frame in frames:
+        seq, _, index = frame.name.rpartition("/")
+        if seq not in cache:
+            path = folder / f"{seq}.json"
+            if not path.is_file():
+                raise FrustumDataError(f"{path}: no detections for sequence '{seq}'")
+            cache = {seq: read_labels_2d(path)}  # one sequence at a time
+        dets = cache[seq].get(int(index))
+        if dets is None:
+            missing += 1
+        boxes = np.zeros((0, 4)) if dets is None else dets.boxes
+        yield frame_from_detections(frame, boxes, min_iou)
+    if missing:
+        log.info("detection_frames: %d frames without detections in %s", missing, folder)
 
 
 def kitti_split_indices(root: str | Path, split: str) -> list[int]:

@@ -125,3 +125,31 @@ def test_every_3d_recipe_composes(experiment, target, monitor, tmp_path):
                                                f"paths.output_dir={tmp_path}", f"paths.root_dir={tmp_path}"])  # fmt: skip
     assert cfg.data._target_ == target
     assert cfg.callbacks.model_checkpoint.monitor == cfg.optimized_metric == monitor
+
+
+def test_training_frustums_from_detection_files(tiny_root, tmp_path):
+    from dataclasses import replace
+
+    from datamodules.frustum import FrustumDataError, FrustumDataModule, read_split
+    from datamodules.jrdb import JRDBDataset, write_labels_2d
+
+    ds = JRDBDataset(tiny_root)
+    for seq in read_split(tiny_root, "train"):
+        labels = ds.sequence(seq).labels_2d()
+        first = min(labels)
+        dets = {
+            f: replace(b, boxes=b.boxes + [0.5, 0.5, 0.5, 0.5])
+            for f, b in labels.items()
+            if f != first
+        }
+        write_labels_2d(tmp_path / f"{seq}.json", dets)
+    kw = dict(root=str(tiny_root), num_points=64, min_points=1)
+    plain = list(FrustumDataModule(**kw).frames("train"))
+    from_dets = list(FrustumDataModule(**kw, train_detections=str(tmp_path)).frames("train"))
+    assert len(from_dets[0].boxes2d) == 0  # the first frame has no detections
+    for a, b in zip(plain[1:], from_dets[1:], strict=True):
+        assert b.identities.tolist() == a.identities.tolist()
+        np.testing.assert_allclose(b.boxes2d, a.boxes2d + [0.5, 0.5, 0.5, 0.5])
+        np.testing.assert_array_equal(b.boxes3d, a.boxes3d)
+    with pytest.raises(FrustumDataError, match="no detections for sequence"):
+        next(FrustumDataModule(**kw, train_detections=str(tmp_path / "none")).frames("train"))
