@@ -1,5 +1,5 @@
 # Frustum PointNet v1 (Qi et al., CVPR 2018): 3D box + 3D shape feature from a 2D box's frustum.
-_target_: jrmot_train.lit_fpointnet.FPointNetModule
+_target_: jrmot_train.modules.fpointnet.FPointNetModule
 net:
   class_names: [pedestrian]  # set from the data
   size_clusters: null  # set from the data: mean [l, w, h] of each class's training boxes

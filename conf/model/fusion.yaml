@@ -1,6 +1,6 @@
 # JRMOT's fusion MLP: three fully connected layers on [f2D, f3D], unit-length embedding,
 # FaceNet triplet loss with semi-hard negatives.
-_target_: jrmot_train.lit_fusion.FusionModule
+_target_: jrmot_train.modules.fusion.FusionModule
 net:
   dim_2d: 0  # set from the data (the re-id feature size)
   dim_3d: 0  # set from the data (F-PointNet's feature_dim)
