@@ -7,6 +7,7 @@ the fused embedding versus the 2D-only and 3D-only features. The 2D feature is t
 re-id when ``--bundle`` holds one, else a colour histogram (the JSON says which).
 
     python scripts/bench_3d.py --root data/sample_jrdb [--bundle bundle] [--train-seconds 120]
+    python scripts/bench_3d.py --caches <a --cache-out folder> [--fusion-residual none]
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from datamodules.frustum import (
     read_split,
 )
 from datamodules.fusion_features import (
+    FeatureCache,
     FPointNetShapeEncoder,
     FusionFeatureDataset,
     IdentityBatchSampler,
@@ -80,24 +82,32 @@ def train_fpointnet(model, dataset, seconds: float, batch_size: int, lr: float, 
             "frustums_per_s": round(seen / elapsed, 2), "last_loss": round(float(loss.detach()), 4)}  # fmt: skip
 
 
-def train_fusion(train_cache, epochs: int, seed: int):
-    """The fusion MLP with conf/model/fusion.yaml's settings, trained for ``epochs``."""
-    torch.manual_seed(seed)
+def train_fusion(train_cache, args) -> tuple:
+    """The fusion MLP with the recipe's settings (conf/model/fusion.yaml, conf/data/
+    sample_fusion.yaml; overridable on the command line), trained for ``args.fusion_epochs``."""
+    torch.manual_seed(args.seed)
     train = FusionFeatureDataset(train_cache)
-    model = build_fusion(train_cache.f2d.shape[1], train_cache.f3d.shape[1])
-    opt = torch.optim.Adam(model.parameters(), lr=1e-4, weight_decay=1e-5)
+    residual = args.fusion_residual
+    model = build_fusion(train_cache.f2d.shape[1], train_cache.f3d.shape[1],
+                         out_dim=None if residual == "inputs" else 128, residual=residual)  # fmt: skip
+    opt = torch.optim.Adam(model.parameters(), lr=args.fusion_lr, weight_decay=1e-5)
     loss_fn = SemiHardTripletLoss(margin=0.2, squared=True)
-    sampler = IdentityBatchSampler(train.labels, train.frames, p=16, k=4, seed=seed)
+    sampler = IdentityBatchSampler(train.labels, train.frames, p=args.fusion_p, k=args.fusion_k,
+                                   seed=args.seed)  # fmt: skip
     loader = DataLoader(train, batch_sampler=sampler)
-    t0 = time.perf_counter()
-    for _ in range(epochs):
+    t0, steps = time.perf_counter(), 0
+    for _ in range(args.fusion_epochs):
         model.train()
         for b in loader:
             loss, _ = loss_fn(model(b["f2d"], b["f3d"]), b["label"])
             opt.zero_grad()
             loss.backward()
             opt.step()
-    return model.eval(), {"epochs": epochs, "seconds": round(time.perf_counter() - t0, 1)}
+            steps += 1
+    config = {"residual": residual, "p": args.fusion_p, "k": args.fusion_k, "lr": args.fusion_lr,
+              "weight_decay": 1e-5, "margin": 0.2, "squared": True}  # fmt: skip
+    return model.eval(), {"epochs": args.fusion_epochs, "steps": steps, "config": config,
+                          "seconds": round(time.perf_counter() - t0, 1)}  # fmt: skip
 
 
 def retrieval(model, cache) -> dict:
@@ -118,12 +128,50 @@ def retrieval(model, cache) -> dict:
     return result
 
 
+def fusion_scores(caches: dict, args) -> dict:
+    """Train the fusion on the train split's cache, score it on every eval split's."""
+    train_cache = caches[args.fusion_train_split]
+    fusion, fusion_training = train_fusion(train_cache, args)
+    eval_splits = [x for x in args.fusion_eval_split.split(",") if x]
+    scores = {split: {"detections": len(caches[split].f2d), **retrieval(fusion, caches[split])}
+              for split in eval_splits}  # fmt: skip
+    return {"f2d_dim": int(train_cache.f2d.shape[1]), "f3d_dim": int(train_cache.f3d.shape[1]),
+            "train_split": args.fusion_train_split, "training": fusion_training,
+            "retrieval": scores}  # fmt: skip
+
+
+def fusion_only(args) -> int:
+    """The fusion part alone, on caches a ``--cache-out`` run saved (same F-PointNet, same re-id)."""
+    splits = dict.fromkeys([args.fusion_train_split, *args.fusion_eval_split.split(",")])
+    caches = {}
+    for split in filter(None, splits):
+        path = args.caches / f"{split}.npz"
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"bench_3d --caches: no feature cache for split {split}: {path}"
+            )
+        caches[split] = FeatureCache.load(path)
+    print(json.dumps({"caches": str(args.caches), "fusion": fusion_scores(caches, args),
+                      "threads": args.threads}, indent=2))  # fmt: skip
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--root", default="data/sample_jrdb")
     ap.add_argument("--bundle", default=None, help="bundle with a `reid` model for f2D")
     ap.add_argument("--train-seconds", type=float, default=120.0)
     ap.add_argument("--fusion-epochs", type=int, default=30)
+    ap.add_argument("--fusion-residual", default="inputs", choices=("none", "inputs"))
+    ap.add_argument("--fusion-p", type=int, default=32, help="identities per fusion batch")
+    ap.add_argument("--fusion-k", type=int, default=4, help="detections per identity")
+    ap.add_argument("--fusion-lr", type=float, default=1e-4)
+    ap.add_argument(
+        "--caches",
+        type=Path,
+        default=None,
+        help="reuse the <split>.npz feature caches a --cache-out run saved (skips F-PointNet)",
+    )
     ap.add_argument("--num-points", type=int, default=256)
     ap.add_argument("--num-object-points", type=int, default=128)
     ap.add_argument("--width", type=float, default=0.25, help="F-PointNet channel multiplier")
@@ -141,6 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
+    if args.caches is not None:
+        return fusion_only(args)
 
     def frames(split: str):
         fr = jrdb_frustum_frames(args.root, read_split(args.root, split), ("pedestrian",),
@@ -180,10 +230,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.cache_out is not None:
         for split, cache in caches.items():
             cache.save(args.cache_out / f"{split}.npz")
-    train_cache = caches[args.fusion_train_split]
-    fusion, fusion_training = train_fusion(train_cache, args.fusion_epochs, args.seed)
-    scores = {split: {"detections": len(caches[split].f2d), **retrieval(fusion, caches[split])}
-              for split in eval_splits}  # fmt: skip
 
     print(json.dumps({
         "data": {"root": args.root, "train_frustums": len(train_ds), "val_frustums": len(val_ds),
@@ -192,10 +238,8 @@ def main(argv: list[str] | None = None) -> int:
         "fpointnet_config": {"width": args.width, "num_object_points": args.num_object_points,
                              "batch_size": args.batch_size, "lr": 1e-3},
         "fpointnet": {"untrained": before, "trained": after, "training": training},
-        "fusion": {"f2d": f2d_name, "f2d_dim": int(train_cache.f2d.shape[1]),
-                   "f3d_dim": int(train_cache.f3d.shape[1]), "train_split": args.fusion_train_split,
-                   "feature_cache_seconds": round(cache_s, 1), "training": fusion_training,
-                   "retrieval": scores},
+        "fusion": {"f2d": f2d_name, "feature_cache_seconds": round(cache_s, 1),
+                   **fusion_scores(caches, args)},
         "threads": args.threads,
     }, indent=2))  # fmt: skip
     return 0

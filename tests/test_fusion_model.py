@@ -65,3 +65,43 @@ def test_standardize_l2_matches_a_hand_computation_and_travels_in_the_state_dict
     assert "standardize.running_mean" in model.state_dict()
     with pytest.raises(ValueError, match="input_norm must be one of"):
         build_fusion(3, 2, input_norm="zscore")
+
+
+def test_residual_path_at_init_is_the_normalised_2d_feature_and_its_exact_ranking():
+    torch.manual_seed(2)
+    model = build_fusion(6, 4, hidden=[8, 8], out_dim=None, residual="inputs")
+    model.train()
+    f2d, f3d = torch.rand(40, 6) * 3, torch.rand(40, 4)
+    model(f2d, f3d)  # one training pass moves the running statistics: still the 2D feature
+    model.eval()
+    emb = model(f2d, f3d)
+    assert emb.shape == (40, 10) and model.embedding_dim == 10
+    n2d = f2d / f2d.norm(dim=1, keepdim=True)
+    torch.testing.assert_close(emb, torch.cat([n2d, torch.zeros(40, 4)], 1))
+    ids = np.repeat(np.arange(10), 4)
+    frames = np.tile(np.arange(4), 10)
+    fused = cross_frame_retrieval(emb.detach().numpy(), ids, frames)
+    alone = cross_frame_retrieval(n2d.numpy(), ids, frames)
+    assert (fused.rank1, fused.mAP) == (alone.rank1, alone.mAP)
+    # the 3D gain and the MLP both receive gradient from the first step
+    loss = (model(f2d, f3d)[:, 6:] - 0.1).pow(2).sum()
+    loss.backward()
+    assert model.gains.grad[1] != 0 and model.layers[-1].weight.grad.abs().sum() > 0
+    assert sum(isinstance(m, torch.nn.Linear) for m in model.modules()) == 3
+
+
+def test_residual_path_with_a_3d_gain_is_the_weighted_concatenation():
+    model = build_fusion(3, 2, hidden=[4, 4], out_dim=None, residual="inputs", init_3d_gain=0.5)
+    model.eval()
+    f2d, f3d = torch.tensor([[3.0, 0.0, 4.0]]), torch.tensor([[0.0, 2.0]])
+    expected = torch.tensor([[0.6, 0.0, 0.8, 0.0, 0.5]]) / (1.0 + 0.25) ** 0.5
+    torch.testing.assert_close(model(f2d, f3d), expected)
+
+
+def test_residual_options_are_checked():
+    with pytest.raises(ValueError, match="set out_dim to None"):
+        build_fusion(3, 2, out_dim=8, residual="inputs")
+    with pytest.raises(ValueError, match="out_dim is required"):
+        build_fusion(3, 2, out_dim=None)
+    with pytest.raises(ValueError, match="residual must be one of"):
+        build_fusion(3, 2, residual="skip")

@@ -11,7 +11,7 @@ class_names: [pedestrian]
 frame_stride: 2  # 15 fps: neighbouring frames are near-duplicates; halves the re-id crop time
 max_frames: null
 intensity_scale: 0.00392156862745098
-p: 16
+p: 32  # more negatives per batch (and fewer, larger steps): chosen on val, docs/models_3d.md
 k: 4
 val_batch_size: 256
 num_workers: 0

@@ -5,11 +5,16 @@ net:
   dim_2d: 0  # set from the data (the re-id feature size)
   dim_3d: 0  # set from the data (F-PointNet's feature_dim)
   hidden: [512, 256]
-  out_dim: 128
+  out_dim: null  # residual 'inputs' embeds in dim_2d + dim_3d dims; 128 with residual 'none'
   dropout: 0.1
   # deviation: standardise each input dimension (running training statistics), then L2-normalise
   # each input; raw post-ReLU features start the MLP near a collapsed embedding
   input_norm: standardize_l2  # none | l2 | standardize_l2
+  # deviation: the embedding starts at the L2-normalised [f2D, 0 * f3D] and the MLP (last layer
+  # zero at init) learns a correction; the plain MLP (residual: none, out_dim: 128) fell below
+  # the re-id alone on held-out data with ~50 training identities (docs/models_3d.md)
+  residual: inputs  # none | inputs
+  init_3d_gain: 0.0  # the skip path's starting weight on f3D (learnable)
   weights: null
 optimizer:
   _target_: torch.optim.Adam

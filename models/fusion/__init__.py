@@ -16,16 +16,18 @@ def build_fusion(
     dim_2d: int,
     dim_3d: int,
     hidden: list[int] | tuple[int, int] = (512, 256),
-    out_dim: int = 128,
+    out_dim: int | None = 128,
     dropout: float = 0.1,
     input_norm: str = "standardize_l2",
+    residual: str = "none",
+    init_3d_gain: float = 0.0,
     weights: str | Path | None = None,
 ) -> FusionMLP:
     """Build the fusion MLP; ``weights`` is None (random init) or a safetensors / state-dict path."""
     hidden = tuple(int(h) for h in hidden)
     if len(hidden) != 2:
         raise ValueError(f"build_fusion: hidden needs two sizes (three layers), got {hidden}")
-    model = FusionMLP(dim_2d, dim_3d, hidden, out_dim, dropout, input_norm)
+    model = FusionMLP(dim_2d, dim_3d, hidden, out_dim, dropout, input_norm, residual, init_3d_gain)
     if weights is not None:
         path = Path(weights)
         if not path.exists():
