@@ -61,3 +61,23 @@ def test_no_semihard_negative_gives_zero_loss_and_margin_is_checked():
     assert n == 0 and loss.item() == 0.0
     with pytest.raises(ValueError, match="margin"):
         SemiHardTripletLoss(margin=0.0)
+
+
+@pytest.mark.parametrize("squared", [True, False])
+def test_pairwise_distances_match_the_explicit_differences_values_and_gradients(squared):
+    g = torch.Generator().manual_seed(5)
+    emb = torch.randn(12, 40, generator=g, dtype=torch.float64)
+    emb[3] = emb[7]  # a duplicate row: distance exactly 0 off the diagonal too
+    fast_in = emb.clone().requires_grad_(True)
+    slow_in = emb.clone().requires_grad_(True)
+    fast = pairwise_distances(fast_in, squared)
+    diff = slow_in[:, None, :] - slow_in[None, :, :]
+    d2 = (diff * diff).sum(-1)
+    slow = d2 if squared else torch.sqrt(d2.clamp(min=1e-12)) * (d2 > 0)
+    torch.testing.assert_close(fast, slow, atol=1e-9, rtol=1e-9)
+    assert (fast.diagonal() == 0).all()
+    w = torch.rand(12, 12, generator=g, dtype=torch.float64) * (1 - torch.eye(12)).double()
+    w[3, 7] = w[7, 3] = 0.0  # the gradient at a zero distance is defined differently
+    (fast * w).sum().backward()
+    (slow * w).sum().backward()
+    torch.testing.assert_close(fast_in.grad, slow_in.grad, atol=1e-8, rtol=1e-8)

@@ -26,12 +26,17 @@ class MinedTriplets:
 
 def pairwise_distances(embeddings: Tensor, squared: bool) -> Tensor:
     """(B, B) Euclidean (or squared Euclidean) distances between rows of (B, D) embeddings."""
-    diff = embeddings[:, None, :] - embeddings[None, :, :]
-    d2 = (diff * diff).sum(-1)
+    # |a|^2 + |b|^2 - 2 a.b: a (B, B) matrix product instead of a (B, B, D) difference (which
+    # took ~40x longer for the residual fusion's 1536-d embeddings); clamped at 0 against
+    # rounding, diagonal exactly 0 (and out of the gradient)
+    sq = (embeddings * embeddings).sum(-1)
+    off = ~torch.eye(len(embeddings), dtype=torch.bool, device=embeddings.device)
+    d2 = (sq[:, None] + sq[None, :] - 2.0 * embeddings @ embeddings.T).clamp(min=0.0) * off
     if squared:
         return d2
-    # the sqrt's gradient is infinite at 0: keep the diagonal out of it
-    return torch.sqrt(d2.clamp(min=1e-12)) * (d2 > 0)
+    # the sqrt's gradient is infinite at 0: keep the diagonal (and duplicates, whose d2 the
+    # product leaves at rounding level rather than 0) out of it
+    return torch.sqrt(d2.clamp(min=1e-12)) * (d2 > 1e-12)
 
 
 def mine_semihard(dist: Tensor, labels: Tensor, margin: float) -> MinedTriplets:
