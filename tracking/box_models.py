@@ -189,3 +189,71 @@ class CylindricalBoxModel:
 
     def inside_image(self, hull: FloatArray) -> np.ndarray:
         return (hull[:, 1] >= 0) & (hull[:, 3] <= self.height - 1)
+
+
+def hull_scale_matrix(scale_u: float, scale_v: float) -> FloatArray:
+    """(4, 4) map of a hull [x1, y1, x2, y2] to the hull scaled about its centre by (su, sv)."""
+    A = np.zeros((4, 4))
+    for lo, hi, s in ((0, 2, scale_u), (1, 3, scale_v)):
+        A[lo, lo] = A[hi, hi] = 0.5 * (1.0 + s)
+        A[lo, hi] = A[hi, lo] = 0.5 * (1.0 - s)
+    return A
+
+
+@dataclass(frozen=True)
+class ScaledHullModel:
+    """A box model whose measured 2D box is the projected hull scaled about its centre.
+
+    The hull of a 3D box's 8 corners is wider than the silhouette inside it (a person's 2D box
+    spans about half the hull's width on the generated JRDB set): ``scale_u`` and ``scale_v``
+    (width and height factors) model a detector's box as ``A @ hull`` and its Jacobian as
+    ``A @ J``. Residuals and the image checks are the inner model's.
+    """
+
+    inner: BoxModel
+    scale_u: float
+    scale_v: float
+
+    def __post_init__(self) -> None:
+        if not (self.scale_u > 0 and self.scale_v > 0):
+            raise ValueError(
+                f"ScaledHullModel: scales must be > 0, got ({self.scale_u}, {self.scale_v})"
+            )
+
+    @property
+    def _A(self) -> FloatArray:
+        return hull_scale_matrix(self.scale_u, self.scale_v)
+
+    @property
+    def width(self) -> int:
+        return self.inner.width
+
+    @property
+    def height(self) -> int:
+        return self.inner.height
+
+    def project(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray]:
+        hull, ok = self.inner.project(boxes)
+        return self._wrap(hull @ self._A.T), ok
+
+    def jacobian(self, boxes: FloatArray) -> FloatArray:
+        return self._A @ self.inner.jacobian(boxes)
+
+    def hull_and_jacobian(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray, FloatArray]:
+        hull, ok, J = self.inner.hull_and_jacobian(boxes)
+        A = self._A
+        return self._wrap(hull @ A.T), ok, A @ J
+
+    def _wrap(self, hull: FloatArray) -> FloatArray:
+        """Panorama hulls keep x1 in [0, width) (the inner model's convention)."""
+        if isinstance(self.inner, CylindricalBoxModel):
+            shift = np.floor(hull[:, 0] / self.width) * self.width
+            hull[:, 0] -= shift
+            hull[:, 2] -= shift
+        return hull
+
+    def residual(self, z: FloatArray, h: FloatArray) -> FloatArray:
+        return self.inner.residual(z, h)
+
+    def inside_image(self, hull: FloatArray) -> np.ndarray:
+        return self.inner.inside_image(hull)

@@ -36,6 +36,11 @@ class KalmanConfig:
     # 3D detection noise, (x, y, z, l, w, h, yaw)
     meas_std_3d: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.2])
     meas_std_2d_px: float = 8.0  # 2D box corner noise, pixels
+    # the 2D measurement is the projected 3D-box hull scaled about its centre by (width, height)
+    # factors; paper: [1, 1] (the hull itself). A silhouette's box is narrower than the hull of
+    # its 3D box's corners: an unscaled hull biases the dual update (it pushes tracks away in
+    # range to shrink the hull). Calibrate with scripts/tune_jrdb.py --calibrate-hull.
+    hull_scale_2d: list[float] = field(default_factory=lambda: [1.0, 1.0])
     # LiDAR detectors confuse front and back: a yaw innovation beyond pi/2 is taken as a flip
     heading_flip: bool = True
 
@@ -168,7 +173,9 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
         kwargs[name] = value
     out = cls(**kwargs)
     if isinstance(out, KalmanConfig):
-        for key, n in (("init_std", 9), ("process_std", 9), ("meas_std_3d", 7)):
+        for key, n in (
+            ("init_std", 9), ("process_std", 9), ("meas_std_3d", 7), ("hull_scale_2d", 2),
+        ):  # fmt: skip
             if len(getattr(out, key)) != n:
                 raise ConfigError(f"{where}.{key}: expected {n} values")
     return out

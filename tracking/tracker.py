@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tracking import kalman
-from tracking.box_models import BoxModel, CylindricalBoxModel
+from tracking.box_models import BoxModel, CylindricalBoxModel, ScaledHullModel
 from tracking.config import TrackerConfig
 from tracking.costs import appearance_cost, iou2d_cost, iou3d_cost
 from tracking.gating import candidate_pairs, chi2_gate, mahalanobis_sq
@@ -180,8 +180,11 @@ class Tracker:
 
     def __init__(self, config: TrackerConfig, box_model: BoxModel | None = None) -> None:
         self.cfg = config
-        self.box_model = box_model
         kc = config.kalman
+        su, sv = (float(v) for v in kc.hull_scale_2d)
+        if box_model is not None and (su, sv) != (1.0, 1.0):
+            box_model = ScaledHullModel(box_model, su, sv)
+        self.box_model = box_model
         self._R3 = np.diag(np.square(kc.meas_std_3d))
         self._R2 = np.eye(4) * kc.meas_std_2d_px**2
         ac = config.association
@@ -622,7 +625,8 @@ class Tracker:
                 need = np.logical_not(has)
             if need.any():
                 hull, ok = self.box_model.project(x[need, :7])
-                if not isinstance(self.box_model, CylindricalBoxModel):
+                inner = getattr(self.box_model, "inner", self.box_model)
+                if not isinstance(inner, CylindricalBoxModel):
                     hull[:, [0, 2]] = np.clip(hull[:, [0, 2]], 0, self.box_model.width - 1)
                     hull[:, [1, 3]] = np.clip(hull[:, [1, 3]], 0, self.box_model.height - 1)
                 hull[~ok] = np.nan

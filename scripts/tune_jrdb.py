@@ -1,0 +1,224 @@
+"""Tune the JRDB tracker on dumped detections, in-process, and score it (JRDB 3D rules).
+
+First dump the detection block once per split (slow, ~1 s/frame):
+
+    python -m jrmot_train.track raw --root RUN/data/sample_jrdb --split val --bundle RUN/bundle \
+        --out /tmp/tune/val --save-detections --score-threshold 0.1
+
+then sweep the tracker alone (fast):
+
+    python scripts/tune_jrdb.py --root RUN/data/sample_jrdb --split val \
+        --detections /tmp/tune/val/detections --preset jrdb_sample \
+        --grid output.min_mean_score=0.3,0.4 --score-threshold 0.3 [--variants] [--diagnose]
+
+Prints one JSON line per run: name, overrides, score threshold and HOTA/DetA/AssA/MOTA/IDF1/
+IDSW/FP/FN. ``--variants`` runs the demo's variants (full pipeline, AB3DMOT-style, ablations)
+with the same base overrides and score threshold. ``--diagnose`` prints the detections' score
+and 3D-IoU distribution against the ground truth (TP: best IoU >= 0.3, the CLEAR threshold).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from tracking.types import FrameInput  # noqa: E402
+
+# tracker overrides of each variant, as in conf/demo/default.yaml (variants + ablations)
+VARIANTS: dict[str, dict] = {
+    "jrmot": {},
+    "ab3dmot_style": {
+        "association.cost": "iou",
+        "association.use_appearance": False,
+        "association.update_2d": False,
+        "association.second_round_2d": False,
+    },
+    "no_2d_update": {"association.update_2d": False},
+    "no_appearance": {"association.use_appearance": False},
+    "no_second_round": {"association.second_round_2d": False},
+}
+
+KEYS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW", "CLR_FP", "CLR_FN", "CLR_TP")
+
+
+def threshold_frames(frames: list[FrameInput], score_threshold: float) -> list[FrameInput]:
+    """The frames with detections (3D and 2D-only) scoring below ``score_threshold`` removed."""
+    out = []
+    for fr in frames:
+        d3 = fr.dets3d.select(fr.dets3d.scores >= score_threshold)
+        d2 = fr.dets2d.select(fr.dets2d.scores >= score_threshold)
+        out.append(FrameInput(fr.frame, d3, d2))
+    return out
+
+
+def load_sequences(det_dir: Path) -> list[tuple[str, list[FrameInput]]]:
+    from tracking.runners.npz import read_detections_npz
+
+    files = sorted(Path(det_dir).glob("*.npz"))
+    if not files:
+        raise SystemExit(f"no .npz detection files in {det_dir}")
+    return [read_detections_npz(p) for p in files]
+
+
+def run_and_score(
+    root: Path,
+    split: str,
+    sequences: list[tuple[str, list[FrameInput]]],
+    camera,
+    preset: str,
+    overrides: dict,
+    score_threshold: float,
+) -> dict:
+    from tracking.box_models import CylindricalBoxModel
+    from tracking.config import load_preset
+    from tracking.pipeline.evaluate import evaluate_run
+    from tracking.pipeline.results import write_sequence_outputs
+    from tracking.pipeline.run import SequenceTracks
+    from tracking.tracker import Tracker
+
+    cfg = load_preset(preset).override(overrides)
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, frames in sequences:
+            frames = threshold_frames(frames, score_threshold)
+            tracker = Tracker(cfg, CylindricalBoxModel(camera))
+            sets = [tracker.step(fr) for fr in frames]
+            tracks = SequenceTracks.from_tracksets(name, sets, [fr.frame for fr in frames])
+            write_sequence_outputs(Path(tmp), tracks, camera, ["jrdb"])
+        m = evaluate_run(root, Path(tmp), split, [name for name, _ in sequences])
+    return {k: round(float(m[k]), 2) if k not in ("IDSW",) else int(m[k]) for k in KEYS}
+
+
+def diagnose(root: Path, sequences: list[tuple[str, list[FrameInput]]]) -> dict:
+    """Score / best-IoU / range distribution of the 3D detections against the ground truth."""
+    from tracking.evaluation.jrdb import read_jrdb_gt
+    from tracking.geometry.iou import iou3d
+
+    rows = []  # score, best iou, range, has2d
+    n_gt = 0
+    for name, frames in sequences:
+        gt = read_jrdb_gt(root, name)
+        near = np.hypot(gt.boxes[:, 0], gt.boxes[:, 1]) < 25.0
+        for fr in frames:
+            g = gt.boxes[(gt.frame == fr.frame) & near]
+            n_gt += len(g)
+            d = fr.dets3d
+            best = iou3d(d.boxes, g).max(axis=1) if len(g) and len(d.boxes) else np.zeros(len(d))
+            for i in range(len(d.boxes)):
+                rows.append((d.scores[i], best[i], float(np.hypot(*d.boxes[i, :2]))))
+    a = np.array(rows).reshape(-1, 3)
+    tp = a[:, 1] >= 0.3
+    out = {"n_dets": len(a), "n_gt_near": n_gt, "n_tp_iou0.3": int(tp.sum())}
+    for thr in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8):
+        k = a[:, 0] >= thr
+        out[f"score>={thr}"] = {"tp": int((tp & k).sum()), "fp": int((~tp & k).sum())}
+    out["iou_hist_edges_0_0.1_0.3_0.5_0.7_1"] = np.histogram(
+        a[:, 1], [0, 0.1, 0.3, 0.5, 0.7, 1.01]
+    )[0].tolist()
+    out["fp_range_hist_0_5_10_15_20_25_inf"] = np.histogram(a[~tp, 2], [0, 5, 10, 15, 20, 25, 1e9])[
+        0
+    ].tolist()
+    out["tp_range_hist_0_5_10_15_20_25_inf"] = np.histogram(a[tp, 2], [0, 5, 10, 15, 20, 25, 1e9])[
+        0
+    ].tolist()
+    return out
+
+
+def calibrate_hull(root: Path, split: str = "train") -> dict:
+    """Median width/height ratio of the 2D labels to the projected hull of their 3D labels.
+
+    Only boxes whose hull lies inside the panorama and whose 2D label is not truncated; the
+    ratios are ``kalman.hull_scale_2d`` (tracking/box_models.py: ScaledHullModel)."""
+    from datamodules.jrdb.calibration import read_jrdb_calibration
+    from datamodules.jrdb.labels import correspond_2d_3d, read_labels_2d, read_labels_3d
+    from tracking.box_models import CylindricalBoxModel
+
+    model = CylindricalBoxModel(read_jrdb_calibration(root / "calibration").stitched_camera())
+    names = json.loads((root / "splits.json").read_text())[split]
+    z, b, trunc = [], [], []
+    for name in names:
+        l3 = read_labels_3d(root / "labels" / "labels_3d" / f"{name}.json")
+        l2 = read_labels_2d(root / "labels" / "labels_2d_stitched" / f"{name}.json")
+        for f in sorted(set(l3) & set(l2)):
+            pairs = correspond_2d_3d(l2[f], l3[f])
+            z.append(l2[f].boxes[pairs[:, 0]])
+            b.append(l3[f].boxes[pairs[:, 1]])
+            trunc.append(l2[f].truncated[pairs[:, 0]])
+    zz, bb, tt = np.concatenate(z), np.concatenate(b), np.concatenate(trunc)
+    hull, ok = model.project(bb)
+    use = ok & model.inside_image(hull) & ~tt
+    r = model.residual(zz, hull)[use]
+    hw, hh = (hull[use, 2] - hull[use, 0]), (hull[use, 3] - hull[use, 1])
+    su = np.median((hw + r[:, 2] - r[:, 0]) / hw)
+    sv = np.median((hh + r[:, 3] - r[:, 1]) / hh)
+    return {"split": split, "n_boxes": int(use.sum()), "hull_scale_2d": [round(float(su), 3),
+            round(float(sv), 3)], "residual_mean_px": r.mean(axis=0).round(2).tolist()}  # fmt: skip
+
+
+def parse_set(items: list[str]) -> dict:
+    out = {}
+    for it in items:
+        key, _, value = it.partition("=")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--root", type=Path, required=True, help="JRDB-layout data root (splits.json)")
+    ap.add_argument("--split", required=True)
+    ap.add_argument("--detections", type=Path, required=True, help="folder of <seq>.npz dumps")
+    ap.add_argument("--preset", default="jrdb")
+    ap.add_argument("--score-threshold", type=float, nargs="*", default=[0.3])
+    ap.add_argument("--set", nargs="*", default=[], help="dotted overrides key=value")
+    ap.add_argument("--grid", nargs="*", default=[], help="key=v1,v2,... one run per value")
+    ap.add_argument("--variants", action="store_true", help="the demo's variants and ablations")
+    ap.add_argument("--diagnose", action="store_true")
+    ap.add_argument(
+        "--calibrate-hull", action="store_true",
+        help="print kalman.hull_scale_2d measured on the train split's labels, then exit",
+    )  # fmt: skip
+    args = ap.parse_args()
+
+    import torch
+
+    from datamodules.jrdb.calibration import read_jrdb_calibration
+
+    torch.set_num_threads(1)
+    if args.calibrate_hull:
+        print(json.dumps({"calibrate_hull": calibrate_hull(args.root)}), flush=True)
+        return
+    sequences = load_sequences(args.detections)
+    if args.diagnose:
+        print(json.dumps({"diagnose": diagnose(args.root, sequences)}), flush=True)
+    camera = read_jrdb_calibration(args.root / "calibration").stitched_camera()
+    base = parse_set(args.set)
+    runs: list[tuple[str, dict]] = []
+    if args.variants:
+        runs = [(name, {**base, **ov}) for name, ov in VARIANTS.items()]
+    elif args.grid:
+        for g in args.grid:
+            key, _, values = g.partition("=")
+            for v in yaml.safe_load(f"[{values}]"):
+                runs.append((f"{key}={v}", {**base, key: v}))
+    else:
+        runs = [("run", base)]
+    for thr in args.score_threshold:
+        for name, ov in runs:
+            scores = run_and_score(args.root, args.split, sequences, camera, args.preset, ov, thr)
+            line = {"name": name, "split": args.split, "preset": args.preset,
+                    "score_threshold": thr, "overrides": ov, **scores}  # fmt: skip
+            print(json.dumps(line), flush=True)
+
+
+if __name__ == "__main__":
+    main()
