@@ -261,6 +261,8 @@ def stage_track(d: Demo) -> None:
                 str(d.out / "tracks" / name),
                 "--preset",
                 c["preset"],
+                "--score-threshold",
+                str(c.get("score_threshold", 0.3)),
                 *variant_argv(spec),
             ]
             if name == base:

@@ -28,13 +28,16 @@ train:
     experiment: sample_fusion
     # the fusion MLP trains on features of the re-id and F-PointNet models exported before it;
     # computing those features (the cache) dominates: every 3rd frame is plenty at 15 fps
-    overrides: ["trainer.max_epochs=10", "data.frame_stride=3", "+trainer.max_time=00:00:01:00"]
+    overrides: ["trainer.max_epochs=30", "data.frame_stride=3", "+trainer.max_time=00:00:01:00"]
 export:
   budget_s: 20
 track:
   budget_s: 90
   split: test
-  preset: jrdb
+  # the val-tuned preset for the generated set (docs/tune_jrdb.md); real JRDB uses `jrdb`
+  preset: jrdb_sample
+  # detector score floor for the detection block: tuned on val with jrdb_sample (was 0.3)
+  score_threshold: 0.1
   # the full pipeline ("jrmot") and its variants: tracker config overrides (tracking/config.py)
   # and pipeline switches (jrmot-track raw flags). ab3dmot_style is the acceptance baseline:
   # 3D IoU association only, no appearance, no 2D update, no 2D-only round.
