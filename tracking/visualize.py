@@ -163,7 +163,7 @@ class VideoSink:
         if self.writer is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self.writer = cv2.VideoWriter(
-                str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, (w, h)
+                str(self.path), cv2.VideoWriter.fourcc(*"mp4v"), self.fps, (w, h)
             )
             if not self.writer.isOpened():
                 log.warning("%s: OpenCV cannot write mp4 here; PNGs only", self.path)

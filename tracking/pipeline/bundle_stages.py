@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import torch
@@ -17,8 +18,14 @@ from numpy.typing import NDArray
 
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import FloatArray
-from tracking.pipeline.detection_block import DetectionBlock, PipelineError
+from tracking.pipeline.detection_block import APPEARANCES, Appearance, DetectionBlock, PipelineError
 from tracking.pipeline.reference import FrustumCentroidEstimator
+from tracking.pipeline.stages import AppearanceEncoder, BoxEstimator3D, Detector2D, FeatureFusion
+
+if TYPE_CHECKING:
+    from models.detection.tiling import TilingConfig
+    from models.fpointnet.model import FPointNet
+    from tracking.bundle import Bundle
 
 log = logging.getLogger(__name__)
 
@@ -44,7 +51,7 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-def _entry_by_kind(bundle, kind: str):
+def _entry_by_kind(bundle: Bundle, kind: str) -> str:
     names = [n for n in bundle.names if bundle.entry(n).kind == kind]
     if not names:
         from tracking.bundle import BundleError
@@ -60,7 +67,7 @@ class BundleDetector:
     """The bundle's 2D detector on the whole panorama (wrap-around tiles, seam-aware NMS)."""
 
     model: torch.nn.Module
-    tiling: object
+    tiling: TilingConfig
     device: torch.device
     min_score: float = DEFAULT_SCORE_THRESHOLD
 
@@ -112,7 +119,7 @@ class BundleFPointNet:
     still use the GPU).
     """
 
-    model: torch.nn.Module
+    model: FPointNet
     num_points: int = 1024
     min_points: int = 5
     intensity_scale: float = DEFAULT_INTENSITY_SCALE
@@ -123,7 +130,9 @@ class BundleFPointNet:
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(self.seed)
 
-    def __call__(self, points: FloatArray, boxes2d: FloatArray, camera: CylindricalCamera):
+    def __call__(
+        self, points: FloatArray, boxes2d: FloatArray, camera: CylindricalCamera
+    ) -> tuple[FloatArray, NDArray[np.float32], NDArray[np.bool_]]:
         from models.fpointnet.inference import fpointnet_on_boxes
 
         c = self.model.in_channels
@@ -180,22 +189,24 @@ def build_block(
         "reid": (reid, ("bundle", "histogram")),
         "box3d": (box3d, ("fpointnet", "centroid")),
         "fusion": (fusion, ("bundle", "concat")),
+        "appearance": (appearance, APPEARANCES),
     }
     for key, (value, allowed) in choices.items():
         if value not in allowed:
             raise PipelineError(f"{key}: {value!r} is not one of {allowed}")
     device = torch.device(device) if isinstance(device, str) else device
     uses_bundle = "bundle" in (detector, reid, fusion) or box3d == "fpointnet"
-    if uses_bundle and bundle_dir is None:
-        raise PipelineError("a bundle is needed (--bundle) unless every stage is model-free")
-    bundle = None
+    bundle: Bundle | None = None
     if uses_bundle:
+        if bundle_dir is None:
+            raise PipelineError("a bundle is needed (--bundle) unless every stage is model-free")
         from tracking.bundle import load_bundle
 
         bundle = load_bundle(bundle_dir)
     threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)
 
-    if detector == "bundle":
+    det: Detector2D
+    if detector == "bundle" and bundle is not None:
         from models.detection.tiling import TilingConfig
 
         det_name = _entry_by_kind(bundle, "detector")
@@ -204,7 +215,8 @@ def build_block(
     else:
         det = LabelDetector({})
 
-    if reid == "bundle":
+    encoder: AppearanceEncoder
+    if reid == "bundle" and bundle is not None:
         reid_name = _entry_by_kind(bundle, "reid")
         norm = bundle.entry(reid_name).normalisation
         encoder = BundleReid(
@@ -218,10 +230,18 @@ def build_block(
     else:
         encoder = ColourHistogramEncoder()
 
-    if box3d == "fpointnet":
+    estimator: BoxEstimator3D
+    if box3d == "fpointnet" and bundle is not None:
+        from models.fpointnet.model import FPointNet
+
         fp_name = _entry_by_kind(bundle, "fpointnet")
         fp_entry = bundle.entry(fp_name)
         model = bundle.model(fp_name, "cpu")
+        if not isinstance(model, FPointNet):
+            raise PipelineError(
+                f"{bundle.directory}: model {fp_name!r} of kind 'fpointnet' built a "
+                f"{type(model).__name__}, not an FPointNet"
+            )
         classes = [c.lower() for c in (fp_entry.class_names or model.class_names)]
         fnorm = fp_entry.normalisation
         estimator = BundleFPointNet(
@@ -234,17 +254,22 @@ def build_block(
     else:
         estimator = FrustumCentroidEstimator()
 
-    fuse = None
+    fuse: FeatureFusion | None = None
     if appearance == "fused":
         if fusion == "bundle" and box3d != "fpointnet":
             raise PipelineError(
                 "the bundle's fusion MLP takes F-PointNet features: with box3d='centroid' use "
                 "appearance 'reid' or fusion 'concat'"
             )
-        if fusion == "bundle":
+        if fusion == "bundle" and bundle is not None:
             fuse = BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
         else:
             fuse = ConcatFusion()
     return DetectionBlock(
-        det, encoder, estimator, fuse, score_threshold=threshold, appearance=appearance
+        det,
+        encoder,
+        estimator,
+        fuse,
+        score_threshold=threshold,
+        appearance=cast(Appearance, appearance),  # checked against APPEARANCES above
     )

@@ -8,7 +8,7 @@ is what the tracker's two association rounds take.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,8 +21,13 @@ from tracking.pipeline.stages import (
     BoxEstimator3D,
     Detector2D,
     FeatureFusion,
+    FrameDetector2D,
     StageTimer,
 )
+
+# which feature 3D detections carry into the tracker (see ``DetectionBlock.appearance``)
+Appearance = Literal["fused", "reid", "f3d"]
+APPEARANCES: tuple[Appearance, ...] = ("fused", "reid", "f3d")
 
 
 class PipelineError(ValueError):
@@ -95,7 +100,7 @@ class DetectionBlock:
     box_estimator: BoxEstimator3D
     fusion: FeatureFusion | None
     score_threshold: float = 0.3
-    appearance: Literal["fused", "reid", "f3d"] = "fused"
+    appearance: Appearance = "fused"
 
     def __call__(
         self,
@@ -109,7 +114,8 @@ class DetectionBlock:
         with timer.time("detect"):
             # an oracle (labels) detector needs to know which frame it is looking at
             if getattr(self.detector, "needs_frame", False):
-                boxes, scores = self.detector(image, frame=frame)
+                # needs_frame is how a FrameDetector2D announces itself
+                boxes, scores = cast(FrameDetector2D, self.detector)(image, frame=frame)
             else:
                 boxes, scores = self.detector(image)
             boxes = _check(

@@ -12,6 +12,7 @@ import logging
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from tracking.geometry.boxes import ground_to_kitti_camera
 from tracking.geometry.projection import CylindricalCamera
@@ -78,7 +79,7 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
     The format of ``tracking.runners.npz`` (``jrmot-track npz``), holding exactly what the tracker
     was given: ``f2d`` L2-normalised as ``FrameDetections.to_frame_input`` hands it over.
     """
-    rows = {
+    rows: dict[str, list[NDArray]] = {
         k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f2d", "f3d", "features")
     }
     for f, d in zip(frame_ids, dets, strict=True):

@@ -28,6 +28,17 @@ class Detector2D(Protocol):
     def __call__(self, image: NDArray[np.uint8]) -> tuple[FloatArray, FloatArray]: ...
 
 
+class FrameDetector2D(Protocol):
+    """A ``Detector2D`` that also needs the frame index (an oracle reading that frame's labels);
+    it says so with a true ``needs_frame``."""
+
+    needs_frame: bool
+
+    def __call__(
+        self, image: NDArray[np.uint8], frame: int | None = None
+    ) -> tuple[FloatArray, FloatArray]: ...
+
+
 class AppearanceEncoder(Protocol):
     """crops (N, h, w, 3) uint8 RGB -> (N, D2) float32 2D appearance features (re-id)."""
 

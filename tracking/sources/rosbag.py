@@ -312,15 +312,15 @@ def write_rosbag(
     cloud_topics = dict(DEFAULT_CLOUD_TOPICS if cloud_topics is None else cloud_topics)
     store = _typestore(ros_version == 1)
     img_type = IMAGE_TYPES[1] if compressed else IMAGE_TYPES[0]
-    if ros_version == 1:
-        from rosbags.rosbag1 import Writer
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag2 import Writer as Writer2
 
-        writer = Writer(path)
+    writer: Writer1 | Writer2
+    if ros_version == 1:
+        writer = Writer1(path)
         serialize = store.serialize_ros1
     else:
-        from rosbags.rosbag2 import Writer
-
-        writer = Writer(path, version=9)
+        writer = Writer2(path, version=9)
         serialize = store.serialize_cdr
     count = 0
     with writer:
