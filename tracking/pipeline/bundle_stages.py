@@ -51,6 +51,13 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
+def _loaded(bundle: Bundle | None) -> Bundle:
+    # build_block loads the bundle whenever a stage reads one; this only narrows the Optional
+    if bundle is None:
+        raise PipelineError("build_block: a bundle stage was chosen but no bundle was loaded")
+    return bundle
+
+
 def _entry_by_kind(bundle: Bundle, kind: str) -> str:
     names = [n for n in bundle.names if bundle.entry(n).kind == kind]
     if not names:
@@ -206,7 +213,8 @@ def build_block(
     threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)
 
     det: Detector2D
-    if detector == "bundle" and bundle is not None:
+    if detector == "bundle":
+        bundle = _loaded(bundle)
         from models.detection.tiling import TilingConfig
 
         det_name = _entry_by_kind(bundle, "detector")
@@ -216,7 +224,8 @@ def build_block(
         det = LabelDetector({})
 
     encoder: AppearanceEncoder
-    if reid == "bundle" and bundle is not None:
+    if reid == "bundle":
+        bundle = _loaded(bundle)
         reid_name = _entry_by_kind(bundle, "reid")
         norm = bundle.entry(reid_name).normalisation
         encoder = BundleReid(
@@ -231,7 +240,8 @@ def build_block(
         encoder = ColourHistogramEncoder()
 
     estimator: BoxEstimator3D
-    if box3d == "fpointnet" and bundle is not None:
+    if box3d == "fpointnet":
+        bundle = _loaded(bundle)
         from models.fpointnet.model import FPointNet
 
         fp_name = _entry_by_kind(bundle, "fpointnet")
@@ -261,7 +271,8 @@ def build_block(
                 "the bundle's fusion MLP takes F-PointNet features: with box3d='centroid' use "
                 "appearance 'reid' or fusion 'concat'"
             )
-        if fusion == "bundle" and bundle is not None:
+        if fusion == "bundle":
+            bundle = _loaded(bundle)
             fuse = BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
         else:
             fuse = ConcatFusion()
