@@ -377,6 +377,30 @@ class Tracker:
         tr.x, tr.P = kalman.predict(tr.x, tr.P, F, kalman.process_noise(self.cfg.kalman, steps))
 
     # ------------------------------------------------------------------ round 1: 3D
+    def _jpda(
+        self,
+        rows: np.ndarray,
+        cols: np.ndarray,
+        pair_cost: FloatArray,
+        gate: np.ndarray,
+        clusters: Clusters,
+    ) -> tuple[FloatArray, FloatArray]:
+        """JPDA marginals of a (rows x detections) gate whose gated pairs (rows[e], cols[e]) cost
+        ``pair_cost[e]``; shared by the 3D round and the 2D-only round."""
+        ac = self.cfg.association
+        costs = np.zeros(gate.shape)
+        costs[rows, cols] = pair_cost
+        return jpda_marginals(
+            costs,
+            gate,
+            np.full(gate.shape[0], self._miss),
+            ac.m_best,
+            method=ac.method,
+            exact_max_tracks=ac.exact_max_tracks,
+            exact_max_events=ac.exact_max_events,
+            clusters=clusters,
+        )
+
     def _round_3d(self, d3: Detections3D) -> np.ndarray:
         tr, ac = self._tracks, self.cfg.association
         T, M = len(tr.x), len(d3)
@@ -401,18 +425,7 @@ class Tracker:
         extra = self._pair + 0.5 * ac.mahalanobis_weight * maha
 
         def marginals(pair_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
-            C = np.zeros((T, M))
-            C[ti, dj] = pair_cost + extra
-            return jpda_marginals(
-                C,
-                gate,
-                np.full(T, self._miss),
-                ac.m_best,
-                method=ac.method,
-                exact_max_tracks=ac.exact_max_tracks,
-                exact_max_events=ac.exact_max_events,
-                clusters=clusters,
-            )
+            return self._jpda(ti, dj, pair_cost + extra, gate, clusters)
 
         app_ok = (
             ac.use_appearance
@@ -533,18 +546,7 @@ class Tracker:
         clusters = gate_clusters(gate)
 
         def marginals(pair_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
-            C = np.zeros((U, M))
-            C[li, dj] = pair_cost + self._pair
-            return jpda_marginals(
-                C,
-                gate,
-                np.full(U, self._miss),
-                ac.m_best,
-                method=ac.method,
-                exact_max_tracks=ac.exact_max_tracks,
-                exact_max_events=ac.exact_max_events,
-                clusters=clusters,
-            )
+            return self._jpda(li, dj, pair_cost + self._pair, gate, clusters)
 
         def iou_cost() -> FloatArray:
             return iou2d_cost(hull[li], d2.boxes[dj]) / ac.iou2d_temperature

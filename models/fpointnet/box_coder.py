@@ -13,19 +13,10 @@ import numpy as np
 import torch
 from torch import Tensor
 
-# Corner order matches tracking.geometry.boxes._UNIT_CORNERS (cross-checked in the tests).
-_UNIT_CORNERS = torch.tensor(
-    [
-        [0.5, 0.5, -0.5],
-        [-0.5, 0.5, -0.5],
-        [-0.5, -0.5, -0.5],
-        [0.5, -0.5, -0.5],
-        [0.5, 0.5, 0.5],
-        [-0.5, 0.5, 0.5],
-        [-0.5, -0.5, 0.5],
-        [0.5, -0.5, 0.5],
-    ]
-)
+from tracking.geometry.boxes import UNIT_CORNERS
+
+# the corner order of tracking.geometry.boxes.box3d_corners, so losses and metrics agree
+_UNIT_CORNERS = torch.from_numpy(UNIT_CORNERS)
 
 
 def encode_heading(yaw: Tensor, num_bins: int) -> tuple[Tensor, Tensor]:

@@ -23,7 +23,7 @@ BOX2D_FIELDS = ("x1", "y1", "x2", "y2")
 KITTI_CAM_TO_GROUND = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
 # Unit corners in the box frame: bottom face counter-clockwise seen from above, then the top face.
-_UNIT_CORNERS = np.array(
+UNIT_CORNERS = np.array(
     [
         [0.5, 0.5, -0.5],
         [-0.5, 0.5, -0.5],
@@ -62,9 +62,9 @@ def as_boxes3d(boxes: NDArray, where: str = "boxes") -> FloatArray:
 
 
 def box3d_corners(boxes: NDArray) -> FloatArray:
-    """(N, 8, 3) corners of (N, 7) boxes, in the boxes' frame (order: see ``_UNIT_CORNERS``)."""
+    """(N, 8, 3) corners of (N, 7) boxes, in the boxes' frame (order: see ``UNIT_CORNERS``)."""
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
-    local = _UNIT_CORNERS[None] * b[:, None, 3:6]
+    local = UNIT_CORNERS[None] * b[:, None, 3:6]
     c, s = np.cos(b[:, 6]), np.sin(b[:, 6])
     x = c[:, None] * local[..., 0] - s[:, None] * local[..., 1]
     y = s[:, None] * local[..., 0] + c[:, None] * local[..., 1]
