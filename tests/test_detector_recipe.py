@@ -150,7 +150,7 @@ def test_recipe_fast_dev_run_and_export_round_trip(recipe, synthetic_root, tmp_p
 
 @pytest.fixture(scope="module")
 def generated_root(tmp_path_factory) -> Path:
-    generate = pytest.importorskip("datamodules.sample.generate", reason="sample-set generator")
+    from datamodules.sample import generate
     from datamodules.sample.config import SampleSetConfig
 
     root = tmp_path_factory.mktemp("gen") / "sample_jrdb"

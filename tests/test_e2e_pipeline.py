@@ -22,10 +22,6 @@ from tracking.pipeline.reference import (
 from tracking.pipeline.run import SequenceTracks, run_sequence
 from tracking.sources.frame import SensorFrame, SkipCounter
 
-pytest.importorskip(
-    "tracking.tracker", reason="the JPDA tracker (track engineer) is not on this branch yet"
-)
-
 CAM = CylindricalCamera(width=720, height=120, focal_v=92.0, v0=40.0)
 COLOURS = np.array([[220, 40, 40], [40, 200, 40], [40, 60, 230], [230, 200, 30]], np.uint8)
 

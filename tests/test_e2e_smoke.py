@@ -10,20 +10,13 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
-pytest.importorskip(
-    "datamodules.sample.generate", reason="the sample-set generator is not on this branch yet"
-)
-pytest.importorskip("tracking.bundle", reason="the export bundle is not on this branch yet")
-pytest.importorskip("tracking.tracker", reason="the JPDA tracker is not on this branch yet")
-
-import torch  # noqa: E402
-
-from datamodules.sample.config import SampleSetConfig  # noqa: E402
-from datamodules.sample.generate import generate_sample_set  # noqa: E402
-from jrmot_train import track_raw  # noqa: E402
-from tracking.bundle import BundleError, ExportArtifact, write_bundle  # noqa: E402
-from tracking.pipeline.run import SequenceTracks  # noqa: E402
+from datamodules.sample.config import SampleSetConfig
+from datamodules.sample.generate import generate_sample_set
+from jrmot_train import track_raw
+from tracking.bundle import BundleError, ExportArtifact, write_bundle
+from tracking.pipeline.run import SequenceTracks
 
 SEQ = "sample-000_0"
 
@@ -293,10 +286,8 @@ def test_a_bundle_of_another_schema_version_is_refused(world, tmp_path):
 
 def test_saved_detections_retrack_to_the_same_tracks(world, tmp_path):
     """Raw mode's --save-detections is the npz format of `jrmot-track npz`: same tracks again."""
-    npz = pytest.importorskip(
-        "tracking.runners.npz", reason="the npz runner is not on this branch yet"
-    )
     from tracking.pipeline.tracker_setup import make_tracker
+    from tracking.runners import npz
     from tracking.sources.jrdb_folder import JrdbFolderSource
 
     root, bundle = world

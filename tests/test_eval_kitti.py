@@ -10,8 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("datamodules.kitti", reason="needs the KITTI readers (datamodules.kitti)")
-
 from tracking.evaluation.benchmark import evaluate_kitti
 from tracking.evaluation.kitti import ResultFileError
 

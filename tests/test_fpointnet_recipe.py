@@ -22,10 +22,8 @@ def tiny_sample_set(base: Path) -> Path:
     root = Path(given) if given else base / "sample_jrdb_tiny"
     if not (root / "splits.json").exists():
         from datamodules.sample.config import SampleSetConfig
+        from datamodules.sample.generate import generate_sample_set
 
-        generate_sample_set = pytest.importorskip(
-            "datamodules.sample.generate", reason="the sample-set generator is not installed"
-        ).generate_sample_set
         generate_sample_set(root, SampleSetConfig(**TINY))
     return root
 

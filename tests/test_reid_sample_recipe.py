@@ -24,7 +24,7 @@ SMALL = [
 
 @pytest.fixture(scope="module")
 def tiny_sample_set(tmp_path_factory) -> Path:
-    generate = pytest.importorskip("datamodules.sample.generate", reason="no sample-set generator")
+    from datamodules.sample import generate
     from datamodules.sample.config import SampleSetConfig
 
     root = tmp_path_factory.mktemp("reid_sample") / "sample_jrdb"

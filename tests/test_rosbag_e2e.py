@@ -5,23 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip(
-    "datamodules.sample.generate", reason="the sample-set generator is not on this branch yet"
-)
-pytest.importorskip("tracking.tracker", reason="the JPDA tracker is not on this branch yet")
-
-from datamodules.sample.config import SampleSetConfig  # noqa: E402
-from datamodules.sample.generate import generate_sample_set  # noqa: E402
-from tracking.pipeline.detection_block import DetectionBlock  # noqa: E402
-from tracking.pipeline.reference import (  # noqa: E402
+from datamodules.sample.config import SampleSetConfig
+from datamodules.sample.generate import generate_sample_set
+from tracking.pipeline.detection_block import DetectionBlock
+from tracking.pipeline.reference import (
     ColourHistogramEncoder,
     ConcatFusion,
     FrustumCentroidEstimator,
 )
-from tracking.pipeline.run import run_sequence  # noqa: E402
-from tracking.pipeline.tracker_setup import make_tracker  # noqa: E402
-from tracking.sources.jrdb_folder import JrdbFolderSource  # noqa: E402
-from tracking.sources.rosbag import RosbagSource, write_rosbag  # noqa: E402
+from tracking.pipeline.run import run_sequence
+from tracking.pipeline.tracker_setup import make_tracker
+from tracking.sources.jrdb_folder import JrdbFolderSource
+from tracking.sources.rosbag import RosbagSource, write_rosbag
 
 
 @pytest.fixture(scope="module")
