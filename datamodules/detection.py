@@ -101,7 +101,7 @@ class JRDBPanoramas:
         min_height: float = 0.0,
         max_frames: int = 0,
     ) -> None:
-        from datamodules.jrdb import JRDBDataset  # numpy-only reader, imported on use
+        from tracking.io.jrdb import JRDBDataset  # numpy-only reader, imported on use
 
         self.root = Path(root)
         self.dataset = JRDBDataset(self.root)

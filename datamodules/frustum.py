@@ -263,7 +263,7 @@ def iter_kitti_object_frustum_frames(
     """
     import cv2
 
-    from datamodules.kitti import (
+    from tracking.io.kitti import (
         KittiObjectLayout,
         read_kitti_calib,
         read_object_label,
@@ -328,7 +328,7 @@ def iter_jrdb_frustum_frames(
     """
     import cv2
 
-    from datamodules.jrdb import JRDBDataset
+    from tracking.io.jrdb import JRDBDataset
 
     ds = JRDBDataset(root)
     calib = ds.calibration()
@@ -390,7 +390,7 @@ class FrustumDataModule(L.LightningDataModule):
     jitter_shift / jitter_scale: training-time 2D box jitter (fractions of the box size).
     max_frames: cap on frames per split (tiny test configs).
     train_detections: null, or a folder of ``<sequence>.json`` 2D detections in JRDB's stitched
-    label schema (``datamodules.jrdb.write_labels_2d``): training frustums then come from the
+    label schema (``tracking.io.jrdb.write_labels_2d``): training frustums then come from the
     detections matched to labels (2D IoU >= ``detection_min_iou``) instead of the labels' boxes.
     """
 
@@ -509,7 +509,7 @@ def detection_frames(
     """Each frame with its labelled 2D boxes swapped for the matched detections of
     ``folder/<sequence>.json`` (JRDB stitched 2D label schema); a frame without detections
     keeps none (counted in the log)."""
-    from datamodules.jrdb import read_labels_2d
+    from tracking.io.jrdb import read_labels_2d
 
     cache: dict[str, dict] = {}
     missing = 0

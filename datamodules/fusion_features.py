@@ -327,7 +327,7 @@ class FusionDataModule(L.LightningDataModule):
         self.datasets: dict[str, FusionFeatureDataset] = {}
 
     def cache_path(self, split: str) -> Path:
-        from tracking.bundle import load_bundle
+        from models.bundle import load_bundle
 
         entries = load_bundle(self.bundle_dir).entries
         names = ["fpointnet"] + (["reid"] if self.crop_encoder == "reid" else [])
@@ -341,7 +341,7 @@ class FusionDataModule(L.LightningDataModule):
         return Path(self.cache_dir) / f"{self.splits[split]}-{stride}-{key}.npz"
 
     def build_cache(self, split: str) -> FeatureCache:
-        from tracking.bundle import load_bundle
+        from models.bundle import load_bundle
 
         bundle = load_bundle(self.bundle_dir)
         fpn = bundle.model("fpointnet")

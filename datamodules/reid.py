@@ -135,7 +135,7 @@ class JRDBCropSource:
     seed: int = 0
 
     def load(self, input_hw: tuple[int, int]) -> tuple[CropSet, CropSet]:
-        from datamodules.jrdb import JRDBDataset
+        from tracking.io.jrdb import JRDBDataset
 
         root = Path(self.root)
         splits = read_split_names(root)
@@ -179,7 +179,7 @@ class JRDBCropSource:
         return by_frame
 
     def _crops(self, dataset, sequences: Sequence[str], input_hw: tuple[int, int]) -> CropSet:
-        from datamodules.images import read_image_rgb
+        from tracking.io.images import read_image_rgb
 
         images, identities, groups = [], [], []
         for name in sequences:
@@ -213,9 +213,9 @@ class FolderCropSource:
     seed: int = 0
 
     def load(self, input_hw: tuple[int, int]) -> tuple[CropSet, CropSet]:
-        from datamodules.errors import DataFormatError
-        from datamodules.images import read_image_rgb
         from datamodules.reid_names import scan_reid_crops
+        from tracking.io.errors import DataFormatError
+        from tracking.io.images import read_image_rgb
 
         try:
             found = scan_reid_crops(self.root)

@@ -145,7 +145,7 @@ def export_stage(models: tuple[str, ...]) -> Callable[[Demo], None]:
             f"bundle_dir={d.bundle}",
         ]
         d.run_cmd("export_" + "_".join(models), argv, d.cfg["export"]["budget_s"])
-        from tracking.bundle import load_bundle
+        from models.bundle import load_bundle
 
         kinds = {e.kind for e in load_bundle(d.bundle).entries.values()}
         if missing := [m for m in models if m not in kinds]:
@@ -160,7 +160,7 @@ def _bundle_has(*kinds: str) -> Callable[[Demo], bool]:
 
     def done(d: Demo) -> bool:
         try:
-            from tracking.bundle import load_bundle
+            from models.bundle import load_bundle
 
             entries = {e.kind: e for e in load_bundle(d.bundle).entries.values()}
         except Exception:  # no (valid) bundle yet
@@ -329,7 +329,7 @@ STAGES = [
         "export_3d",
         export_stage(("reid", "fpointnet")),
         ("train_reid", "train_fpointnet"),
-        ("jrmot_train.export", "tracking.bundle"),
+        ("jrmot_train.export", "models.bundle"),
         _bundle_has("reid", "fpointnet"),
     ),
     Stage(
@@ -350,7 +350,7 @@ STAGES = [
         "export",
         export_stage(("fusion", "detector")),
         ("train_fusion", "train_detector"),
-        ("jrmot_train.export", "tracking.bundle"),
+        ("jrmot_train.export", "models.bundle"),
         _bundle_has("reid", "fpointnet", "fusion", "detector"),
     ),
     Stage(
@@ -411,7 +411,7 @@ def run_stages(d: Demo, only: set[str] | None, resume: bool, console) -> None:
 
 def _bundle_metrics(d: Demo) -> dict[str, dict]:
     try:
-        from tracking.bundle import load_bundle
+        from models.bundle import load_bundle
 
         b = load_bundle(d.bundle)
         return {n: dict(b.entry(n).metrics) for n in b.names}

@@ -17,7 +17,7 @@ import torch
 from omegaconf import DictConfig
 
 from jrmot_train.modules.base import CLASS_KEY, ExportableModule
-from tracking.bundle import ExportArtifact, write_bundle
+from models.bundle import ExportArtifact, write_bundle
 
 log = logging.getLogger(__name__)
 

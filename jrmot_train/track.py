@@ -129,7 +129,7 @@ def _run_base_frame(args, sequences) -> int:
     cfg = load_preset(args.preset).override(parse_overrides(args.set))
     camera = None
     if args.jrdb_calib is not None:
-        from datamodules.jrdb.calibration import read_jrdb_calibration
+        from tracking.io.jrdb.calibration import read_jrdb_calibration
 
         camera = read_jrdb_calibration(args.jrdb_calib).stitched_camera()
     formats = [f for f in args.formats.split(",") if f]
@@ -167,7 +167,7 @@ def run_npz_cmd(args) -> int:
 
 
 def run_jrdb_cmd(args) -> int:
-    from datamodules.jrdb.labels import read_labels_3d
+    from tracking.io.jrdb.labels import read_labels_3d
     from tracking.types import Detections3D, FrameInput
 
     files = sorted(Path(args.detections).glob("*.json"))

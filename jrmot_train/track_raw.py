@@ -132,7 +132,7 @@ def parse_overrides(items: list[str]) -> dict:
 def _sequences(args) -> list[str]:
     if args.sequences:
         return list(args.sequences)
-    from datamodules.jrdb import JRDBDataset
+    from tracking.io.jrdb import JRDBDataset
 
     if args.split:
         splits_path = args.root / "splits.json"
@@ -155,7 +155,7 @@ def make_sources(args):
 
         if args.calibration is None:
             raise SystemExit("--rosbag needs --calibration (a JRDB calibration folder)")
-        from datamodules.jrdb import JRDBCalibration
+        from tracking.io.jrdb import JRDBCalibration
 
         calib = JRDBCalibration.from_dir(args.calibration)
         topics = dict(DEFAULT_CLOUD_TOPICS)
@@ -192,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
-    from tracking.pipeline.bundle_stages import build_block, resolve_device
+    from models.stages import build_block, resolve_device
     from tracking.pipeline.reference import LabelDetector
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import run_sequence, write_report

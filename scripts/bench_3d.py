@@ -210,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     after = evaluate_fpointnet(model, val_ds)
 
     if args.bundle and (Path(args.bundle) / "manifest.json").is_file():
-        from tracking.bundle import load_bundle
+        from models.bundle import load_bundle
 
         bundle = load_bundle(args.bundle)
         crops = ReIDCropEncoder(bundle.model("reid"), bundle.entries["reid"].normalisation)

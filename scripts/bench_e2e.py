@@ -27,11 +27,11 @@ def untrained_bundle(out: Path, max_detections: int = 20) -> Path:
     import torch
     import yaml
 
+    from models.bundle import ExportArtifact, write_bundle
     from models.detection import build_detector
     from models.fpointnet import build_fpointnet
     from models.fusion import build_fusion
     from models.reid import build_reid
-    from tracking.bundle import ExportArtifact, write_bundle
 
     conf = Path(__file__).resolve().parents[1] / "conf" / "model"
     torch.manual_seed(0)
@@ -83,7 +83,7 @@ def untrained_bundle(out: Path, max_detections: int = 20) -> Path:
 
 
 def bench_one(root: Path, bundle: Path, device: str, score_threshold: float | None) -> dict:
-    from tracking.pipeline.bundle_stages import build_block, resolve_device
+    from models.stages import build_block, resolve_device
     from tracking.pipeline.run import run_sequence
     from tracking.pipeline.stages import StageTimer
     from tracking.pipeline.tracker_setup import make_tracker

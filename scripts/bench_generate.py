@@ -21,7 +21,6 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from datamodules.jrdb import OCCLUSION_LEVELS, JRDBDataset  # noqa: E402
 from datamodules.sample import SampleSetConfig, generate_sample_set  # noqa: E402
 from datamodules.sample.labels import frame_labels_2d  # noqa: E402
 from datamodules.sample.lidar import scan  # noqa: E402
@@ -36,6 +35,7 @@ from datamodules.sample.rig import (  # noqa: E402
 )
 from datamodules.sample.scene import Primitives  # noqa: E402
 from datamodules.sample.sequence import sequence_rng, simulate_sequence  # noqa: E402
+from tracking.io.jrdb import OCCLUSION_LEVELS, JRDBDataset  # noqa: E402
 
 
 def stage_times(cfg: SampleSetConfig) -> dict:

@@ -32,9 +32,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
 
-    from datamodules.jrdb import JRDBDataset
-    from datamodules.jrdb.pcd import read_pcd
-    from datamodules.kitti import (
+    from tracking.io.jrdb import JRDBDataset
+    from tracking.io.jrdb.pcd import read_pcd
+    from tracking.io.kitti import (
         KittiTrackingLayout,
         load_kitti_sequence,
         read_pointrcnn_detections,

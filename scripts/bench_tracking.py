@@ -27,8 +27,8 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from datamodules.kitti.layout import KittiTrackingLayout  # noqa: E402
 from tracking.config import load_preset  # noqa: E402
+from tracking.io.kitti.layout import KittiTrackingLayout  # noqa: E402
 from tracking.runners.kitti import KittiRunnerConfig, load_kitti_sequence  # noqa: E402
 from tracking.tracker import Tracker  # noqa: E402
 

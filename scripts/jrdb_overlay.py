@@ -17,8 +17,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from datamodules.images import read_image_rgb
-from datamodules.jrdb import LIDARS, JRDBDataset
+from tracking.io.images import read_image_rgb
+from tracking.io.jrdb import LIDARS, JRDBDataset
 
 
 def range_colours(ground_range: np.ndarray, max_range: float) -> np.ndarray:

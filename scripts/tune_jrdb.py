@@ -136,9 +136,9 @@ def calibrate_hull(root: Path, split: str = "train") -> dict:
 
     Only boxes whose hull lies inside the panorama and whose 2D label is not truncated; the
     ratios are ``kalman.hull_scale_2d`` (tracking/box_models.py: ScaledHullModel)."""
-    from datamodules.jrdb.calibration import read_jrdb_calibration
-    from datamodules.jrdb.labels import correspond_2d_3d, read_labels_2d, read_labels_3d
     from tracking.box_models import CylindricalBoxModel
+    from tracking.io.jrdb.calibration import read_jrdb_calibration
+    from tracking.io.jrdb.labels import correspond_2d_3d, read_labels_2d, read_labels_3d
 
     model = CylindricalBoxModel(read_jrdb_calibration(root / "calibration").stitched_camera())
     names = json.loads((root / "splits.json").read_text())[split]
@@ -191,7 +191,7 @@ def main() -> None:
 
     import torch
 
-    from datamodules.jrdb.calibration import read_jrdb_calibration
+    from tracking.io.jrdb.calibration import read_jrdb_calibration
 
     torch.set_num_threads(1)
     if args.calibrate_hull:

@@ -30,7 +30,7 @@ def synthetic_frame(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
 def write_synthetic_jrdb(root: Path, sequences: int = 3, frames: int = 3, seed: int = 0) -> Path:
     import cv2
 
-    from datamodules.jrdb import JRDBBoxes2D, write_labels_2d
+    from tracking.io.jrdb import JRDBBoxes2D, write_labels_2d
 
     rng = np.random.default_rng(seed)
     names = [f"synth-{i:03d}_0" for i in range(sequences)]

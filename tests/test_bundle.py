@@ -7,8 +7,8 @@ import json
 import pytest
 import torch
 
+from models.bundle import SCHEMA_VERSION, BundleError, ExportArtifact, load_bundle, write_bundle
 from models.reid import build_reid
-from tracking.bundle import SCHEMA_VERSION, BundleError, ExportArtifact, load_bundle, write_bundle
 
 CONFIG = {
     "backbone": "mobilenet_v2",

@@ -108,7 +108,7 @@ def test_bad_inputs_name_file_and_frame(synthetic_root, tmp_path) -> None:
 )
 def test_recipe_fast_dev_run_and_export_round_trip(recipe, synthetic_root, tmp_path) -> None:
     from jrmot_train.train import train
-    from tracking.bundle import load_bundle, write_bundle
+    from models.bundle import load_bundle, write_bundle
 
     cfg = _compose(
         [

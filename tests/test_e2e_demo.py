@@ -87,7 +87,7 @@ def test_a_fresh_run_refuses_a_non_empty_folder(tmp_path):
 def test_resume_re_exports_a_model_retrained_after_its_export(tmp_path):
     import torch
 
-    from tracking.bundle import ExportArtifact, write_bundle
+    from models.bundle import ExportArtifact, write_bundle
 
     ck_dir = tmp_path / "train" / "fusion" / "checkpoints"
     ck_dir.mkdir(parents=True)

@@ -133,8 +133,8 @@ def test_four_people_keep_four_ids_and_their_places():
 
 
 def test_tracks_round_trip_through_npz_and_the_result_files(tmp_path):
-    from datamodules.jrdb.kitti_like import jrdb_kitti_like_to_boxes
-    from datamodules.kitti.labels import read_tracking_file
+    from tracking.io.jrdb.kitti_like import jrdb_kitti_like_to_boxes
+    from tracking.io.kitti.labels import read_tracking_file
     from tracking.pipeline.results import write_sequence_outputs
 
     tracks, _, dets = _run(World(n_frames=8))

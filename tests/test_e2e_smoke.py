@@ -15,7 +15,7 @@ import torch
 from datamodules.sample.config import SampleSetConfig
 from datamodules.sample.generate import generate_sample_set
 from jrmot_train import track_raw
-from tracking.bundle import BundleError, ExportArtifact, write_bundle
+from models.bundle import BundleError, ExportArtifact, write_bundle
 from tracking.pipeline.run import SequenceTracks
 
 SEQ = "sample-000_0"

@@ -8,16 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from datamodules.jrdb.results import (
-    JRDBTracks,
-    read_jrdb_tracking_file,
-    write_jrdb_tracking_file,
-)
 from tracking.evaluation import SequenceData
 from tracking.evaluation.cli import main
 from tracking.evaluation.distance import distance_breakdown, plot_distance_breakdown
 from tracking.evaluation.jrdb import JrdbRules, evaluate_jrdb, evaluate_jrdb_tracks
 from tracking.evaluation.kitti import ResultFileError
+from tracking.io.jrdb.results import (
+    JRDBTracks,
+    read_jrdb_tracking_file,
+    write_jrdb_tracking_file,
+)
 
 PERSON = (0.6, 0.5, 1.7)  # l, w, h in metres
 
@@ -141,7 +141,7 @@ def test_cli_reports_bad_input_without_a_traceback(tmp_path: Path, capsys):
 
 
 def test_jrdb_json_labels_as_ground_truth(tmp_path: Path):
-    from datamodules.jrdb.labels import JRDBBoxes3D, write_labels_3d
+    from tracking.io.jrdb.labels import JRDBBoxes3D, write_labels_3d
 
     people = _people([2.0, 9.0], frames=3)
     frames = {}

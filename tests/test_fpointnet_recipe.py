@@ -52,7 +52,7 @@ def compose_recipe(experiment: str, out: Path, overrides: list[str]):
 
 def test_fpointnet_fast_dev_run_export_and_reload(tiny_root, tmp_path):
     from jrmot_train.train import train
-    from tracking.bundle import load_bundle, write_bundle
+    from models.bundle import load_bundle, write_bundle
 
     torch.set_num_threads(1)
     cfg = compose_recipe("sample_fpointnet", tmp_path, [f"data.root={tiny_root}", *SMALL])
@@ -129,7 +129,7 @@ def test_training_frustums_from_detection_files(tiny_root, tmp_path):
     from dataclasses import replace
 
     from datamodules.frustum import FrustumDataError, FrustumDataModule, read_split
-    from datamodules.jrdb import JRDBDataset, write_labels_2d
+    from tracking.io.jrdb import JRDBDataset, write_labels_2d
 
     ds = JRDBDataset(tiny_root)
     for seq in read_split(tiny_root, "train"):

@@ -16,8 +16,8 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 from jrmot_train.evaluate import evaluate
 from jrmot_train.export import ExportError, export, load_module
 from jrmot_train.train import train
+from models.bundle import load_bundle
 from tests.test_framework_helpers import CONF_DIR, compose_config
-from tracking.bundle import load_bundle
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 BASE = ["experiment=synthetic_reid", "print_config=false"]

@@ -91,7 +91,7 @@ def test_identity_sampler_builds_p_by_k_batches_from_distinct_frames():
 
 def test_fusion_datamodule_names_a_model_missing_from_the_bundle(tmp_path):
     from datamodules.fusion_features import FusionDataModule
-    from tracking.bundle import ExportArtifact, write_bundle
+    from models.bundle import ExportArtifact, write_bundle
 
     cfg = {"class_names": ["pedestrian"], "size_clusters": [[0.6, 0.5, 1.7]], "width": 0.25,
            "num_object_points": 16, "feature_dim": 32}  # fmt: skip

@@ -5,10 +5,10 @@ all three models."""
 import numpy as np
 import torch
 
+from models.bundle import ExportArtifact, load_bundle, write_bundle
 from models.fpointnet import build_fpointnet
 from models.reid import build_reid
 from tests.test_fpointnet_recipe import compose_recipe, tiny_root  # noqa: F401 (fixture)
-from tracking.bundle import ExportArtifact, load_bundle, write_bundle
 
 REID = {"backbone": "resnet18", "num_classes": 0, "num_stripes": 4, "local_dim": 32}
 FPN = {"class_names": ["pedestrian"], "size_clusters": [[0.6, 0.5, 1.7]], "in_channels": 4,

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import yaml
 
-from datamodules.errors import DataFormatError
-from datamodules.jrdb import LIDARS, JRDBDataset, read_jrdb_calibration, write_jrdb_calibration
-from datamodules.jrdb.calibration import JRDBCalibration, JRDBCameraIntrinsics
 from tracking.geometry.projection import CylindricalCamera, DistortedPinholeCamera
 from tracking.geometry.transforms import RigidTransform, rot_z
+from tracking.io.errors import DataFormatError
+from tracking.io.jrdb import LIDARS, JRDBDataset, read_jrdb_calibration, write_jrdb_calibration
+from tracking.io.jrdb.calibration import JRDBCalibration, JRDBCameraIntrinsics
 
 # sensor_0 of the real cameras.yaml
 K0 = np.array([[476.71, 0.0, 350.738], [0.0, 479.505, 209.532], [0.0, 0.0, 1.0]])
@@ -168,7 +168,7 @@ def test_bad_ego2cam_names_file_and_field(tmp_path):
 def _gray(path, sigma=5.0):
     import cv2
 
-    from datamodules.images import read_image_rgb
+    from tracking.io.images import read_image_rgb
 
     gray = cv2.cvtColor(read_image_rgb(path), cv2.COLOR_RGB2GRAY).astype(np.float64)
     return cv2.GaussianBlur(gray, (0, 0), sigma)

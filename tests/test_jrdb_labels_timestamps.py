@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from datamodules.errors import DataFormatError
-from datamodules.jrdb import (
+from tracking.io.errors import DataFormatError
+from tracking.io.jrdb import (
     JRDBBoxes2D,
     JRDBBoxes3D,
     JRDBDataset,

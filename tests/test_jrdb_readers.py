@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 import yaml
 
-from datamodules.errors import DataFormatError
-from datamodules.jrdb.calibration import (
+from tracking.geometry.projection import CylindricalCamera
+from tracking.geometry.transforms import RigidTransform, rot_z
+from tracking.io.errors import DataFormatError
+from tracking.io.jrdb.calibration import (
     LIDARS,
     JRDBCalibration,
     JRDBCameraIntrinsics,
@@ -19,8 +21,8 @@ from datamodules.jrdb.calibration import (
     read_jrdb_calibration,
     write_jrdb_calibration,
 )
-from datamodules.jrdb.dataset import JRDBDataset, read_image_timestamps, write_image_timestamps
-from datamodules.jrdb.labels import (
+from tracking.io.jrdb.dataset import JRDBDataset, read_image_timestamps, write_image_timestamps
+from tracking.io.jrdb.labels import (
     JRDBBoxes2D,
     JRDBBoxes3D,
     read_labels_2d,
@@ -28,9 +30,7 @@ from datamodules.jrdb.labels import (
     write_labels_2d,
     write_labels_3d,
 )
-from datamodules.jrdb.pcd import read_pcd, write_pcd
-from tracking.geometry.projection import CylindricalCamera
-from tracking.geometry.transforms import RigidTransform, rot_z
+from tracking.io.jrdb.pcd import read_pcd, write_pcd
 
 SEQ = "bytes-cafe-2019-02-07_0"
 
@@ -467,7 +467,7 @@ def test_real_lidar_points_land_on_the_person_in_the_panorama(shared_data):
 
 
 def test_jrdb_kitti_like_columns_follow_the_toolkit_and_invert():
-    from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
+    from tracking.io.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
 
     box = np.array([[3.0, -1.0, 0.2, 0.6, 0.5, 1.8, 0.4]])
     k = boxes_to_jrdb_kitti_like(box)

@@ -5,31 +5,31 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from datamodules.errors import DataFormatError
-from datamodules.kitti.calib import format_kitti_calib, parse_kitti_calib, read_kitti_calib
-from datamodules.kitti.detections import (
+from tracking.geometry.boxes import points_in_boxes3d
+from tracking.geometry.projection import project_boxes3d_pinhole
+from tracking.io.errors import DataFormatError
+from tracking.io.kitti.calib import format_kitti_calib, parse_kitti_calib, read_kitti_calib
+from tracking.io.kitti.detections import (
     detections3d_from_boxes,
     read_pointrcnn_detections,
     read_rrc_detections,
     write_pointrcnn_detections,
     write_rrc_detections,
 )
-from datamodules.kitti.labels import (
+from tracking.io.kitti.labels import (
     KittiObjects,
     read_object_label,
     read_tracking_file,
     write_tracking_file,
 )
-from datamodules.kitti.layout import (
+from tracking.io.kitti.layout import (
     KittiObjectLayout,
     KittiTrackingLayout,
     SeqmapEntry,
     read_seqmap,
     write_seqmap,
 )
-from datamodules.kitti.velodyne import read_velodyne, write_velodyne
-from tracking.geometry.boxes import points_in_boxes3d
-from tracking.geometry.projection import project_boxes3d_pinhole
+from tracking.io.kitti.velodyne import read_velodyne, write_velodyne
 
 PED = "0 2 Pedestrian 0 1 -2.523309 1106.1 166.5 1204.4 323.8 1.714062 0.767881 0.972283 6.301919 1.652419 8.455685 -1.900245"
 DONTCARE = (
@@ -290,7 +290,7 @@ def _tiny_tracking_root(tmp_path, seqmap_end=None):
 
 
 def test_sequence_serves_every_frame_in_ground_frame(tmp_path):
-    from datamodules.kitti.sequence import DEFAULT_IMAGE_SIZE, load_kitti_sequence
+    from tracking.io.kitti.sequence import DEFAULT_IMAGE_SIZE, load_kitti_sequence
 
     seq = load_kitti_sequence(_tiny_tracking_root(tmp_path, seqmap_end=5), "0001", "Car")
     frames = list(seq.frames())
@@ -312,7 +312,7 @@ def test_sequence_serves_every_frame_in_ground_frame(tmp_path):
 def test_images_decode_and_header_size(tmp_path):
     import cv2
 
-    from datamodules.images import png_size, read_image_rgb
+    from tracking.io.images import png_size, read_image_rgb
 
     bgr = np.zeros((4, 6, 3), np.uint8)
     bgr[..., 0] = 255  # blue in OpenCV's order
@@ -328,7 +328,7 @@ def test_images_decode_and_header_size(tmp_path):
 
 @pytest.mark.data
 def test_real_sequence_counts(shared_data):
-    from datamodules.kitti.sequence import load_kitti_sequence
+    from tracking.io.kitti.sequence import load_kitti_sequence
 
     layout = KittiTrackingLayout(shared_data / "kitti_tracking")
     seq = load_kitti_sequence(layout, "0000", "Car")

@@ -7,9 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from datamodules.jrdb.labels import JRDBBoxes3D, read_labels_3d, write_labels_3d
-from datamodules.jrdb.pcd import read_pcd, write_pcd
-from datamodules.kitti.labels import KittiObjects, read_tracking_file, write_tracking_file
+from tracking.io.jrdb.labels import JRDBBoxes3D, read_labels_3d, write_labels_3d
+from tracking.io.jrdb.pcd import read_pcd, write_pcd
+from tracking.io.kitti.labels import KittiObjects, read_tracking_file, write_tracking_file
 
 finite32 = st.floats(-1e4, 1e4, allow_nan=False, width=32)
 

@@ -9,7 +9,6 @@ import cv2
 import numpy as np
 import pytest
 
-from datamodules.jrdb import JRDBBoxes2D, write_labels_2d
 from datamodules.reid import (
     CropDataError,
     CropKey,
@@ -21,6 +20,7 @@ from datamodules.reid import (
     SyntheticCropSource,
     cut_panorama_crop,
 )
+from tracking.io.jrdb import JRDBBoxes2D, write_labels_2d
 
 
 def test_panorama_crop_wraps_across_seam():

@@ -35,8 +35,8 @@ def tiny_sample_set(tmp_path_factory) -> Path:
 
 
 def test_sample_crops_follow_the_labels(tiny_sample_set):
-    from datamodules.jrdb import JRDBDataset
     from datamodules.reid import JRDBCropSource, read_split_names
+    from tracking.io.jrdb import JRDBDataset
 
     train, val = JRDBCropSource(str(tiny_sample_set), min_height=12).load((64, 32))
     splits = read_split_names(tiny_sample_set)

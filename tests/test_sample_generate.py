@@ -10,13 +10,13 @@ import cv2
 import numpy as np
 import pytest
 
-from datamodules.jrdb import JRDBDataset
 from datamodules.sample import SampleSetConfig, SampleSetError, generate_sample_set
 from datamodules.sample.cli import main
 from datamodules.sample.generate import assign_splits
 from datamodules.sample.rig import JRDB_LIDARS, stitched_camera
 from tracking.geometry.boxes import points_in_boxes3d
 from tracking.geometry.frustum import cylindrical_frustum_mask
+from tracking.io.jrdb import JRDBDataset
 
 TINY = SampleSetConfig(sequences=3, frames=4, width=376, seed=3, walkers=(6, 8))
 

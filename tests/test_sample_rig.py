@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import yaml
 
-from datamodules.jrdb import JRDBCalibration
 from datamodules.sample.config import SampleSetConfig
 from datamodules.sample.generate import calibration_for
 from datamodules.sample.raycast import _slab_z, horizontal_intervals
 from datamodules.sample.rig import JRDB_LIDARS, lidar_fan, stitched_camera
 from datamodules.sample.scene import KIND_BOX, KIND_ELLIPSE, Primitives
+from tracking.io.jrdb import JRDBCalibration
 
 
 def _two_solids() -> Primitives:
@@ -63,7 +63,7 @@ def test_full_resolution_rig_matches_the_real_jrdb_calibration(shared_data, tmp_
         np.testing.assert_allclose(
             ours.lidar_to_base(name).matrix(), real.lidar_to_base(name).matrix(), atol=1e-12
         )
-    from datamodules.jrdb import write_jrdb_calibration
+    from tracking.io.jrdb import write_jrdb_calibration
 
     write_jrdb_calibration(tmp_path, ours)
     written = yaml.safe_load((tmp_path / "lidars.yaml").read_text())
@@ -77,7 +77,7 @@ def test_full_resolution_rig_matches_the_real_jrdb_calibration(shared_data, tmp_
 @pytest.mark.data
 def test_base_height_is_where_the_real_floor_is(shared_data):
     """The default base_height (0.95 m) is the floor height seen in the real JRDB sample scans."""
-    from datamodules.jrdb import JRDBDataset
+    from tracking.io.jrdb import JRDBDataset
 
     root = shared_data / "jrdb" / "sample_frame"
     ds = JRDBDataset(root)

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import torch
 
+from models.bundle import ExportArtifact, write_bundle
 from models.registry import build_model
-from tracking.bundle import ExportArtifact, write_bundle
+from models.stages import BundleFPointNet, BundleFusion, BundleReid, build_block
 from tracking.geometry.projection import CylindricalCamera
-from tracking.pipeline.bundle_stages import BundleFPointNet, BundleFusion, BundleReid, build_block
 from tracking.pipeline.detection_block import PipelineError
 from tracking.pipeline.reference import ConcatFusion, FrustumCentroidEstimator, LabelDetector
 from tracking.pipeline.stages import StageTimer
@@ -48,7 +48,7 @@ class _FakeBundle:
 
 
 def test_fpointnet_entry_must_build_an_fpointnet(monkeypatch):
-    monkeypatch.setattr("tracking.bundle.load_bundle", lambda directory: _FakeBundle())
+    monkeypatch.setattr("models.bundle.load_bundle", lambda directory: _FakeBundle())
     stages = {**MODEL_FREE, "box3d": "fpointnet"}
     with pytest.raises(PipelineError, match=r"fake_bundle: model 'fp' .* built a Linear"):
         build_block("fake_bundle", appearance="reid", **stages)

@@ -19,6 +19,6 @@ val_batch_size: 64
 num_workers: 0
 seed: ${seed}
 # training from detections: a folder of <sequence>.json 2D detections in JRDB's stitched label
-# schema (datamodules.jrdb.write_labels_2d); null trains on the labels' (jittered) boxes
+# schema (tracking.io.jrdb.write_labels_2d); null trains on the labels' (jittered) boxes
 train_detections: null
 detection_min_iou: 0.5

@@ -1,4 +1,4 @@
-"""Write a generated sample set in JRDB's layout, through the JRDB writers of ``datamodules.jrdb``.
+"""Write a generated sample set in JRDB's layout, through the JRDB writers of ``tracking.io.jrdb``.
 
 Layout (as real JRDB, plus ``splits.json`` and ``generator.json`` at the root)::
 
@@ -19,7 +19,17 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from datamodules.jrdb import (
+from datamodules.sample.config import SampleSetConfig
+from datamodules.sample.labels import label_id
+from datamodules.sample.lidar import Scan
+from datamodules.sample.rig import JRDB_LIDARS, stitched_camera
+from datamodules.sample.sequence import (
+    FrameData,
+    render_frames,
+    sequence_rng,
+    simulate_sequence,
+)
+from tracking.io.jrdb import (
     JRDBBoxes2D,
     JRDBBoxes3D,
     JRDBCalibration,
@@ -30,16 +40,6 @@ from datamodules.jrdb import (
     write_labels_2d,
     write_labels_3d,
     write_pcd,
-)
-from datamodules.sample.config import SampleSetConfig
-from datamodules.sample.labels import label_id
-from datamodules.sample.lidar import Scan
-from datamodules.sample.rig import JRDB_LIDARS, stitched_camera
-from datamodules.sample.sequence import (
-    FrameData,
-    render_frames,
-    sequence_rng,
-    simulate_sequence,
 )
 
 log = logging.getLogger(__name__)

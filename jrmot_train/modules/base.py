@@ -10,7 +10,7 @@ from typing import Any
 import lightning as L
 import torch
 
-from tracking.bundle import ExportArtifact
+from models.bundle import ExportArtifact
 
 CLASS_KEY = "jrmot_module_class"
 METRICS_KEY = "jrmot_metrics"

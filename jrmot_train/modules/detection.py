@@ -14,10 +14,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from datamodules.detection import PanoramaFrame
 from jrmot_train.modules.base import ExportableModule
+from models.bundle import ExportArtifact
 from models.detection import TilingConfig, build_detector, predict_panorama
 from models.detection.draw import draw_detections
 from models.detection.metrics import ImageEval, average_precision
-from tracking.bundle import ExportArtifact
 
 # options naming pretrained files: the bundle carries the weights, so they are dropped on export
 _PRETRAINED_KEYS = ("weights", "weights_backbone")

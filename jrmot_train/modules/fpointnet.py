@@ -13,9 +13,9 @@ from lightning.pytorch.loggers import TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 
 from jrmot_train.modules.base import ExportableModule
+from models.bundle import ExportArtifact
 from models.fpointnet import FPointNetLossWeights, FPointNetTargets, build_fpointnet, fpointnet_loss
 from models.fpointnet.metrics import box_metrics, paired_iou
-from tracking.bundle import ExportArtifact
 
 # metric name in the logs -> key of BoxMetrics.as_dict()
 VAL_METRICS = {

@@ -12,9 +12,9 @@ import torch.nn.functional as F
 from omegaconf import DictConfig, OmegaConf
 
 from jrmot_train.modules.base import ExportableModule
+from models.bundle import ExportArtifact
 from models.fusion import build_fusion, cross_frame_retrieval
 from models.losses import SemiHardTripletLoss
-from tracking.bundle import ExportArtifact
 
 
 def _plain(value: Any) -> Any:

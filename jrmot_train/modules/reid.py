@@ -14,11 +14,11 @@ from omegaconf import DictConfig, OmegaConf
 from torchvision.utils import make_grid
 
 from jrmot_train.modules.base import ExportableModule
+from models.bundle import ExportArtifact
 from models.reid import build_reid
 from models.reid.distances import euclidean_distances
 from models.reid.losses import ReIDLossWeights, aligned_reid_loss
 from models.reid.metrics import RetrievalResult, retrieval_metrics
-from tracking.bundle import ExportArtifact
 
 
 def _plain(value: Any) -> Any:

@@ -1,7 +1,7 @@
 """Tracking metrics (CLEAR-MOT, HOTA, identity) and benchmark protocols (KITTI 2D as TrackEval,
 AB3DMOT's KITTI 3D, JRDB 3D, per-distance breakdown). See docs/evaluation.md.
 
-numpy/scipy only; the file readers come from ``datamodules.kitti`` / ``datamodules.jrdb``.
+numpy/scipy only; the file readers come from ``tracking.io.kitti`` / ``tracking.io.jrdb``.
 """
 
 from tracking.evaluation.benchmark import evaluate_kitti

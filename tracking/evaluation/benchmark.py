@@ -6,7 +6,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from datamodules.kitti import read_seqmap
 from tracking.evaluation.kitti import (
     MODES,
     ClassSequence,
@@ -17,6 +16,7 @@ from tracking.evaluation.kitti import (
 )
 from tracking.evaluation.sequence import SequenceData
 from tracking.evaluation.summary import evaluate_sequences
+from tracking.io.kitti import read_seqmap
 
 # AB3DMOT's 3D protocol: 3D IoU 0.25 for a match (and for the distractor matching).
 KITTI3D_IOU = 0.25

@@ -10,7 +10,7 @@
   is not an IoU (use it only to compare with the leaderboard).
 * MOTP is reported as mean IoU of the matches (the toolkit prints 1 - IoU, a distance).
 
-Boxes are canonical base-frame ``(N, 7) [x, y, z, l, w, h, yaw]`` (``datamodules.jrdb.results``).
+Boxes are canonical base-frame ``(N, 7) [x, y, z, l, w, h, yaw]`` (``tracking.io.jrdb.results``).
 """
 
 from __future__ import annotations
@@ -21,13 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from datamodules.jrdb.labels import read_labels_3d
-from datamodules.jrdb.results import JRDBTracks, read_jrdb_tracking_file, tracks_from_labels_3d
 from tracking.evaluation.benchmark import read_sequences
 from tracking.evaluation.kitti import check_tracking_rows, split_by_frame
 from tracking.evaluation.sequence import SequenceData
 from tracking.evaluation.summary import evaluate_sequences
 from tracking.geometry.iou import iou3d
+from tracking.io.jrdb.labels import read_labels_3d
+from tracking.io.jrdb.results import JRDBTracks, read_jrdb_tracking_file, tracks_from_labels_3d
 
 JRDB_CLASS = "pedestrian"
 
@@ -172,6 +172,6 @@ def evaluate_jrdb(
     sequences: Sequence[str] | None = None,
 ) -> dict[str, dict[str, float]]:
     """JRDB 3D metrics from files (layout: ``read_jrdb_layout``); results in the JRDB tracking
-    format (``datamodules.jrdb.results``). Frame counts from ``seqmap``, else the files."""
+    format (``tracking.io.jrdb.results``). Frame counts from ``seqmap``, else the files."""
     gt, res, n_frames = read_jrdb_layout(gt_dir, results_dir, seqmap, sequences)
     return evaluate_jrdb_tracks(gt, res, n_frames, rules)

@@ -13,7 +13,7 @@ Rules (``KittiRules``), applied per frame and class before scoring:
 * Rows with a negative track id are dropped (KITTI marks DontCare with -1).
 
 Files: ``label_02/SSSS.txt`` ground truth and ``SSSS.txt`` results in the KITTI tracking format
-(``datamodules.kitti.read_tracking_file``), a seqmap (``SSSS empty 000000 END``, END exclusive).
+(``tracking.io.kitti.read_tracking_file``), a seqmap (``SSSS empty 000000 END``, END exclusive).
 """
 
 from __future__ import annotations
@@ -26,11 +26,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-from datamodules.kitti import read_tracking_file
 from tracking.evaluation.clear import EPS
 from tracking.evaluation.sequence import IntArray, SequenceData
 from tracking.geometry.iou import ioa2d_paired, iou2d_paired, iou3d_paired
 from tracking.geometry.transforms import FloatArray
+from tracking.io.kitti import read_tracking_file
 
 log = logging.getLogger(__name__)
 

@@ -15,8 +15,8 @@ def evaluate_run(
     data_root: Path, tracks_dir: Path, split: str | None = None, sequences: list[str] | None = None
 ) -> dict[str, float]:
     """Pedestrian metrics (HOTA, DetA, AssA, MOTA, IDF1, IDSW, ...) over ``split``'s sequences."""
-    from datamodules.jrdb import JRDBDataset
     from tracking.evaluation.jrdb import evaluate_jrdb_tracks, read_jrdb_layout
+    from tracking.io.jrdb import JRDBDataset
 
     if sequences is None:
         if split is not None:

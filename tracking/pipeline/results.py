@@ -1,6 +1,6 @@
 """Write one sequence's tracks in the project's npz, JRDB and KITTI result formats (atomically).
 
-JRDB rows go through the eval engineer's ``datamodules.jrdb.results`` (JRDB's KITTI-like 3D
+JRDB rows go through the eval engineer's ``tracking.io.jrdb.results`` (JRDB's KITTI-like 3D
 columns, what JRDB's own tools read); KITTI rows take the base frame as KITTI's z-up ground frame (both x forward, y left,
 z up) and convert through ``tracking.geometry.boxes.ground_to_kitti_camera``. 2D boxes are
 panorama pixels in both.
@@ -24,16 +24,16 @@ CLASS_NAME = "Pedestrian"
 
 
 def kitti_objects(tracks: SequenceTracks, jrdb_columns: bool = False):
-    """The tracks as ``datamodules.kitti.KittiObjects`` rows (class Pedestrian).
+    """The tracks as ``tracking.io.kitti.KittiObjects`` rows (class Pedestrian).
 
-    jrdb_columns: the 3D columns in JRDB's KITTI-like convention (``datamodules.jrdb.kitti_like``,
+    jrdb_columns: the 3D columns in JRDB's KITTI-like convention (``tracking.io.jrdb.kitti_like``,
     what JRDB's tools read) instead of KITTI's own camera convention.
     """
-    from datamodules.kitti.labels import KittiObjects
+    from tracking.io.kitti.labels import KittiObjects
 
     n = len(tracks.ids)
     if jrdb_columns:
-        from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like
+        from tracking.io.jrdb.kitti_like import boxes_to_jrdb_kitti_like
 
         hwl = boxes_to_jrdb_kitti_like(tracks.boxes) if n else np.zeros((0, 7))
     else:
@@ -60,14 +60,14 @@ def kitti_objects(tracks: SequenceTracks, jrdb_columns: bool = False):
 
 def write_kitti(path: Path, tracks: SequenceTracks) -> None:
     """KITTI tracking result file; 3D boxes in KITTI's camera convention (base frame as ground)."""
-    from datamodules.kitti.labels import format_tracking_file
+    from tracking.io.kitti.labels import format_tracking_file
 
     atomic_write_text(path, format_tracking_file(kitti_objects(tracks)))
 
 
 def write_jrdb(path: Path, tracks: SequenceTracks) -> None:
-    """JRDB tracking result file (``datamodules.jrdb.results``, what JRDB's toolkit reads)."""
-    from datamodules.jrdb.results import JRDBTracks, format_jrdb_tracking_file
+    """JRDB tracking result file (``tracking.io.jrdb.results``, what JRDB's toolkit reads)."""
+    from tracking.io.jrdb.results import JRDBTracks, format_jrdb_tracking_file
 
     rows = JRDBTracks.from_arrays(tracks.frames, tracks.ids, tracks.boxes, tracks.scores)
     atomic_write_text(path, format_jrdb_tracking_file(rows))

@@ -15,19 +15,19 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from datamodules.kitti.calib import KittiCalib, read_kitti_calib
-from datamodules.kitti.detections import (
+from tracking.box_models import PinholeBoxModel
+from tracking.config import TrackerConfig
+from tracking.geometry.boxes import ground_to_kitti_camera
+from tracking.geometry.iou import iou2d
+from tracking.io.kitti.calib import KittiCalib, read_kitti_calib
+from tracking.io.kitti.detections import (
     Detections2DTable,
     Detections3DTable,
     read_pointrcnn_detections,
     read_rrc_detections,
 )
-from datamodules.kitti.labels import KittiObjects, write_tracking_file
-from datamodules.kitti.layout import KittiTrackingLayout
-from tracking.box_models import PinholeBoxModel
-from tracking.config import TrackerConfig
-from tracking.geometry.boxes import ground_to_kitti_camera
-from tracking.geometry.iou import iou2d
+from tracking.io.kitti.labels import KittiObjects, write_tracking_file
+from tracking.io.kitti.layout import KittiTrackingLayout
 from tracking.tracker import Tracker
 from tracking.tracker2d import Tracker2D
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackSet

@@ -1,6 +1,6 @@
 """A JRDB-format sequence folder (real JRDB or the generated sample set) as a frame source.
 
-Reads through the data engineer's readers (``datamodules.jrdb``): the stitched panorama's file
+Reads through the data engineer's readers (``tracking.io.jrdb``): the stitched panorama's file
 (decoded here, so a bag made from the same bytes decodes alike), both LiDAR scans in their own
 frames, the frame timestamps and the calibration (``<root>/calibration``).
 """
@@ -37,7 +37,7 @@ class JrdbFolderSource:
         on_bad_frame: Literal["skip", "raise"] = "skip",
         frames: list[int] | None = None,
     ) -> None:
-        from datamodules.jrdb import JRDBDataset, read_jrdb_calibration
+        from tracking.io.jrdb import JRDBDataset, read_jrdb_calibration
 
         self.root = Path(root)
         self.name = sequence

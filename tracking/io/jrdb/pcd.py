@@ -1,6 +1,6 @@
 """PCD v0.7 point clouds (JRDB's LiDAR format): ``ascii``, ``binary`` and ``binary_compressed``
 (LZF) data, any field layout. Points come back in the file's own frame (JRDB: the sensor frame
-of ``upper_velodyne`` / ``lower_velodyne``; see ``datamodules.jrdb.calibration``)."""
+of ``upper_velodyne`` / ``lower_velodyne``; see ``tracking.io.jrdb.calibration``)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import lzf
 import numpy as np
 from numpy.typing import NDArray
 
-from datamodules.errors import DataFormatError, require_file
 from tracking.geometry.transforms import FloatArray
+from tracking.io.errors import DataFormatError, require_file
 
 _HEADER_KEYS = (
     "VERSION",

@@ -14,8 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from datamodules.errors import DataFormatError
-from datamodules.text_table import read_text_table
+from tracking.io.errors import DataFormatError
+from tracking.io.text_table import read_text_table
 
 SEQMAP_FIELDS = ("sequence", "empty", "first_frame", "end_frame")
 
@@ -88,7 +88,7 @@ class KittiTrackingLayout:
         """The seqmap's sequences; without a seqmap, those with a label file (frames from labels)."""
         if self.seqmap(split).is_file():
             return read_seqmap(self.seqmap(split))
-        from datamodules.kitti.labels import read_tracking_file
+        from tracking.io.kitti.labels import read_tracking_file
 
         entries = []
         for label in sorted((self.root / "label_02").glob("*.txt")):

@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from datamodules.errors import DataFormatError, require_file
 from tracking.geometry.transforms import FloatArray, wrap_angle
+from tracking.io.errors import DataFormatError, require_file
 
 OCCLUSION_LEVELS = ("Fully_visible", "Mostly_visible", "Severely_occluded", "Fully_occluded")
 # in the order of the canonical box [x, y, z, l, w, h, yaw]

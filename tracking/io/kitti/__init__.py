@@ -5,8 +5,8 @@ project's canonical ``(N, 7) [x, y, z, l, w, h, yaw]`` in the KITTI ground frame
 ``docs/data.md``.
 """
 
-from datamodules.kitti.calib import KittiCalib, read_kitti_calib, write_kitti_calib
-from datamodules.kitti.detections import (
+from tracking.io.kitti.calib import KittiCalib, read_kitti_calib, write_kitti_calib
+from tracking.io.kitti.detections import (
     POINTRCNN_CLASSES,
     Detections2DTable,
     Detections3DTable,
@@ -16,22 +16,22 @@ from datamodules.kitti.detections import (
     write_pointrcnn_detections,
     write_rrc_detections,
 )
-from datamodules.kitti.labels import (
+from tracking.io.kitti.labels import (
     KittiObjects,
     read_object_label,
     read_tracking_file,
     write_object_label,
     write_tracking_file,
 )
-from datamodules.kitti.layout import (
+from tracking.io.kitti.layout import (
     KittiObjectLayout,
     KittiTrackingLayout,
     SeqmapEntry,
     read_seqmap,
     write_seqmap,
 )
-from datamodules.kitti.sequence import KittiDetectionFrame, KittiSequence, load_kitti_sequence
-from datamodules.kitti.velodyne import read_velodyne, write_velodyne
+from tracking.io.kitti.sequence import KittiDetectionFrame, KittiSequence, load_kitti_sequence
+from tracking.io.kitti.velodyne import read_velodyne, write_velodyne
 
 __all__ = [
     "POINTRCNN_CLASSES",

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from datamodules.errors import DataFormatError, require_file
 from tracking.geometry.boxes import KITTI_CAM_TO_GROUND
 from tracking.geometry.projection import PinholeCamera
 from tracking.geometry.transforms import FloatArray, RigidTransform
+from tracking.io.errors import DataFormatError, require_file
 
 # The tracking devkit writes ``R_rect``/``Tr_velo_cam``/``Tr_imu_velo`` (no colon); the object
 # devkit (and most redistributed tracking calib files) write the names on the right.

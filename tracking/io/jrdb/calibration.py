@@ -31,9 +31,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from datamodules.errors import DataFormatError, require_file
 from tracking.geometry.projection import CylindricalCamera, DistortedPinholeCamera
 from tracking.geometry.transforms import FloatArray, RigidTransform, rot_z
+from tracking.io.errors import DataFormatError, require_file
 
 LIDARS = ("upper_velodyne", "lower_velodyne")
 _DEFAULTS_KEYS = {"upper_velodyne": "lidar_upper_to_rgb", "lower_velodyne": "lidar_lower_to_rgb"}

@@ -3,7 +3,7 @@ calibration (panorama and single cameras), 3D / stitched 2D / per-camera 2D labe
 correspondences, image and point-cloud timestamps (no torch, Lightning or Hydra). See
 ``docs/data.md``."""
 
-from datamodules.jrdb.calibration import (
+from tracking.io.jrdb.calibration import (
     LIDARS,
     STITCHED_SOURCE_SENSORS,
     JRDBCalibration,
@@ -11,7 +11,7 @@ from datamodules.jrdb.calibration import (
     read_jrdb_calibration,
     write_jrdb_calibration,
 )
-from datamodules.jrdb.dataset import (
+from tracking.io.jrdb.dataset import (
     JRDBDataset,
     JRDBError,
     JRDBLabelPairs,
@@ -21,8 +21,8 @@ from datamodules.jrdb.dataset import (
     write_image_timestamps,
     write_pointcloud_timestamps,
 )
-from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
-from datamodules.jrdb.labels import (
+from tracking.io.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
+from tracking.io.jrdb.labels import (
     OCCLUSION_LEVELS,
     JRDBBoxes2D,
     JRDBBoxes3D,
@@ -32,7 +32,7 @@ from datamodules.jrdb.labels import (
     write_labels_2d,
     write_labels_3d,
 )
-from datamodules.jrdb.pcd import PcdCloud, read_pcd, write_pcd
+from tracking.io.jrdb.pcd import PcdCloud, read_pcd, write_pcd
 
 __all__ = [
     "LIDARS",

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from datamodules.errors import DataFormatError
-from datamodules.grouping import group_by_frame
-from datamodules.text_table import TextTable, read_text_table
 from tracking.geometry.boxes import kitti_camera_to_ground
 from tracking.geometry.transforms import FloatArray
+from tracking.io.errors import DataFormatError
+from tracking.io.grouping import group_by_frame
+from tracking.io.text_table import TextTable, read_text_table
 
 OBJECT_FIELDS = (
     "type", "truncated", "occluded", "alpha", "x1", "y1", "x2", "y2",

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from datamodules.errors import DataFormatError, require_file
 from tracking.geometry.transforms import FloatArray
+from tracking.io.errors import DataFormatError, require_file
 
 
 def read_velodyne(path: str | Path) -> FloatArray:

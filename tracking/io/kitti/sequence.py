@@ -14,18 +14,18 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from datamodules.images import png_size
-from datamodules.kitti.calib import KittiCalib, read_kitti_calib
-from datamodules.kitti.detections import (
+from tracking.geometry.projection import PinholeCamera
+from tracking.geometry.transforms import FloatArray
+from tracking.io.images import png_size
+from tracking.io.kitti.calib import KittiCalib, read_kitti_calib
+from tracking.io.kitti.detections import (
     Detections2DTable,
     Detections3DTable,
     read_pointrcnn_detections,
     read_rrc_detections,
 )
-from datamodules.kitti.labels import KittiObjects, read_tracking_file
-from datamodules.kitti.layout import KittiTrackingLayout
-from tracking.geometry.projection import PinholeCamera
-from tracking.geometry.transforms import FloatArray
+from tracking.io.kitti.labels import KittiObjects, read_tracking_file
+from tracking.io.kitti.layout import KittiTrackingLayout
 
 log = logging.getLogger(__name__)
 

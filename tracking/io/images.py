@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from datamodules.errors import DataFormatError, require_file
+from tracking.io.errors import DataFormatError, require_file
 
 
 def read_image_rgb(path: str | Path) -> NDArray[np.uint8]:

@@ -24,9 +24,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from datamodules.errors import DataFormatError, require_file
-from datamodules.jrdb.calibration import LIDARS, JRDBCalibration, lidar_name, read_jrdb_calibration
-from datamodules.jrdb.labels import (
+from tracking.geometry.transforms import FloatArray
+from tracking.io.errors import DataFormatError, require_file
+from tracking.io.jrdb.calibration import LIDARS, JRDBCalibration, lidar_name, read_jrdb_calibration
+from tracking.io.jrdb.labels import (
     JRDBBoxes2D,
     JRDBBoxes3D,
     correspond_2d_3d,
@@ -34,8 +35,7 @@ from datamodules.jrdb.labels import (
     read_labels_2d,
     read_labels_3d,
 )
-from datamodules.jrdb.pcd import PcdCloud, read_pcd
-from tracking.geometry.transforms import FloatArray
+from tracking.io.jrdb.pcd import PcdCloud, read_pcd
 
 log = logging.getLogger(__name__)
 

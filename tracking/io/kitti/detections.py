@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from datamodules.errors import DataFormatError
-from datamodules.grouping import group_by_frame
-from datamodules.text_table import TextTable, read_text_table
 from tracking.geometry.boxes import ground_to_kitti_camera, kitti_camera_to_ground
 from tracking.geometry.transforms import FloatArray
+from tracking.io.errors import DataFormatError
+from tracking.io.grouping import group_by_frame
+from tracking.io.text_table import TextTable, read_text_table
 
 RRC_FIELDS = ("frame", "x1", "y1", "x2", "y2", "score")
 POINTRCNN_FIELDS = (

@@ -1,4 +1,4 @@
-"""The detection block's stages built from an exported bundle (``tracking.bundle``), on CPU or GPU.
+"""The detection block's stages built from an exported bundle (``models.bundle``), on CPU or GPU.
 
 Each adapter turns one bundle model into a stage of ``tracking.pipeline.stages``: numpy in, numpy
 out, every detection of the frame in one batch. Models are found by kind (detector, reid,
@@ -23,9 +23,9 @@ from tracking.pipeline.reference import FrustumCentroidEstimator
 from tracking.pipeline.stages import AppearanceEncoder, BoxEstimator3D, Detector2D, FeatureFusion
 
 if TYPE_CHECKING:
+    from models.bundle import Bundle
     from models.detection.tiling import TilingConfig
     from models.fpointnet.model import FPointNet
-    from tracking.bundle import Bundle
 
 log = logging.getLogger(__name__)
 
@@ -61,7 +61,7 @@ def _loaded(bundle: Bundle | None) -> Bundle:
 def _entry_by_kind(bundle: Bundle, kind: str) -> str:
     names = [n for n in bundle.names if bundle.entry(n).kind == kind]
     if not names:
-        from tracking.bundle import BundleError
+        from models.bundle import BundleError
 
         kinds = {n: bundle.entry(n).kind for n in bundle.names}
         raise BundleError(f"{bundle.directory}: no model of kind {kind!r}; it holds {kinds}")
@@ -207,7 +207,7 @@ def build_block(
     if uses_bundle:
         if bundle_dir is None:
             raise PipelineError("a bundle is needed (--bundle) unless every stage is model-free")
-        from tracking.bundle import load_bundle
+        from models.bundle import load_bundle
 
         bundle = load_bundle(bundle_dir)
     threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)

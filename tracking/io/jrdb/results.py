@@ -3,7 +3,7 @@ them: one ``SSSS.txt`` per sequence, KITTI tracking columns
 
     frame track_id Pedestrian truncated occluded alpha x1 y1 x2 y2 h w l x y z rotation_y [score]
 
-with the 3D box in JRDB's KITTI-like convention (``datamodules.jrdb.kitti_like``: position in a
+with the 3D box in JRDB's KITTI-like convention (``tracking.io.jrdb.kitti_like``: position in a
 y-down camera-style frame at the bottom face, ``rotation_y = -yaw``) and -1 for the unused 2D box.
 In memory, boxes are canonical base-frame ``(N, 7) [x, y, z, l, w, h, yaw]`` (x forward, y left,
 z up). ``tracks_from_labels_3d`` turns JRDB's own 3D JSON labels into the same type. numpy only.
@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from datamodules.errors import DataFormatError
-from datamodules.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
-from datamodules.jrdb.labels import JRDBBoxes3D
-from datamodules.kitti import read_tracking_file
 from tracking.geometry.transforms import FloatArray
+from tracking.io.errors import DataFormatError
+from tracking.io.jrdb.kitti_like import boxes_to_jrdb_kitti_like, jrdb_kitti_like_to_boxes
+from tracking.io.jrdb.labels import JRDBBoxes3D
+from tracking.io.kitti import read_tracking_file
 
 PEDESTRIAN = "Pedestrian"
 
