@@ -130,7 +130,7 @@ class JRDBPanoramas:
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if bgr is None:
             raise DetectionDataError(f"{where}: image missing or not decodable")
-        image = np.ascontiguousarray(bgr[:, :, ::-1])
+        image = np.ascontiguousarray(bgr[:, :, ::-1], dtype=np.uint8)  # IMREAD_COLOR: 8-bit
         labels = self._labels[name].get(frame_id)
         if labels is None:
             boxes, occ = np.zeros((0, 4)), np.zeros(0, dtype=np.int64)
@@ -326,6 +326,7 @@ class DetectionDataModule(L.LightningDataModule):
         )
 
     def val_dataloader(self) -> DataLoader:
+        assert self.val_source is not None, "call setup() first"
         return DataLoader(
             PanoramaEvalDataset(self.val_source),
             batch_size=1,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 # JRDB's stitched panorama at full resolution (derived from the real cameras.yaml / toolkit).
 JRDB_STITCHED_WIDTH = 3760
@@ -119,7 +120,7 @@ class SampleSetConfig:
         unknown = set(d) - set(names)
         if unknown:
             raise ValueError(f"SampleSetConfig: unknown fields {sorted(unknown)}")
-        kw = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+        kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
         return SampleSetConfig(**kw)
 
     def validate(self) -> None:

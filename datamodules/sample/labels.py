@@ -106,7 +106,7 @@ def frame_labels_2d(
     owners = owner_image(hits, prims)
     visible = np.bincount(owners.ravel(), minlength=int(max(ids.max(initial=0), owners.max())) + 1)
     uc, _ = camera.project(centres_base)
-    out_ids, boxes, occ, frac, trunc = [], [], [], [], []
+    out_ids, boxes, frac, trunc = [], [], [], []
     h = camera.height
     for k, pid in enumerate(ids):
         sil = hits.silhouettes.get(int(pid))

@@ -232,7 +232,7 @@ def _step(rng, cfg, scene: Scene, agents: _Agents, robot_xy: np.ndarray, dt: flo
 
     # goal bookkeeping (walkers): reached -> pause a little or exit; stuck -> new goal
     keep = np.ones(n, dtype=bool)
-    for i in np.flatnonzero(kind == WALK):
+    for i in np.flatnonzero(kind == WALK).tolist():
         agents.timer[i] -= dt
         if np.hypot(*(goal[i] - xy[i])) < 0.5:
             if agents.exiting[i]:

@@ -93,7 +93,7 @@ class DetectorModule(ExportableModule):
     def on_train_epoch_start(self) -> None:
         datamodule = getattr(self.trainer, "datamodule", None)
         train_set = getattr(datamodule, "train_set", None)
-        if hasattr(train_set, "set_epoch"):
+        if train_set is not None and hasattr(train_set, "set_epoch"):
             train_set.set_epoch(self.current_epoch)  # a new random tile offset per epoch
 
     def on_train_batch_start(self, batch: Any, batch_idx: int) -> None:

@@ -9,9 +9,7 @@ training mode, given targets). ``predict`` / ``predict_panorama`` wrap that for 
 
 from __future__ import annotations
 
-from typing import Any
-
-from torch import nn
+from typing import TYPE_CHECKING, Any
 
 from models.detection.predict import (
     PERSON_LABEL_KEY,
@@ -22,10 +20,15 @@ from models.detection.predict import (
 )
 from models.detection.tiling import TilingConfig
 
+if TYPE_CHECKING:
+    from models.detection.rcnn import RCNNDetector
+    from models.detection.yolo import YoloDetector
 
-def build_detector(family: str = "yolo", **config: Any) -> nn.Module:
+
+def build_detector(family: str = "yolo", **config: Any) -> YoloDetector | RCNNDetector:
     """A detector from its config; the ``person_label`` attribute names the person class id."""
     person_label = config.pop(PERSON_LABEL_KEY, None)
+    model: YoloDetector | RCNNDetector
     if family == "yolo":
         from models.detection.yolo import build_yolo
 

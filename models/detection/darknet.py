@@ -206,15 +206,16 @@ class DarknetNet(nn.Module):
 
     def head_convs(self) -> list[nn.Conv2d]:
         """The 1x1 convolution feeding each yolo layer (the class-dependent part)."""
-        return [self.layers[h.source_layer].conv for h in self.heads]
+        return [_block_conv(self.layers[h.source_layer]) for h in self.heads]
 
     def replace_heads(self, num_classes: int) -> None:
         """New randomly initialised prediction convs for ``num_classes`` (backbone kept)."""
         new_heads = []
         for head in self.heads:
-            old = self.layers[head.source_layer].conv
+            old = _block_conv(self.layers[head.source_layer])
             conv = nn.Conv2d(old.in_channels, len(head.anchors) * (5 + num_classes), 1)
             nn.init.normal_(conv.weight, std=0.01)
+            assert conv.bias is not None  # nn.Conv2d's default bias=True
             with torch.no_grad():
                 conv.bias.zero_()
                 bias = conv.bias.view(len(head.anchors), 5 + num_classes)
@@ -224,6 +225,35 @@ class DarknetNet(nn.Module):
                 YoloHeadSpec(head.anchors, num_classes, head.ignore_thresh, head.source_layer)
             )
         self.heads = new_heads
+
+
+def _block_conv(layer: nn.Module) -> nn.Conv2d:
+    """The ``conv`` of a ``convolutional`` block as ``DarknetNet`` builds it."""
+    conv = layer.get_submodule("conv")
+    assert isinstance(conv, nn.Conv2d), f"not a Darknet convolutional block: {layer}"
+    return conv
+
+
+def _block_params(layer: nn.Module) -> list[tuple[str, Tensor]]:
+    """The tensors of a ``convolutional`` block in ``.weights`` file order, with their names:
+    ``bn.bias, bn.weight, bn.running_mean, bn.running_var, conv.weight`` with batch norm,
+    ``conv.bias, conv.weight`` without."""
+    conv = _block_conv(layer)
+    if hasattr(layer, "bn"):
+        bn = layer.get_submodule("bn")
+        assert isinstance(bn, nn.BatchNorm2d), f"not a Darknet batch norm: {bn}"
+        # DarknetNet builds its batch norms with running statistics, so none of these is None
+        assert bn.running_mean is not None and bn.running_var is not None
+        params = [
+            ("bn.bias", bn.bias),
+            ("bn.weight", bn.weight),
+            ("bn.running_mean", bn.running_mean),
+            ("bn.running_var", bn.running_var),
+        ]
+    else:
+        assert conv.bias is not None, "a convolution without batch norm has a bias"
+        params = [("conv.bias", conv.bias)]
+    return [*params, ("conv.weight", conv.weight)]
 
 
 def load_darknet_weights(net: DarknetNet, path: str | Path) -> dict[str, int]:
@@ -259,14 +289,8 @@ def load_darknet_weights(net: DarknetNet, path: str | Path) -> dict[str, int]:
     for index, (kind, layer) in enumerate(zip(net.kinds, net.layers, strict=True)):
         if kind != "convolutional":
             continue
-        conv = layer.conv
-        if hasattr(layer, "bn"):
-            bn = layer.bn
-            for name in ("bias", "weight", "running_mean", "running_var"):
-                take(getattr(bn, name), f"layer {index} bn.{name}")
-        else:
-            take(conv.bias, f"layer {index} conv.bias")
-        take(conv.weight, f"layer {index} conv.weight")
+        for name, tensor in _block_params(layer):
+            take(tensor, f"layer {index} {name}")
     if pos != len(params):
         raise DarknetError(
             f"{path}: {len(params) - pos} values left after the last layer; "
@@ -282,11 +306,6 @@ def save_darknet_weights(net: DarknetNet, path: str | Path, seen: int = 0) -> No
     for kind, layer in zip(net.kinds, net.layers, strict=True):
         if kind != "convolutional":
             continue
-        tensors = (
-            [layer.bn.bias, layer.bn.weight, layer.bn.running_mean, layer.bn.running_var]
-            if hasattr(layer, "bn")
-            else [layer.conv.bias]
-        )
-        for t in [*tensors, layer.conv.weight]:
+        for _, t in _block_params(layer):
             chunks.append(t.detach().cpu().numpy().astype(np.float32).tobytes())
     Path(path).write_bytes(b"".join(chunks))

@@ -55,6 +55,8 @@ def box_masks(boxes: Tensor, height: int, width: int) -> Tensor:
 class RCNNDetector(nn.Module):
     """A torchvision two-stage detector; same forward API (losses / per-image dicts)."""
 
+    person_label: int  # the person class id; set by ``models.detection.build_detector``
+
     def __init__(self, model: nn.Module, arch: str) -> None:
         super().__init__()
         self.model = model
@@ -75,11 +77,16 @@ class RCNNDetector(nn.Module):
 
 
 def _new_heads(model: nn.Module, arch: str, num_classes: int) -> None:
-    box_in = model.roi_heads.box_predictor.cls_score.in_features
-    model.roi_heads.box_predictor = FastRCNNPredictor(box_in, num_classes)
+    """Replace the box (and mask) predictors of a torchvision R-CNN for ``num_classes``."""
+    cls_score = model.get_submodule("roi_heads.box_predictor.cls_score")
+    assert isinstance(cls_score, nn.Linear), f"unexpected box predictor {cls_score}"
+    box_predictor = FastRCNNPredictor(cls_score.in_features, num_classes)
+    model.set_submodule("roi_heads.box_predictor", box_predictor)
     if arch == "maskrcnn":
-        mask_in = model.roi_heads.mask_predictor.conv5_mask.in_channels
-        model.roi_heads.mask_predictor = MaskRCNNPredictor(mask_in, 256, num_classes)
+        conv5 = model.get_submodule("roi_heads.mask_predictor.conv5_mask")
+        assert isinstance(conv5, nn.ConvTranspose2d), f"unexpected mask predictor {conv5}"
+        mask_predictor = MaskRCNNPredictor(conv5.in_channels, 256, num_classes)
+        model.set_submodule("roi_heads.mask_predictor", mask_predictor)
 
 
 def build_rcnn(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import overload
 
 import torch
 
@@ -28,6 +29,10 @@ def load_state_dict_file(path: str | Path) -> dict[str, torch.Tensor]:
     return obj
 
 
+@overload
+def resolve_weights(value: str) -> str: ...
+@overload
+def resolve_weights(value: None) -> None: ...
 def resolve_weights(value: str | None) -> str | None:
     """``"jrmot:<release>"`` -> its cached file (``models.backbones``); other values unchanged."""
     if value is not None and str(value).startswith("jrmot:"):

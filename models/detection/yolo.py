@@ -97,6 +97,8 @@ class YoloDetector(nn.Module):
     nothing: labels are the network's class ids.
     """
 
+    person_label: int  # the person class id; set by ``models.detection.build_detector``
+
     def __init__(
         self,
         cfg_text: str,
@@ -307,9 +309,11 @@ def build_yolo(
     cfg_classes = next(int(s.options["classes"]) for s in sections_classes if s.name == "yolo")
     weights = resolve_weights(weights)
     darknet_weights = weights is not None and str(weights).endswith(".weights")
+    if len(input_size) != 2:
+        raise ValueError(f"YOLO input_size must be (height, width), got {input_size!r}")
     model = YoloDetector(
         cfg_text,
-        input_size=tuple(input_size),
+        input_size=(input_size[0], input_size[1]),
         num_classes=cfg_classes if darknet_weights else num_classes,
         keep_classes=tuple(keep_classes) if keep_classes is not None else None,
         score_thresh=score_thresh,
@@ -319,7 +323,7 @@ def build_yolo(
         bn_momentum=bn_momentum,
     )
     if weights is not None:
-        path = Path(resolve_weights(weights)).expanduser()
+        path = Path(weights).expanduser()  # already resolved above
         if not path.exists():
             raise FileNotFoundError(f"YOLO weights not found: {path}")
         if darknet_weights:

@@ -67,9 +67,9 @@ def fpointnet_on_boxes(
         return out
     res = model(torch.from_numpy(np.stack(batch)), torch.from_numpy(np.stack(hot)))
     boxes, scores = model.decode(res)
-    boxes = boxes.double().numpy()
+    boxes_np = boxes.double().numpy()
     for j, k in enumerate(rows):
-        out.boxes3d[k] = rotate_boxes_z(boxes[j : j + 1], angles[j])[0]
+        out.boxes3d[k] = rotate_boxes_z(boxes_np[j : j + 1], angles[j])[0]
     out.scores[rows] = scores.double().numpy()
     out.features[rows] = res.feature.float().numpy()
     out.valid[rows] = True

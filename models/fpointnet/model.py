@@ -118,6 +118,8 @@ class FPointNet(nn.Module):
     value is a deviation for CPU-sized recipes). ``feature_dim`` is not scaled.
     """
 
+    size_clusters: Tensor  # (K, 3) buffer, registered in __init__ (moves with .to(device))
+
     def __init__(
         self,
         class_names: list[str],

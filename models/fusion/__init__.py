@@ -24,10 +24,12 @@ def build_fusion(
     weights: str | Path | None = None,
 ) -> FusionMLP:
     """Build the fusion MLP; ``weights`` is None (random init) or a safetensors / state-dict path."""
-    hidden = tuple(int(h) for h in hidden)
-    if len(hidden) != 2:
-        raise ValueError(f"build_fusion: hidden needs two sizes (three layers), got {hidden}")
-    model = FusionMLP(dim_2d, dim_3d, hidden, out_dim, dropout, input_norm, residual, init_3d_gain)
+    sizes = tuple(int(h) for h in hidden)
+    if len(sizes) != 2:
+        raise ValueError(f"build_fusion: hidden needs two sizes (three layers), got {sizes}")
+    model = FusionMLP(
+        dim_2d, dim_3d, (sizes[0], sizes[1]), out_dim, dropout, input_norm, residual, init_3d_gain
+    )
     if weights is not None:
         path = Path(weights)
         if not path.exists():

@@ -57,7 +57,11 @@ class FusionMLP(nn.Module):
         if residual == "none" and out_dim is None:
             raise ValueError("FusionMLP: out_dim is required when residual is 'none'")
         self.residual = residual
-        self.embedding_dim = dim_2d + dim_3d if residual == "inputs" else int(out_dim)
+        if residual == "inputs":
+            self.embedding_dim = dim_2d + dim_3d
+        else:
+            assert out_dim is not None  # residual "none" without out_dim was refused above
+            self.embedding_dim = int(out_dim)
         self.dim_2d, self.dim_3d = dim_2d, dim_3d
         self.input_norm = input_norm
         self.standardize = (
@@ -66,18 +70,19 @@ class FusionMLP(nn.Module):
             else None
         )
         h1, h2 = hidden
+        last = nn.Linear(h2, self.embedding_dim)
         self.layers = nn.Sequential(
             nn.Linear(dim_2d + dim_3d, h1),
             nn.ReLU(inplace=True),
             nn.Dropout(dropout),
             nn.Linear(h1, h2),
             nn.ReLU(inplace=True),
-            nn.Linear(h2, self.embedding_dim),
+            last,
         )
         if residual == "inputs":
             self.gains = nn.Parameter(torch.tensor([1.0, float(init_3d_gain)]))
-            nn.init.zeros_(self.layers[-1].weight)
-            nn.init.zeros_(self.layers[-1].bias)
+            nn.init.zeros_(last.weight)
+            nn.init.zeros_(last.bias)
 
     def forward(self, f2d: Tensor, f3d: Tensor) -> Tensor:
         if f2d.shape[-1] != self.dim_2d or f3d.shape[-1] != self.dim_3d:
