@@ -26,6 +26,8 @@ from pathlib import Path
 
 import yaml
 
+from jrmot_train.demo_report import print_report
+
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "demo" / "default.yaml"
 
 
@@ -406,88 +408,6 @@ def run_stages(d: Demo, only: set[str] | None, resume: bool, console) -> None:
         console.print(f"  {st.name}: {d.status[st.name]} ({d.seconds[st.name]:.0f} s)")
 
 
-# ----------------------------------------------------------------------------------- report
-
-
-def _bundle_metrics(d: Demo) -> dict[str, dict]:
-    try:
-        from models.bundle import load_bundle
-
-        b = load_bundle(d.bundle)
-        return {n: dict(b.entry(n).metrics) for n in b.names}
-    except Exception:  # no bundle yet: the table says so
-        return {}
-
-
-def print_report(d: Demo, console) -> None:
-    from rich.table import Table
-
-    t = Table(title="stages")
-    for col in ("stage", "status", "seconds"):
-        t.add_column(col)
-    for st in STAGES:
-        t.add_row(
-            st.name,
-            d.status.get(st.name, "-"),
-            f"{d.seconds[st.name]:.0f}" if st.name in d.seconds else "",
-        )
-    console.print(t)
-    metrics = _bundle_metrics(d)
-    if metrics:
-        t = Table(title="models (validation metrics from the bundle)")
-        t.add_column("model")
-        t.add_column("metrics")
-        for name, m in metrics.items():
-            t.add_row(
-                name,
-                ", ".join(
-                    f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in m.items()
-                ),
-            )
-        console.print(t)
-    tracking = d.results.get("tracking")
-    if tracking:
-        cols = ("HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW")
-        t = Table(title=f"tracking, {d.cfg['track']['split']} split, JRDB 3D mode")
-        t.add_column("variant")
-        for c in cols:
-            t.add_column(c, justify="right")
-        for name, m in tracking.items():
-            t.add_row(
-                name,
-                *(
-                    f"{m[c]:.2f}" if isinstance(m.get(c), float) else str(m.get(c, ""))
-                    for c in cols
-                ),
-            )
-        console.print(t)
-    timings = d.out / "tracks" / "jrmot" / "timings.json"
-    if timings.exists():
-        body = json.loads(timings.read_text())
-        t = Table(title="latency per frame (ms, full pipeline)")
-        t.add_column("stage")
-        t.add_column("mean", justify="right")
-        t.add_column("median", justify="right")
-        seqs = body["sequences"]
-        stages = sorted({s for r in seqs for s in r["latency_ms"]})
-        for s in stages:
-            vals = [r["latency_ms"][s] for r in seqs if s in r["latency_ms"]]
-            mean = sum(v["mean_ms"] * v["calls"] for v in vals) / max(
-                sum(v["calls"] for v in vals), 1
-            )
-            med = sorted(v["median_ms"] for v in vals)[len(vals) // 2]
-            t.add_row(s, f"{mean:.1f}", f"{med:.1f}")
-        console.print(t)
-        console.print(
-            f"end to end: {body['total']['fps']:.2f} frames/s over {body['total']['frames']} frames"
-        )
-    console.print(f"TensorBoard: tensorboard --logdir {d.out / 'train'}")
-    pics = d.out / "tracks" / "jrmot" / "pictures"
-    if pics.exists():
-        console.print(f"pictures: {pics}")
-    console.print(f"everything: {d.out}")
-
-
 def main(argv: list[str] | None = None) -> int:
     from rich.console import Console
 
@@ -531,7 +451,7 @@ def main(argv: list[str] | None = None) -> int:
     console.print(f"jrmot-demo: run folder {d.out}")
     t0 = time.perf_counter()
     run_stages(d, only, args.resume is not None, console)
-    print_report(d, console)
+    print_report(d, console, [s.name for s in STAGES])
     console.print(f"total {time.perf_counter() - t0:.0f} s")
     (d.out / "demo_status.json").write_text(
         json.dumps({"status": d.status, "seconds": d.seconds}, indent=2)
