@@ -105,3 +105,45 @@ def test_resume_re_exports_a_model_retrained_after_its_export(tmp_path):
     os.utime(new, (old.stat().st_mtime + 10, old.stat().st_mtime + 10))
     assert not done(d)  # the newest checkpoint is not the exported one
     assert not demo._bundle_has("fusion", "detector")(d)
+
+
+def _report_text(d, tmp_path) -> str:
+    from jrmot_train.demo_report import print_report
+
+    path = tmp_path / "report.txt"
+    with open(path, "w") as fh:
+        print_report(d, Console(file=fh, width=120), [s.name for s in demo.STAGES])
+    return path.read_text()
+
+
+def test_report_prints_the_tables_the_run_has_data_for(tmp_path):
+    import json
+
+    d = demo.Demo(tmp_path, {"track": {"split": "test"}})
+    d.status, d.seconds = {"generate": "ok", "weights": "failed: offline"}, {"generate": 12.4}
+    text = _report_text(d, tmp_path)
+    assert "│ generate        │ ok              │ 12      │" in text
+    assert "│ train_reid      │ -               │         │" in text
+    for absent in ("models (validation", "tracking, test split", "latency per frame"):
+        assert absent not in text  # no bundle, no metrics, no timings yet
+
+    d.results["tracking"] = {"jrmot": {"HOTA": 41.234, "MOTA": -2.5, "IDSW": 7}}
+    full = tmp_path / "tracks" / "jrmot"
+    full.mkdir(parents=True)
+    lat = {
+        "detector": {"mean_ms": 10.0, "median_ms": 9.0, "calls": 3},
+        "reid": {"mean_ms": 2.0, "median_ms": 1.5, "calls": 2},
+    }
+    seqs = [
+        {"latency_ms": lat},
+        {"latency_ms": {"detector": dict(lat["detector"], calls=1, mean_ms=20.0, median_ms=19.0)}},
+    ]
+    (full / "timings.json").write_text(
+        json.dumps({"sequences": seqs, "total": {"fps": 3.14159, "frames": 12}})
+    )
+    text = _report_text(d, tmp_path)
+    assert "│ jrmot   │ 41.23 │      │      │ -2.50 │      │    7 │" in text
+    # mean weighted by calls: (10 * 3 + 20 * 1) / 4; median of the medians [9, 19]: the upper one
+    assert "│ detector │ 12.5 │   19.0 │" in text
+    assert "│ reid     │  2.0 │    1.5 │" in text
+    assert "end to end: 3.14 frames/s over 12 frames" in text
