@@ -189,8 +189,37 @@ def build_block(
     "histogram", box3d "centroid", fusion "concat". ``bundle_dir`` may be None when no stage
     reads it.
     """
-    from tracking.pipeline.reference import ColourHistogramEncoder, ConcatFusion, LabelDetector
+    from tracking.pipeline.reference import ColourHistogramEncoder, LabelDetector
 
+    _check_choices(detector, reid, box3d, fusion, appearance)
+    device = torch.device(device) if isinstance(device, str) else device
+    uses_bundle = "bundle" in (detector, reid, fusion) or box3d == "fpointnet"
+    bundle = _load_bundle(bundle_dir) if uses_bundle else None
+    threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)
+
+    det: Detector2D = (
+        _bundle_detector(_loaded(bundle), device, threshold)
+        if detector == "bundle"
+        else LabelDetector({})
+    )
+    encoder: AppearanceEncoder = (
+        _bundle_reid(_loaded(bundle), device) if reid == "bundle" else ColourHistogramEncoder()
+    )
+    estimator: BoxEstimator3D = (
+        _bundle_fpointnet(_loaded(bundle)) if box3d == "fpointnet" else FrustumCentroidEstimator()
+    )
+    fuse = _fusion_stage(bundle, device, fusion, box3d) if appearance == "fused" else None
+    return DetectionBlock(
+        det,
+        encoder,
+        estimator,
+        fuse,
+        score_threshold=threshold,
+        appearance=cast(Appearance, appearance),  # checked against APPEARANCES by _check_choices
+    )
+
+
+def _check_choices(detector: str, reid: str, box3d: str, fusion: str, appearance: str) -> None:
     choices = {
         "detector": (detector, ("bundle", "labels")),
         "reid": (reid, ("bundle", "histogram")),
@@ -201,86 +230,77 @@ def build_block(
     for key, (value, allowed) in choices.items():
         if value not in allowed:
             raise PipelineError(f"{key}: {value!r} is not one of {allowed}")
-    device = torch.device(device) if isinstance(device, str) else device
-    uses_bundle = "bundle" in (detector, reid, fusion) or box3d == "fpointnet"
-    bundle: Bundle | None = None
-    if uses_bundle:
-        if bundle_dir is None:
-            raise PipelineError("a bundle is needed (--bundle) unless every stage is model-free")
-        from models.bundle import load_bundle
 
-        bundle = load_bundle(bundle_dir)
-    threshold = DEFAULT_SCORE_THRESHOLD if score_threshold is None else float(score_threshold)
 
-    det: Detector2D
-    if detector == "bundle":
-        bundle = _loaded(bundle)
-        from models.detection.tiling import TilingConfig
+def _load_bundle(bundle_dir: str | Path | None) -> Bundle:
+    if bundle_dir is None:
+        raise PipelineError("a bundle is needed (--bundle) unless every stage is model-free")
+    from models.bundle import load_bundle
 
-        det_name = _entry_by_kind(bundle, "detector")
-        tiling = TilingConfig(**dict(bundle.entry(det_name).normalisation.get("tiling", {})))
-        det = BundleDetector(bundle.model(det_name, device), tiling, device, min_score=threshold)
-    else:
-        det = LabelDetector({})
+    return load_bundle(bundle_dir)
 
-    encoder: AppearanceEncoder
-    if reid == "bundle":
-        bundle = _loaded(bundle)
-        reid_name = _entry_by_kind(bundle, "reid")
-        norm = bundle.entry(reid_name).normalisation
-        encoder = BundleReid(
-            bundle.model(reid_name, device),
-            tuple(norm.get("input_hw", (256, 128))),
-            np.asarray(norm.get("mean", (0.485, 0.456, 0.406)), np.float32),
-            np.asarray(norm.get("std", (0.229, 0.224, 0.225)), np.float32),
-            device,
-            float(norm.get("pixel_range", 255.0)),
-        )
-    else:
-        encoder = ColourHistogramEncoder()
 
-    estimator: BoxEstimator3D
-    if box3d == "fpointnet":
-        bundle = _loaded(bundle)
-        from models.fpointnet.model import FPointNet
+def _bundle_detector(bundle: Bundle, device: torch.device, threshold: float) -> BundleDetector:
+    """The bundle's detector with the tiling it was trained with (its entry's normalisation)."""
+    from models.detection.tiling import TilingConfig
 
-        fp_name = _entry_by_kind(bundle, "fpointnet")
-        fp_entry = bundle.entry(fp_name)
-        model = bundle.model(fp_name, "cpu")
-        if not isinstance(model, FPointNet):
-            raise PipelineError(
-                f"{bundle.directory}: model {fp_name!r} of kind 'fpointnet' built a "
-                f"{type(model).__name__}, not an FPointNet"
-            )
-        classes = [c.lower() for c in (fp_entry.class_names or model.class_names)]
-        fnorm = fp_entry.normalisation
-        estimator = BundleFPointNet(
-            model,
-            num_points=int(fnorm.get("num_points", 1024)),
-            min_points=int(fnorm.get("min_points", 5)),
-            intensity_scale=float(fnorm.get("intensity_scale", DEFAULT_INTENSITY_SCALE)),
-            class_index=classes.index(PERSON) if PERSON in classes else 0,
-        )
-    else:
-        estimator = FrustumCentroidEstimator()
+    det_name = _entry_by_kind(bundle, "detector")
+    tiling = TilingConfig(**dict(bundle.entry(det_name).normalisation.get("tiling", {})))
+    return BundleDetector(bundle.model(det_name, device), tiling, device, min_score=threshold)
 
-    fuse: FeatureFusion | None = None
-    if appearance == "fused":
-        if fusion == "bundle" and box3d != "fpointnet":
-            raise PipelineError(
-                "the bundle's fusion MLP takes F-PointNet features: with box3d='centroid' use "
-                "appearance 'reid' or fusion 'concat'"
-            )
-        if fusion == "bundle":
-            bundle = _loaded(bundle)
-            fuse = BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
-        else:
-            fuse = ConcatFusion()
-    return DetectionBlock(
-        det,
-        encoder,
-        estimator,
-        fuse,
-        score_threshold=threshold,
-        appearance=cast(Appearance, appearance),  # checked against APPEARANCES above
+
+def _bundle_reid(bundle: Bundle, device: torch.device) -> BundleReid:
+    """The bundle's re-id model with its input size and pixel normalisation (ImageNet's when the
+    entry names none)."""
+    reid_name = _entry_by_kind(bundle, "reid")
+    norm = bundle.entry(reid_name).normalisation
+    return BundleReid(
+        bundle.model(reid_name, device),
+        tuple(norm.get("input_hw", (256, 128))),
+        np.asarray(norm.get("mean", (0.485, 0.456, 0.406)), np.float32),
+        np.asarray(norm.get("std", (0.229, 0.224, 0.225)), np.float32),
+        device,
+        float(norm.get("pixel_range", 255.0)),
     )
+
+
+def _bundle_fpointnet(bundle: Bundle) -> BundleFPointNet:
+    """The bundle's F-PointNet (on the CPU) with its frustum normalisation; the person class is
+    the one it scores (the first class when it has none called pedestrian)."""
+    from models.fpointnet.model import FPointNet
+
+    fp_name = _entry_by_kind(bundle, "fpointnet")
+    fp_entry = bundle.entry(fp_name)
+    model = bundle.model(fp_name, "cpu")
+    if not isinstance(model, FPointNet):
+        raise PipelineError(
+            f"{bundle.directory}: model {fp_name!r} of kind 'fpointnet' built a "
+            f"{type(model).__name__}, not an FPointNet"
+        )
+    classes = [c.lower() for c in (fp_entry.class_names or model.class_names)]
+    fnorm = fp_entry.normalisation
+    return BundleFPointNet(
+        model,
+        num_points=int(fnorm.get("num_points", 1024)),
+        min_points=int(fnorm.get("min_points", 5)),
+        intensity_scale=float(fnorm.get("intensity_scale", DEFAULT_INTENSITY_SCALE)),
+        class_index=classes.index(PERSON) if PERSON in classes else 0,
+    )
+
+
+def _fusion_stage(
+    bundle: Bundle | None, device: torch.device, fusion: str, box3d: str
+) -> FeatureFusion:
+    """The fused appearance's fusion: the bundle's MLP (which needs F-PointNet features) or the
+    plain concatenation."""
+    from tracking.pipeline.reference import ConcatFusion
+
+    if fusion == "bundle" and box3d != "fpointnet":
+        raise PipelineError(
+            "the bundle's fusion MLP takes F-PointNet features: with box3d='centroid' use "
+            "appearance 'reid' or fusion 'concat'"
+        )
+    if fusion == "bundle":
+        bundle = _loaded(bundle)
+        return BundleFusion(bundle.model(_entry_by_kind(bundle, "fusion"), device), device)
+    return ConcatFusion()
