@@ -20,6 +20,14 @@ import json
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import torch
+
+    from tracking.pipeline.detection_block import DetectionBlock
+    from tracking.pipeline.run import SequenceReport
+    from tracking.sources.frame import FrameSource
 
 log = logging.getLogger("jrmot.track_raw")
 
@@ -28,7 +36,18 @@ def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    src = p.add_argument_group("input (a JRDB-format root, or a rosbag)")
+    _add_input_args(p.add_argument_group("input (a JRDB-format root, or a rosbag)"))
+    _add_model_args(
+        p.add_argument_group("models (each stage from the bundle, or model-free for ablations)")
+    )
+    _add_tracker_args(p.add_argument_group("tracker"))
+    _add_output_args(p.add_argument_group("outputs"))
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    p.add_argument("-v", "--verbose", action="store_true")
+    return p
+
+
+def _add_input_args(src) -> None:
     src.add_argument(
         "--root", type=Path, help="JRDB-format dataset root (images/, pointclouds/, calibration/)"
     )
@@ -52,7 +71,9 @@ def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
         "--max-frames", type=int, default=None, help="only the first N frames of each sequence"
     )
     src.add_argument("--on-bad-frame", choices=("skip", "raise"), default="skip")
-    mdl = p.add_argument_group("models (each stage from the bundle, or model-free for ablations)")
+
+
+def _add_model_args(mdl) -> None:
     mdl.add_argument("--bundle", type=Path, default=None, help="exported bundle (jrmot-export)")
     mdl.add_argument("--device", default="auto", help="auto (GPU when present), cpu, cuda, cuda:1")
     mdl.add_argument(
@@ -88,7 +109,9 @@ def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
         default="fused",
         help="feature of 3D detections: fused (paper), 2D re-id only, 3D only (ablations)",
     )
-    trk = p.add_argument_group("tracker")
+
+
+def _add_tracker_args(trk) -> None:
     trk.add_argument(
         "--preset", default="jrdb", help="tracker preset (tracking/presets) or YAML path"
     )
@@ -99,7 +122,9 @@ def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="tracker config override (repeat)",
     )
-    out = p.add_argument_group("outputs")
+
+
+def _add_output_args(out) -> None:
     out.add_argument("--out", type=Path, required=True)
     out.add_argument(
         "--formats", default="jrdb,kitti", help="comma list of jrdb, kitti (npz is always written)"
@@ -108,9 +133,6 @@ def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
     out.add_argument("--bev", action="store_true", help="bird's-eye-view PNGs with ids and trails")
     out.add_argument("--panorama", action="store_true", help="panorama PNGs with 2D boxes and ids")
     out.add_argument("--mp4", action="store_true", help="also mp4 videos of the pictures")
-    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
-    p.add_argument("-v", "--verbose", action="store_true")
-    return p
 
 
 def _parse_value(text: str):
@@ -192,25 +214,45 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
-    from models.stages import build_block, resolve_device
-    from tracking.pipeline.reference import LabelDetector
-    from tracking.pipeline.results import write_sequence_outputs
-    from tracking.pipeline.run import run_sequence, write_report
-    from tracking.pipeline.stages import StageTimer
-    from tracking.pipeline.tracker_setup import make_tracker
-    from tracking.visualize import PictureWriter
+    from models.stages import resolve_device
+    from tracking.pipeline.run import write_report
 
-    formats = [f for f in args.formats.split(",") if f]
-    bad = sorted(set(formats) - {"jrdb", "kitti"})
-    if bad:
-        raise SystemExit(f"--formats: unknown {bad}; known: jrdb, kitti")
+    formats = _output_formats(args.formats)
     overrides = parse_overrides(args.set)
     if args.threads is not None:
         import torch
 
         torch.set_num_threads(args.threads)
     device = resolve_device(args.device)
-    block = build_block(
+    block = _detection_block(args, device)
+    reports = []
+    args.out.mkdir(parents=True, exist_ok=True)
+    for source in make_sources(args):
+        report = track_source(args, source, block, overrides, formats)
+        reports.append(report)
+        # the report is rewritten after every sequence: a later failure keeps what is done
+        write_report(
+            args.out / "timings.json", reports, {"device": str(device), "bundle": str(args.bundle)}
+        )
+        print(_summary_line(source.name, report))
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _output_formats(text: str) -> list[str]:
+    """--formats "jrdb,kitti" -> ["jrdb", "kitti"]; exits naming an unknown one."""
+    formats = [f for f in text.split(",") if f]
+    bad = sorted(set(formats) - {"jrdb", "kitti"})
+    if bad:
+        raise SystemExit(f"--formats: unknown {bad}; known: jrdb, kitti")
+    return formats
+
+
+def _detection_block(args: argparse.Namespace, device: torch.device) -> DetectionBlock:
+    """The detection block the --bundle / stage flags choose."""
+    from models.stages import build_block
+
+    return build_block(
         args.bundle,
         device=device,
         detector=args.detector,
@@ -220,54 +262,64 @@ def main(argv: list[str] | None = None) -> int:
         appearance=args.appearance,
         score_threshold=args.score_threshold,
     )
-    reports = []
-    args.out.mkdir(parents=True, exist_ok=True)
-    for source in make_sources(args):
-        if args.detector == "labels":
-            if not hasattr(source, "seq"):
-                raise SystemExit(
-                    "--detector labels needs a JRDB-format folder with labels (not a bag)"
-                )
-            block.detector = LabelDetector(source.seq.labels_2d())
-        tracker = make_tracker(source.camera, args.preset, overrides)
-        pictures = None
-        if args.bev or args.panorama:
-            pictures = PictureWriter(
-                args.out / "pictures" / source.name,
-                bev=args.bev,
-                panorama=args.panorama,
-                mp4=args.mp4,
-            )
-        timer = StageTimer()
-        tracks, report, dets = run_sequence(
-            source,
-            block,
-            tracker,
-            pictures=pictures,
-            timer=timer,
-            keep_detections=args.save_detections,
+
+
+def track_source(
+    args: argparse.Namespace,
+    source: FrameSource,
+    block: DetectionBlock,
+    overrides: dict,
+    formats: list[str],
+) -> SequenceReport:
+    """One sequence (or bag) through the block and a fresh tracker; writes its outputs under
+    --out (tracks, result files, detections, pictures) and returns its ``SequenceReport``."""
+    from tracking.pipeline.reference import LabelDetector
+    from tracking.pipeline.results import write_sequence_outputs
+    from tracking.pipeline.run import run_sequence
+    from tracking.pipeline.stages import StageTimer
+    from tracking.pipeline.tracker_setup import make_tracker
+    from tracking.visualize import PictureWriter
+
+    if args.detector == "labels":
+        if not hasattr(source, "seq"):
+            raise SystemExit("--detector labels needs a JRDB-format folder with labels (not a bag)")
+        block.detector = LabelDetector(source.seq.labels_2d())
+    tracker = make_tracker(source.camera, args.preset, overrides)
+    pictures = None
+    if args.bev or args.panorama:
+        pictures = PictureWriter(
+            args.out / "pictures" / source.name,
+            bev=args.bev,
+            panorama=args.panorama,
+            mp4=args.mp4,
         )
-        if pictures is not None:
-            pictures.close()
-        write_sequence_outputs(
-            args.out,
-            tracks,
-            source.camera,
-            formats,
-            detections=dets if args.save_detections else None,
-        )
-        reports.append(report)
-        # the report is rewritten after every sequence: a later failure keeps what is done
-        write_report(
-            args.out / "timings.json", reports, {"device": str(device), "bundle": str(args.bundle)}
-        )
-        print(
-            f"{source.name}: {report.frames} frames, {report.detections} detections "
-            f"({report.detections_3d} with 3D), {report.frames / max(report.seconds, 1e-9):.1f} fps"
-            + (f", skipped {report.skips}" if report.skips else "")
-        )
-    print(f"wrote {args.out}")
-    return 0
+    timer = StageTimer()
+    tracks, report, dets = run_sequence(
+        source,
+        block,
+        tracker,
+        pictures=pictures,
+        timer=timer,
+        keep_detections=args.save_detections,
+    )
+    if pictures is not None:
+        pictures.close()
+    write_sequence_outputs(
+        args.out,
+        tracks,
+        source.camera,
+        formats,
+        detections=dets if args.save_detections else None,
+    )
+    return report
+
+
+def _summary_line(name: str, report: SequenceReport) -> str:
+    return (
+        f"{name}: {report.frames} frames, {report.detections} detections "
+        f"({report.detections_3d} with 3D), {report.frames / max(report.seconds, 1e-9):.1f} fps"
+        + (f", skipped {report.skips}" if report.skips else "")
+    )
 
 
 if __name__ == "__main__":
