@@ -26,6 +26,8 @@ from pathlib import Path
 
 import yaml
 
+# this module is the stage engine (Demo, STAGES, run_stages) and the CLI; the results tables
+# printed at the end are built by demo_report (the docstring above is the --help text)
 from jrmot_train.demo_report import print_report
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "demo" / "default.yaml"
@@ -408,9 +410,7 @@ def run_stages(d: Demo, only: set[str] | None, resume: bool, console) -> None:
         console.print(f"  {st.name}: {d.status[st.name]} ({d.seconds[st.name]:.0f} s)")
 
 
-def main(argv: list[str] | None = None) -> int:
-    from rich.console import Console
-
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="jrmot-demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -430,8 +430,12 @@ def main(argv: list[str] | None = None) -> int:
         help="comma list of stages to run (others: reuse outputs if present)",
     )
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
-    args = p.parse_args(argv)
-    console = Console()
+    return p
+
+
+def _run_folder(args: argparse.Namespace) -> Path:
+    """The --resume folder (which must exist), else --out or a fresh timestamped one (which must
+    be empty); created."""
     if args.resume is not None:
         out = args.resume
         if not out.is_dir():
@@ -441,13 +445,28 @@ def main(argv: list[str] | None = None) -> int:
         if out.exists() and any(out.iterdir()):
             raise SystemExit(f"{out} exists and is not empty: pass --resume {out} to continue it")
     out.mkdir(parents=True, exist_ok=True)
-    cfg = yaml.safe_load(args.config.read_text())
-    d = Demo(out.resolve(), cfg, resume=args.resume is not None)
-    only = None if args.only is None else {s.strip() for s in args.only.split(",")}
-    if only is not None and (unknown := only - {s.name for s in STAGES}):
+    return out
+
+
+def _selected_stages(only: str | None) -> set[str] | None:
+    """--only "a,b" -> {"a", "b"} (None: every stage); exits naming an unknown stage."""
+    selected = None if only is None else {s.strip() for s in only.split(",")}
+    if selected is not None and (unknown := selected - {s.name for s in STAGES}):
         raise SystemExit(
             f"--only: unknown stages {sorted(unknown)}; known: {[s.name for s in STAGES]}"
         )
+    return selected
+
+
+def main(argv: list[str] | None = None) -> int:
+    from rich.console import Console
+
+    args = build_parser().parse_args(argv)
+    console = Console()
+    out = _run_folder(args)
+    cfg = yaml.safe_load(args.config.read_text())
+    d = Demo(out.resolve(), cfg, resume=args.resume is not None)
+    only = _selected_stages(args.only)
     console.print(f"jrmot-demo: run folder {d.out}")
     t0 = time.perf_counter()
     run_stages(d, only, args.resume is not None, console)
