@@ -135,21 +135,52 @@ def _new_walker_goal(rng, scene, agents, i, p_exit=0.3):
     agents.timer[i] = 30.0
 
 
+@dataclass
+class _Spawner:
+    """Adds people to the crowd: a fresh id, a sampled look and a start speed (walkers)."""
+
+    rng: np.random.Generator
+    cfg: SampleSetConfig
+    agents: _Agents
+    looks: dict[int, PersonLook] = field(default_factory=dict)
+    next_id: int = 1
+
+    def __call__(self, kind, xy, heading, goal, timer=0.0) -> int:
+        """Index in ``agents`` of the new person."""
+        self.looks[self.next_id] = sample_look(self.rng, self.cfg)
+        v0 = self.rng.uniform(*self.cfg.walk_speed) if kind == WALK else 0.0
+        self.agents.add(self.next_id, kind, xy, heading, v0, goal, timer=timer)
+        self.next_id += 1
+        return len(self.agents.ids) - 1
+
+
 def simulate_crowd(rng: np.random.Generator, cfg: SampleSetConfig, scene: Scene) -> Crowd:
     """Simulate ``cfg.frames`` frames at ``cfg.fps`` (after a short warm-up)."""
     dt = 1.0 / cfg.fps
-    looks: dict[int, PersonLook] = {}
     agents = _Agents()
-    next_id = 1
+    spawn = _Spawner(rng, cfg, agents)
+    _spawn_initial_crowd(rng, cfg, scene, agents, spawn)
 
-    def spawn(kind, xy, heading, goal, timer=0.0):
-        nonlocal next_id
-        looks[next_id] = sample_look(rng, cfg)
-        v0 = rng.uniform(*cfg.walk_speed) if kind == WALK else 0.0
-        agents.add(next_id, kind, xy, heading, v0, goal, timer=timer)
-        next_id += 1
-        return len(agents.ids) - 1
+    robot = np.zeros(3)
+    robot[2] = rng.uniform(-np.pi, np.pi)
+    robot_goal = robot[:2].copy()
+    robot_poses = []
+    frames: list[FrameState] = []
+    n_warm = int(round(WARMUP_S * cfg.fps))
+    for step in range(n_warm + cfg.frames):
+        _spawn_at_doors(rng, cfg, scene, agents, spawn, dt)
+        if cfg.ego_motion:
+            robot_goal = _drive_robot(rng, cfg, scene, agents, robot, robot_goal, dt)
+        _step(rng, cfg, scene, agents, robot[:2], dt)
+        if step >= n_warm:
+            frames.append(_frame_state(agents))
+            robot_poses.append(robot.copy())
+    return Crowd(looks=spawn.looks, frames=frames, robot=np.array(robot_poses).reshape(-1, 3))
 
+
+def _spawn_initial_crowd(rng, cfg: SampleSetConfig, scene: Scene, agents: _Agents, spawn) -> None:
+    """Walkers with a goal, standing conversation groups (in a ring, facing its centre) and lone
+    standers, at free points of the room."""
     for _ in range(int(rng.integers(cfg.walkers[0], cfg.walkers[1] + 1))):
         xy = _random_free_point(rng, scene, agents.xy)
         if xy is not None:
@@ -172,66 +203,74 @@ def simulate_crowd(rng: np.random.Generator, cfg: SampleSetConfig, scene: Scene)
         if xy is not None:
             spawn(STAND, xy, rng.uniform(-np.pi, np.pi), xy)
 
-    robot = np.zeros(3)
-    robot[2] = rng.uniform(-np.pi, np.pi)
-    robot_goal = robot[:2].copy()
-    robot_poses = []
-    frames: list[FrameState] = []
-    n_warm = int(round(WARMUP_S * cfg.fps))
+
+def _spawn_at_doors(rng, cfg: SampleSetConfig, scene: Scene, agents: _Agents, spawn, dt) -> None:
+    """People entering through the doors (Poisson, ``cfg.spawn_rate`` per second), walking in."""
     doors = scene.room.doors
-    for step in range(n_warm + cfg.frames):
-        # people entering through the doors
-        if len(doors) and rng.random() < cfg.spawn_rate * dt:
-            door = doors[rng.integers(len(doors))]
-            xy = _door_inside(scene, door, 0.45)
-            if all(np.hypot(*(xy - o)) > 0.8 for o in agents.xy):
-                into = np.arctan2(xy[1] - door[1], xy[0] - door[0])
-                i = spawn(WALK, xy, into, xy)
-                _new_walker_goal(rng, scene, agents, i, p_exit=0.0)
+    if len(doors) and rng.random() < cfg.spawn_rate * dt:
+        door = doors[rng.integers(len(doors))]
+        xy = _door_inside(scene, door, 0.45)
+        if all(np.hypot(*(xy - o)) > 0.8 for o in agents.xy):
+            into = np.arctan2(xy[1] - door[1], xy[0] - door[0])
+            i = spawn(WALK, xy, into, xy)
+            _new_walker_goal(rng, scene, agents, i, p_exit=0.0)
 
-        if cfg.ego_motion:
-            if np.hypot(*(robot_goal - robot[:2])) < 0.5:
-                g = _random_free_point(rng, scene, agents.xy, clearance=1.5, robot_xy=robot[:2])
-                robot_goal = g if g is not None else robot[:2].copy()
-            to_goal = robot_goal - robot[:2]
-            dist = np.hypot(*to_goal)
-            if dist > 1e-6:
-                want = np.arctan2(to_goal[1], to_goal[0])
-                turn = (want - robot[2] + np.pi) % (2 * np.pi) - np.pi
-                robot[2] += np.clip(turn, -0.6 * dt, 0.6 * dt)
-                blocked = any(np.hypot(*(robot[:2] - o)) < ROBOT_RADIUS + 0.6 for o in agents.xy)
-                v = 0.0 if blocked else cfg.ego_speed * max(0.0, np.cos(turn))
-                robot[:2] += v * dt * np.array([np.cos(robot[2]), np.sin(robot[2])])
 
-        _step(rng, cfg, scene, agents, robot[:2], dt)
+def _drive_robot(rng, cfg, scene: Scene, agents: _Agents, robot, robot_goal, dt) -> np.ndarray:
+    """One step of the robot (``robot`` [x, y, yaw], moved in place) towards its goal: turn at a
+    bounded rate, stop when someone is close. Returns the goal (a new one once reached)."""
+    if np.hypot(*(robot_goal - robot[:2])) < 0.5:
+        g = _random_free_point(rng, scene, agents.xy, clearance=1.5, robot_xy=robot[:2])
+        robot_goal = g if g is not None else robot[:2].copy()
+    to_goal = robot_goal - robot[:2]
+    dist = np.hypot(*to_goal)
+    if dist > 1e-6:
+        want = np.arctan2(to_goal[1], to_goal[0])
+        turn = (want - robot[2] + np.pi) % (2 * np.pi) - np.pi
+        robot[2] += np.clip(turn, -0.6 * dt, 0.6 * dt)
+        blocked = any(np.hypot(*(robot[:2] - o)) < ROBOT_RADIUS + 0.6 for o in agents.xy)
+        v = 0.0 if blocked else cfg.ego_speed * max(0.0, np.cos(turn))
+        robot[:2] += v * dt * np.array([np.cos(robot[2]), np.sin(robot[2])])
+    return robot_goal
 
-        if step >= n_warm:
-            n = len(agents.ids)
-            frames.append(
-                FrameState(
-                    ids=np.array(agents.ids, dtype=np.int64),
-                    xy=np.array(agents.xy).reshape(n, 2),
-                    heading=np.array(agents.heading),
-                    leg_phase=np.array(agents.phase),
-                    speed=np.hypot(*np.array(agents.vel).reshape(n, 2).T),
-                )
-            )
-            robot_poses.append(robot.copy())
-    return Crowd(looks=looks, frames=frames, robot=np.array(robot_poses).reshape(-1, 3))
+
+def _frame_state(agents: _Agents) -> FrameState:
+    n = len(agents.ids)
+    return FrameState(
+        ids=np.array(agents.ids, dtype=np.int64),
+        xy=np.array(agents.xy).reshape(n, 2),
+        heading=np.array(agents.heading),
+        leg_phase=np.array(agents.phase),
+        speed=np.hypot(*np.array(agents.vel).reshape(n, 2).T),
+    )
 
 
 def _step(rng, cfg, scene: Scene, agents: _Agents, robot_xy: np.ndarray, dt: float) -> None:
-    n = len(agents.ids)
-    if n == 0:
+    """Advance every person by ``dt``: goals, social forces, hard constraints, poses."""
+    if not agents.ids:
         return
+    keep = _update_goals(rng, cfg, scene, agents, dt)
+    if not keep.all():
+        agents.remove(keep)
+        return _step(rng, cfg, scene, agents, robot_xy, dt) if len(agents.ids) else None
     xy = np.array(agents.xy)
     vel = np.array(agents.vel)
     kind = np.array(agents.kind)
     goal = np.array(agents.goal)
     v0 = np.array(agents.v0)
+    walking = (kind == WALK) & (v0 > 0)
+    force = _social_force(scene, agents, xy, vel, goal, v0, walking, robot_xy)
+    new, vel = _move(scene, xy, vel, force, v0, walking, robot_xy, dt)
+    _update_poses(rng, agents, kind, new, vel, dt)
 
-    # goal bookkeeping (walkers): reached -> pause a little or exit; stuck -> new goal
-    keep = np.ones(n, dtype=bool)
+
+def _update_goals(rng, cfg, scene: Scene, agents: _Agents, dt: float) -> np.ndarray:
+    """Walkers' goal bookkeeping: reached -> pause a little or pick a new goal (or leave, when
+    it was a door); timer out -> walk on to a new goal. (N,) mask of the people who stay."""
+    xy = np.array(agents.xy)
+    kind = np.array(agents.kind)
+    goal = np.array(agents.goal)
+    keep = np.ones(len(agents.ids), dtype=bool)
     for i in np.flatnonzero(kind == WALK):
         agents.timer[i] -= dt
         if np.hypot(*(goal[i] - xy[i])) < 0.5:
@@ -247,15 +286,16 @@ def _step(rng, cfg, scene: Scene, agents: _Agents, robot_xy: np.ndarray, dt: flo
             if agents.v0[i] == 0.0:
                 agents.v0[i] = rng.uniform(*cfg.walk_speed)
             _new_walker_goal(rng, scene, agents, i)
-    if not keep.all():
-        agents.remove(keep)
-        return _step(rng, cfg, scene, agents, robot_xy, dt) if len(agents.ids) else None
-    goal = np.array(agents.goal)
-    v0 = np.array(agents.v0)
+    return keep
 
+
+def _social_force(scene: Scene, agents: _Agents, xy, vel, goal, v0, walking, robot_xy):
+    """(N, 2) social force (m/s^2): relaxation to the desired velocity, person-person repulsion
+    (anisotropic: stronger for people ahead), obstacles, walls (not for people leaving by a
+    door) and the robot."""
+    n = len(xy)
     to_goal = goal - xy
     dist = np.maximum(np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-6)
-    walking = (kind == WALK) & (v0 > 0)
     v_des = np.where(walking[:, None], to_goal / dist[:, None] * v0[:, None], 0.0)
     # standers drift back to their anchor
     v_des = np.where(walking[:, None], v_des, np.clip(0.8 * to_goal, -0.3, 0.3))
@@ -286,13 +326,20 @@ def _step(rng, cfg, scene: Scene, agents: _Agents, robot_xy: np.ndarray, dt: flo
     rd = xy - robot_xy
     rr = np.maximum(np.hypot(rd[:, 0], rd[:, 1]), 1e-6)
     force += (WALL_A * np.exp((ROBOT_RADIUS + BODY_RADIUS - rr) / WALL_B) / rr)[:, None] * rd
+    return force
 
+
+def _move(scene: Scene, xy, vel, force, v0, walking, robot_xy, dt):
+    """Integrate the force with a speed cap, then push the new positions back into the room and
+    out of obstacles and the robot. Returns (new (N, 2) positions, the (N, 2) velocity that
+    moved them there)."""
     vel = vel + force * dt
     vmax = np.where(walking, 1.3 * np.maximum(v0, 0.3), 0.4)
     sp = np.hypot(vel[:, 0], vel[:, 1])
     vel *= np.minimum(1.0, vmax / np.maximum(sp, 1e-9))[:, None]
     new = xy + vel * dt
     # hard constraints: stay in the room and out of obstacles and the robot
+    room = scene.room
     new[:, 0] = np.clip(new[:, 0], -room.half_x + 0.2, room.half_x - 0.2)
     new[:, 1] = np.clip(new[:, 1], -room.half_y + 0.2, room.half_y - 0.2)
     if len(scene.static):
@@ -303,10 +350,14 @@ def _step(rng, cfg, scene: Scene, agents: _Agents, robot_xy: np.ndarray, dt: flo
     rr = np.maximum(np.hypot(rd[:, 0], rd[:, 1]), 1e-6)
     pen = np.clip(ROBOT_RADIUS + 0.25 - rr, 0, None)
     new += (pen / rr)[:, None] * rd
-    vel = (new - xy) / dt
-    sp = np.hypot(vel[:, 0], vel[:, 1])
+    return new, (new - xy) / dt
 
-    for i in range(n):
+
+def _update_poses(rng, agents: _Agents, kind, new, vel, dt: float) -> None:
+    """Store positions and velocities; advance the leg phase with the distance walked; turn the
+    heading a quarter of the way to the walking direction (or jitter it, standing)."""
+    sp = np.hypot(vel[:, 0], vel[:, 1])
+    for i in range(len(new)):
         agents.xy[i] = new[i]
         agents.vel[i] = vel[i]
         agents.phase[i] = (agents.phase[i] + sp[i] * dt * 2 * np.pi / 1.3) % (2 * np.pi)

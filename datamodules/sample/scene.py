@@ -231,6 +231,13 @@ def _static_prim(kind, cx, cy, z0, z1, hx, hy, yaw, colour, colour2, pattern, fr
 
 def sample_scene(rng: np.random.Generator, cfg: SampleSetConfig) -> Scene:
     """A room with doors, pillars, tables and crates, kept clear of the robot and the doors."""
+    room = _sample_room(rng, cfg)
+    static = _sample_furniture(rng, cfg, room)
+    return Scene(room=room, static=static, lighting=_sample_lighting(rng, cfg))
+
+
+def _sample_room(rng: np.random.Generator, cfg: SampleSetConfig) -> Room:
+    """The room's size, doors and surface colours (floor tiles, walls, ceiling, sky)."""
     hx, hy = _u(rng, cfg.room_half_x), _u(rng, cfg.room_half_y)
     height = _u(rng, cfg.room_height)
     doors = _door_positions(rng, _i(rng, cfg.doors), hx, hy)
@@ -252,7 +259,13 @@ def sample_scene(rng: np.random.Generator, cfg: SampleSetConfig) -> Scene:
         ceiling_colour=np.clip(rng.uniform(0.7, 0.95) + rng.normal(0, 0.02, 3), 0, 1),
         sky_colour=np.array([0.55, 0.7, 0.9]) * rng.uniform(0.8, 1.1),
     )  # fmt: skip
+    return room
 
+
+def _sample_furniture(rng: np.random.Generator, cfg: SampleSetConfig, room: Room) -> Primitives:
+    """Pillars, tables and crates at free spots (clear of the robot at the origin, the doors and
+    each other); a piece that finds no spot in 50 draws is left out."""
+    hx, hy, height, doors = room.half_x, room.half_y, room.height, room.doors
     items: list[Primitives] = []
     taken: list[tuple[float, float, float]] = [(0.0, 0.0, 1.8)]  # keep the robot's spot free
     taken += [(d[0], d[1], 2.0) for d in doors]
@@ -302,11 +315,14 @@ def sample_scene(rng: np.random.Generator, cfg: SampleSetConfig) -> Scene:
                 _static_prim(KIND_BOX, *xy, 0.0, rng.uniform(0.4, 1.2), *half, rng.uniform(-np.pi, np.pi),
                              c, c * 0.7, PATTERN_CHECKER, 3.0, 0.6)
             )  # fmt: skip
-    static = Primitives.concat(items) if items else Primitives.empty()
+    return Primitives.concat(items) if items else Primitives.empty()
 
+
+def _sample_lighting(rng: np.random.Generator, cfg: SampleSetConfig) -> Lighting:
+    """Sun direction, ambient level, gain, colour cast and the camera's noise and blur."""
     elev = rng.uniform(0.5, 1.2)
     az = rng.uniform(-np.pi, np.pi)
-    lighting = Lighting(
+    return Lighting(
         light_dir=np.array([np.cos(az) * np.cos(elev), np.sin(az) * np.cos(elev), np.sin(elev)]),
         ambient=float(rng.uniform(0.45, 0.65)),
         gain=_u(rng, cfg.brightness),
@@ -314,4 +330,3 @@ def sample_scene(rng: np.random.Generator, cfg: SampleSetConfig) -> Scene:
         noise_sigma=_u(rng, cfg.noise_sigma),
         blur_sigma=_u(rng, cfg.blur_sigma),
     )
-    return Scene(room=room, static=static, lighting=lighting)
