@@ -128,7 +128,8 @@ def _check_one(report: CheckReport, root: Path, kind: str, only: Sequence[str] |
         report.add(
             root,
             "this is a JRDB test root (no labels/, test sequence names); a train root is "
-            f"expected: give .../{TRAIN_ROOT_NAME} (or the download folder holding it)",
+            f"expected: give .../{TRAIN_ROOT_NAME} or the download folder holding it (or pass "
+            "--expect test)",
         )
         return
     expected = list(only) if only is not None else list(_official(kind))
