@@ -1,7 +1,7 @@
 # Frustums of JRDB itself (same layout as the sample set): GPU recipe.
 defaults:
   - sample_frustum
-root: ${paths.data_dir}/jrdb
+root: ${paths.jrdb_train}  # docs/jrdb.md
 num_points: 1024  # F-PointNet v1
 batch_size: 32
 num_workers: 4

@@ -2,7 +2,7 @@
 defaults:
   - sample_reid
 source:
-  root: ${paths.data_dir}/jrdb
+  root: ${paths.jrdb_train}  # docs/jrdb.md
   frame_stride: 3
   max_per_identity: 40
   group_frames: 15  # one second: neighbouring frames are near duplicates

@@ -1,6 +1,7 @@
 # @package _global_
 # YOLOv3-tiny fine-tuned from COCO on real JRDB panoramas (3760 x 480; 12 tiles of 480 x 480):
-#   python -m jrmot_train.train experiment=jrdb_detector trainer=gpu paths.data_dir=/datasets
+#   python -m jrmot_train.train experiment=jrdb_detector trainer=gpu paths.jrdb_root=/datasets/jrdb
+# (paths.jrdb_root: the JRDB download folder; see docs/jrdb.md)
 defaults:
   - override /data: jrdb_detection
   - override /model: detector_yolo

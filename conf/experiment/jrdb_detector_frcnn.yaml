@@ -1,6 +1,6 @@
 # @package _global_
 # Faster R-CNN on real JRDB panoramas; fine-tune from COCO where the torchvision file is reachable:
-#   python -m jrmot_train.train experiment=jrdb_detector_frcnn trainer=gpu \
+#   python -m jrmot_train.train experiment=jrdb_detector_frcnn trainer=gpu paths.jrdb_root=/datasets/jrdb \
 #     model.net.weights=torchvision:FasterRCNN_MobileNet_V3_Large_FPN_Weights.COCO_V1
 defaults:
   - override /data: jrdb_detection

@@ -1,5 +1,6 @@
 # @package _global_
-# F-PointNet on JRDB (GPU): python -m jrmot_train.train experiment=jrdb_fpointnet trainer=gpu
+# F-PointNet on JRDB (GPU), paths.jrdb_root = the JRDB download folder (docs/jrdb.md):
+#   python -m jrmot_train.train experiment=jrdb_fpointnet trainer=gpu paths.jrdb_root=/datasets/jrdb
 defaults:
   - override /data: jrdb_frustum
   - override /model: fpointnet

@@ -1,5 +1,6 @@
 # @package _global_
-# The fusion MLP on cached JRDB features: python -m jrmot_train.train experiment=jrdb_fusion
+# The fusion MLP on cached JRDB features (cache under paths.cache_dir; docs/jrdb.md):
+#   python -m jrmot_train.train experiment=jrdb_fusion paths.jrdb_root=/datasets/jrdb
 defaults:
   - override /data: jrdb_fusion
   - override /model: fusion

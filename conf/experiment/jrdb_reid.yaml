@@ -1,5 +1,6 @@
 # @package _global_
-# Aligned-ReID on JRDB (GPU): python -m jrmot_train.train experiment=jrdb_reid trainer=gpu
+# Aligned-ReID on JRDB (GPU), paths.jrdb_root = the JRDB download folder (docs/jrdb.md):
+#   python -m jrmot_train.train experiment=jrdb_reid trainer=gpu paths.jrdb_root=/datasets/jrdb
 defaults:
   - override /data: jrdb_reid
   - override /model: reid_resnet50

@@ -1,5 +1,6 @@
 # @package _global_
-# A vehicle appearance model (the paper's separate car feature) on JRDB-format car labels.
+# A vehicle appearance model (the paper's separate car feature) on JRDB-format car labels
+# (root: paths.jrdb_train, as every jrdb_* recipe; docs/jrdb.md).
 defaults:
   - override /data: jrdb_reid_vehicle
   - override /model: reid_vehicle
