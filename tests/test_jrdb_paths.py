@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from omegaconf import OmegaConf
-
 from test_framework_helpers import CONF_DIR, compose_config
 
 JRDB_EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("jrdb_*.yaml"))
