@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 from tracking.io.errors import DataFormatError
@@ -254,12 +255,14 @@ def _check_sequence(report: CheckReport, root: Path, name: str, kind: str) -> No
         ref = sources[ref_key]
         report.sequences[name] = len(sources.get("images/image_stitched", ref))
         if not ref:
-            report.add(root / ref_key / name, "no frames")
+            report.add(name, f"no frames in {ref_key}")
         if any(frames != ref for frames in sources.values()):
             detail = "; ".join(f"{k}: {_describe(v, ref)}" for k, v in sources.items())
             report.add(name, f"frame counts differ across sensors ({detail})")
     if kind == "train":
-        for rel, reader in (("labels_3d", read_labels_3d), ("labels_2d_stitched", read_labels_2d)):
-            path = root / "labels" / rel / f"{name}.json"
-            if path.is_file():
-                _guard(report, path, lambda p=path, r=reader: r(p))
+        path_3d = root / "labels" / "labels_3d" / f"{name}.json"
+        path_2d = root / "labels" / "labels_2d_stitched" / f"{name}.json"
+        if path_3d.is_file():
+            _guard(report, path_3d, partial(read_labels_3d, path_3d))
+        if path_2d.is_file():
+            _guard(report, path_2d, partial(read_labels_2d, path_2d))
