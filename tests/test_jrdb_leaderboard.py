@@ -68,6 +68,15 @@ def test_3d_columns_match_the_toolkit_converter() -> None:
     assert np.allclose(np.cos(got[:, 6] - want[:, 6]), 1.0, atol=1e-9)
 
 
+def test_3d_size_orders() -> None:
+    conv = format_leaderboard_3d([0], [7], BOXES_3D[:1]).split()[13:16]
+    iou = format_leaderboard_3d([0], [7], BOXES_3D[:1], size_order="iou").split()[13:16]
+    assert conv == ["1.700000", "0.600000", "0.500000"]  # h l w
+    assert iou == ["0.500000", "1.700000", "0.600000"]  # w h l
+    with pytest.raises(ValueError, match="size_order"):
+        format_leaderboard_3d([0], [7], BOXES_3D[:1], size_order="kitti")
+
+
 def test_3d_rejects_non_finite_and_negative_ids() -> None:
     bad = BOXES_3D.copy()
     bad[1, 0] = np.nan

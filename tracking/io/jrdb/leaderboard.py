@@ -15,8 +15,8 @@ tracking rows, one per (frame, track)::
 * 3D (``JRDB3DBox``): ``c6..c9`` are -1 and ``c10..c16`` the box as the toolkit's
   ``convert_3d`` writes predictions: ``-cy, -cz + h/2, cx, h, l, w, -rot_z`` from a base-frame
   box ``{cx, cy, cz, l, w, h, rot_z}``. (Its IoU unpacks ``c10..c16`` as ``x y z l h w ry``,
-  so the two toolkit files disagree on the size order; see docs/jrdb.md before trusting
-  leaderboard IoUs.)
+  so the two toolkit files disagree on the size order; ``size_order="iou"`` writes the order
+  under which that IoU sees the true box; see docs/jrdb.md before trusting leaderboard IoUs.)
 
 ``truncated`` and ``occluded`` are 0 and ``alpha`` -1, as the converter writes them; ``score``
 is the track's confidence (TrackEval's column 17). Rows come sorted by frame, then track id.
@@ -62,18 +62,32 @@ def _line(frame: int, track_id: int, cells: list[str], score: float) -> str:
     return " ".join([str(frame), str(track_id), PEDESTRIAN, "0", "0", "-1", *cells, f"{score:.6f}"])
 
 
+# c13..c15 for a base-frame box's sizes l, w, h. "converter": the toolkit's convert_3d (h, l, w).
+# "iou": (w, h, l), the order under which the toolkit's IoU (which unpacks x y z l h w ry and,
+# with ry = -yaw, lays its l across the heading) sees the box's true footprint and height.
+SIZE_ORDERS = ("converter", "iou")
+
+
 def format_leaderboard_3d(
-    frames: ArrayLike, track_ids: ArrayLike, boxes: ArrayLike, scores: ArrayLike | None = None
+    frames: ArrayLike,
+    track_ids: ArrayLike,
+    boxes: ArrayLike,
+    scores: ArrayLike | None = None,
+    size_order: str = "converter",
 ) -> str:
     """Text of one sequence's 3D file. boxes: (N, 7) float64 base frame [x, y, z, l, w, h, yaw]
-    (x forward, y left, z up, centre of the box); a non-finite box raises ``ValueError``."""
+    (x forward, y left, z up, centre of the box); a non-finite box raises ``ValueError``.
+    size_order: see ``SIZE_ORDERS`` (the ground truth's files must use the same)."""
+    if size_order not in SIZE_ORDERS:
+        raise ValueError(f"size_order must be one of {SIZE_ORDERS}, got {size_order!r}")
     f, ids, b, s = _rows(frames, track_ids, boxes, scores, 7)
     bad = ~np.isfinite(b).all(axis=1) | ~np.isfinite(s)
     if bad.any():
         r = int(np.flatnonzero(bad)[0])
         raise ValueError(f"row {r} (frame {f[r]}, track {ids[r]}): non-finite box or score")
     x, y, z, length, width, height, yaw = b.T
-    cols = np.stack([-y, -z + height / 2.0, x, height, length, width, wrap_angle(-yaw)], axis=1)
+    sizes = (height, length, width) if size_order == "converter" else (width, height, length)
+    cols = np.stack([-y, -z + height / 2.0, x, *sizes, wrap_angle(-yaw)], axis=1)
     order = np.lexsort((ids, f))
     out = []
     for r in order:
@@ -118,11 +132,11 @@ def write_leaderboard_3d(
     track_ids: ArrayLike,
     boxes: ArrayLike,
     scores: ArrayLike | None = None,
+    size_order: str = "converter",
 ) -> Path:
     """Write ``sequence``'s 3D tracks to ``leaderboard_path(out_dir, sequence)``; returns it."""
-    return _write(
-        leaderboard_path(out_dir, sequence), format_leaderboard_3d(frames, track_ids, boxes, scores)
-    )
+    text = format_leaderboard_3d(frames, track_ids, boxes, scores, size_order)
+    return _write(leaderboard_path(out_dir, sequence), text)
 
 
 def write_leaderboard_2d(
