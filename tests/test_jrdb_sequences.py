@@ -73,6 +73,10 @@ def test_splits_for_root_errors(tmp_path: Path) -> None:
     own = _seq_folders(tmp_path / "own", ["my-room_0"])
     with pytest.raises(FileNotFoundError, match=r"splits.json: missing.*my-room_0"):
         splits_for_root(own)
+    download = tmp_path / "download"
+    (download / "train_dataset_with_activity").mkdir(parents=True)
+    with pytest.raises(FileNotFoundError, match="is the JRDB download folder"):
+        splits_for_root(download)
     (own / "splits.json").write_text('{"train": ["a"], "val": "b"}')
     with pytest.raises(DataFormatError, match="field 'val'"):
         splits_for_root(own)

@@ -164,6 +164,11 @@ def splits_for_root(root: str | Path) -> dict[str, list[str]]:
         return {"train": official_split("train"), "val": official_split("val")}
     if present and present <= set(JRDB_TEST_SEQUENCES):
         return {"test": official_split("test")}
+    if not present and (base / TRAIN_ROOT_NAME).is_dir():
+        raise FileNotFoundError(
+            f"{base} is the JRDB download folder, not a dataset root: use "
+            f"{base / TRAIN_ROOT_NAME} (paths.jrdb_root={base} does that for every jrdb_* recipe)"
+        )
     unknown = sorted(present - set(JRDB_TRAIN_SEQUENCES) - set(JRDB_TEST_SEQUENCES))
     raise FileNotFoundError(
         f"{path}: missing, and the root's sequences are not all JRDB 2019 train or test "
