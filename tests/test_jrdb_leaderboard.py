@@ -13,6 +13,7 @@ from tracking.io.jrdb.leaderboard import (
     format_leaderboard_2d,
     format_leaderboard_3d,
     leaderboard_path,
+    submission_3d_from_results,
     write_leaderboard_2d,
     write_leaderboard_3d,
 )
@@ -114,3 +115,16 @@ def test_writers_and_completion(tmp_path: Path) -> None:
     files = sorted(p.name for p in (tmp_path / "3d" / "CIWT" / "data").iterdir())
     assert files == [f"{i:04d}.txt" for i in range(27)]
     assert p3.read_text() != ""  # kept
+
+
+def test_submission_from_our_result_files(tmp_path: Path) -> None:
+    from tracking.io.jrdb.results import JRDBTracks, write_jrdb_tracking_file
+
+    seq = JRDB_TEST_SEQUENCES[5]
+    tracks = JRDBTracks.from_arrays([0, 0, 1], [7, 2, 7], BOXES_3D, [0.9, 0.5, 0.8])
+    write_jrdb_tracking_file(tmp_path / "res" / f"{seq}.txt", tracks)
+    assert submission_3d_from_results(tmp_path / "res", tmp_path / "sub") == [seq]
+    got = (tmp_path / "sub" / "CIWT" / "data" / "0005.txt").read_text()
+    want = format_leaderboard_3d([0, 0, 1], [7, 2, 7], BOXES_3D, [0.9, 0.5, 0.8])
+    assert got == want  # through our 6-decimal result file and back, the same text
+    assert len(list((tmp_path / "sub" / "CIWT" / "data").iterdir())) == 27

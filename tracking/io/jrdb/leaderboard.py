@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tracking.geometry.transforms import wrap_angle
+from tracking.io.jrdb.results import read_jrdb_tracking_file
 from tracking.io.jrdb.sequences import JRDB_TEST_SEQUENCES, sequence_index
 
 log = logging.getLogger(__name__)
@@ -166,3 +167,21 @@ def complete_submission(out_dir: str | Path) -> list[str]:
         log.warning("leaderboard: %d test sequences had no tracks, written empty: %s",
                     len(filled), ", ".join(filled))  # fmt: skip
     return filled
+
+
+def submission_3d_from_results(
+    results_dir: str | Path, out_dir: str | Path, size_order: str = "converter"
+) -> list[str]:
+    """The 3D leaderboard folder from our own JRDB result files (``<results_dir>/<seq>.txt``,
+    ``tracking.io.jrdb.results``, what ``jrmot-track`` writes under ``jrdb/``), one per JRDB test
+    sequence found; the others are written empty (``complete_submission``). Returns the
+    sequences converted."""
+    done = []
+    for name in JRDB_TEST_SEQUENCES:
+        path = Path(results_dir) / f"{name}.txt"
+        if path.is_file():
+            t = read_jrdb_tracking_file(path)
+            write_leaderboard_3d(out_dir, name, t.frame, t.track_id, t.boxes, t.score, size_order)
+            done.append(name)
+    complete_submission(out_dir)
+    return done
