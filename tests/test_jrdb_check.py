@@ -86,6 +86,7 @@ def test_a_complete_partial_download_is_ok(download: Path) -> None:
     report = check_jrdb_root(download)
     # the full official lists are expected by default: 25 + 25 sequences are missing
     assert not report.ok
+    assert check_jrdb_root(download, sequences=TRAIN + TEST).ok
     report = check_jrdb_root(download / TRAIN_ROOT_NAME, sequences=TRAIN)
     assert report.ok, report.format()
     assert report.sequences == dict.fromkeys(TRAIN, FRAMES)
@@ -146,6 +147,20 @@ def test_a_test_root_given_as_train_root_is_named(download: Path) -> None:
     assert len(report.problems) == 1
     assert "this is a JRDB test root" in report.problems[0].what
     assert report.problems[0].where == str(download / TEST_ROOT_NAME)
+
+
+def test_a_train_root_given_as_test_root_and_a_missing_half_of_the_download(download: Path) -> None:
+    report = check_jrdb_root(download / TRAIN_ROOT_NAME, expect="test")
+    assert [p.what.split(";")[0] for p in report.problems] == [
+        "this is a JRDB train root (labels/, train sequence names)"
+    ]
+    test_root = download / TEST_ROOT_NAME
+    test_root.rename(download.parent / "elsewhere")
+    report = check_jrdb_root(download, sequences=[*TRAIN, "my-room_0"])
+    assert [str(p) for p in report.problems] == [
+        "my-room_0: not a JRDB 2019 train or test sequence",
+        f"{test_root}: missing (the download's test root)",
+    ]
 
 
 def test_unknown_and_misplaced_names(tmp_path: Path) -> None:

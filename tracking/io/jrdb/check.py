@@ -88,8 +88,8 @@ def check_jrdb_root(
 
     expect: "train" or "test" when ``root`` is one root (default "train"); a download folder
     checks its train root as train and its test root as test.
-    sequences: check only these names (a partial download); default: all of JRDB 2019's for
-    the root's kind.
+    sequences: check only these names (a partial download; in a download folder each root
+    checks those of its kind); default: all of JRDB 2019's for the root's kind.
     """
     base = Path(root)
     report = CheckReport(str(base))
@@ -100,12 +100,16 @@ def check_jrdb_root(
         raise ValueError(f"expect must be one of {KINDS}, got {expect!r}")
     sub = {k: base / name for k, name in (("train", TRAIN_ROOT_NAME), ("test", TEST_ROOT_NAME))}
     if any(p.is_dir() for p in sub.values()):
-        kinds = [expect] if expect else [k for k, p in sub.items() if p.is_dir()]
+        kinds = [expect] if expect else list(KINDS)
+        for name in sequences or []:
+            if not any(name in _official(k) for k in kinds):
+                report.add(name, f"not a JRDB 2019 {' or '.join(kinds)} sequence")
         for kind in kinds:
             if not sub[kind].is_dir():
                 report.add(sub[kind], f"missing (the download's {kind} root)")
                 continue
-            _check_one(report, sub[kind], kind, sequences)
+            mine = None if sequences is None else [n for n in sequences if n in _official(kind)]
+            _check_one(report, sub[kind], kind, mine)
         return report
     _check_one(report, base, expect or "train", sequences)
     return report
@@ -131,6 +135,13 @@ def _check_one(report: CheckReport, root: Path, kind: str, only: Sequence[str] |
             "this is a JRDB test root (no labels/, test sequence names); a train root is "
             f"expected: give .../{TRAIN_ROOT_NAME} or the download folder holding it (or pass "
             "--expect test)",
+        )
+        return
+    if _looks_like_train_root(root) and kind == "test":
+        report.add(
+            root,
+            f"this is a JRDB train root (labels/, train sequence names); a test root is expected: "
+            f"give .../{TEST_ROOT_NAME}",
         )
         return
     expected = list(only) if only is not None else list(_official(kind))
@@ -173,13 +184,20 @@ def _check_one(report: CheckReport, root: Path, kind: str, only: Sequence[str] |
         _check_sequence(report, root, name, kind)
 
 
-def _looks_like_test_root(root: Path) -> bool:
-    if (root / "labels").is_dir():
-        return False
-    names = _subfolders(root / "images" / "image_stitched") | _subfolders(
+def _root_sequences(root: Path) -> set[str]:
+    return _subfolders(root / "images" / "image_stitched") | _subfolders(
         root / "pointclouds" / LIDARS[0]
     )
-    return bool(names) and names <= set(JRDB_TEST_SEQUENCES)
+
+
+def _looks_like_test_root(root: Path) -> bool:
+    names = _root_sequences(root)
+    return not (root / "labels").is_dir() and bool(names) and names <= set(JRDB_TEST_SEQUENCES)
+
+
+def _looks_like_train_root(root: Path) -> bool:
+    names = _root_sequences(root)
+    return (root / "labels").is_dir() and bool(names) and names <= set(JRDB_TRAIN_SEQUENCES)
 
 
 def _check_calibration(report: CheckReport, root: Path) -> None:
