@@ -153,11 +153,12 @@ def test_kitti3d_uses_3d_iou_at_quarter_threshold(tmp_path: Path):
         for g in gt
     ]
     m = evaluate_kitti(*_layout(tmp_path, gt, results), classes=["car"], mode="kitti3d")["car"]
-    assert (m["CLR_TP"], m["CLR_FN"], m["CLR_FP"]) == (2, 1, 1)
+    assert (m["TP"], m["FN"], m["FP"]) == (2, 1, 1)
     assert m["MOTP"] == pytest.approx(100.0 * 2.5 / 5.5)
-    # one track, mean score 2: a single recall point at 2/3 of the gt (recall 1/40 .. 26/40)
+    # one track, mean score 2: two TPs give one recall point after the dropped first one
     assert m["best_threshold"] == pytest.approx(2.0)
-    assert m["MOTA@best"] == pytest.approx(100.0 * (2 - 1) / 3)
+    assert m["MOTA"] == m["MOTA@best"] == pytest.approx(100.0 * (2 - 1) / 3)
+    assert m["sAMOTA"] == pytest.approx(100.0 / 40)  # that point (recall 1/40) has sMOTA 1
 
 
 def _random_kitti_layout(
@@ -292,27 +293,30 @@ def test_ground_truth_as_tracker_scores_perfectly_in_both_modes(shared_data: Pat
     root = shared_data / "kitti_tracking"
     seqmap = tmp_path / "one.seqmap"
     seqmap.write_text("0000 empty 000000 000154\n")
-    for mode in ("kitti2d", "kitti3d"):
-        m = evaluate_kitti(root, root / "label_02", seqmap, mode=mode)
-        for cls in ("car", "pedestrian"):
-            r = m[cls]
-            assert r["GT_Dets"] > 15
-            assert (r["MOTA"], r["HOTA"], r["IDF1"], r["IDSW"], r["CLR_FP"]) == (
-                100.0,
-                100.0,
-                100.0,
-                0,
-                0,
-            )
-        if mode == "kitti3d":
-            # equal scores: all 40 recall points are reached with nothing removed (215 cars)
-            assert m["car"]["sAMOTA"] == pytest.approx(100.0)
-            assert m["car"]["AMOTA"] == pytest.approx(100.0)
-            assert m["car"]["AMOTP"] == pytest.approx(100.0)
-            # AB3DMOT's sweep takes at most one recall point per true positive: with 19
-            # pedestrians it reaches 18 of the 40 points (the first, recall 0, is dropped)
-            assert m["pedestrian"]["GT_Dets"] == 19
-            assert m["pedestrian"]["sAMOTA"] == pytest.approx(100.0 * 18 / 40)
+    m = evaluate_kitti(root, root / "label_02", seqmap, mode="kitti2d")
+    for cls in ("car", "pedestrian"):
+        r = m[cls]
+        assert r["GT_Dets"] > 15
+        assert (r["MOTA"], r["HOTA"], r["IDF1"], r["IDSW"], r["CLR_FP"]) == (
+            100.0,
+            100.0,
+            100.0,
+            0,
+            0,
+        )
+    m = evaluate_kitti(root, root / "label_02", seqmap, mode="kitti3d")
+    for cls in ("car", "pedestrian"):
+        r = m[cls]
+        assert (r["MOTA"], r["IDS"], r["FRAG"], r["FP"], r["FN"]) == (100.0, 0, 0, 0, 0)
+        assert r["MOTP"] == pytest.approx(100.0)
+    # equal scores: all 40 recall points are reached with nothing removed
+    assert m["car"]["sAMOTA"] == m["car"]["AMOTA"] == 100.0
+    assert m["car"]["AMOTP"] == pytest.approx(100.0)
+    # AB3DMOT's sweep takes at most one recall point per true positive: with 22 matched
+    # pedestrian boxes (its TP counts the 3 ignorable ones too) it reaches 21 of the 40 points
+    # (the first, recall 0, is dropped)
+    assert (m["pedestrian"]["TP"], m["pedestrian"]["Ignored_TP"]) == (22, 3)
+    assert m["pedestrian"]["sAMOTA"] == pytest.approx(100.0 * 21 / 40)
 
 
 def test_nan_value_names_file_line_and_field(tmp_path: Path):

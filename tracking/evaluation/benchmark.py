@@ -82,24 +82,26 @@ def evaluate_kitti(
     classes: Sequence[str] = ("car", "pedestrian"),
     mode: str = "kitti2d",
     threshold: float | None = None,
+    iou: str = "3d",
 ) -> dict[str, dict[str, float]]:
-    """CLEAR-MOT, HOTA and identity metrics per class on a KITTI tracking layout.
+    """Metrics per class on a KITTI tracking layout.
 
     ``gt_dir`` holds ``label_02/`` (or is it), ``results_dir`` holds ``SSSS.txt`` per sequence of
-    ``seqmap``. ``mode="kitti2d"``: TrackEval's KITTI 2D rules with 2D IoU (0.5 for CLEAR and
-    identity); ``"kitti3d"``: the same rules with 3D IoU and AB3DMOT's 0.25 threshold, plus
-    sAMOTA / AMOTA / AMOTP (see ``ab3dmot.py``). ``threshold`` overrides the match threshold.
-    Values in percent, counts as int.
+    ``seqmap``. ``mode="kitti2d"``: CLEAR-MOT, HOTA and identity with TrackEval's KITTI 2D rules
+    and 2D IoU (0.5 for CLEAR and identity); ``"kitti3d"``: everything AB3DMOT's evaluator
+    prints (sAMOTA, AMOTA, AMOTP, MOTA, ...; ``ab3dmot.py``), with ``iou`` "3d" (threshold 0.25)
+    or "2d" (0.5). ``threshold`` overrides the match threshold. Values in percent, counts as int.
     """
     classes = [c.lower() for c in classes]
+    if mode == "kitti3d":
+        from tracking.evaluation.ab3dmot import evaluate_ab3dmot, kitti3d_metrics
+
+        results = evaluate_ab3dmot(gt_dir, results_dir, seqmap, classes, threshold, iou)
+        return {c: kitti3d_metrics(r) for c, r in results.items()}
     rules = kitti_rules(mode, threshold)
     per_class = load_kitti_classes(gt_dir, results_dir, seqmap, classes, mode, rules)
     scored = kitti_scored_sequences(per_class, rules)
     out: dict[str, dict[str, float]] = {}
     for c in classes:
         out[c] = evaluate_sequences(scored[c], rules.match_threshold, rules.match_threshold)
-        if mode == "kitti3d":
-            from tracking.evaluation.ab3dmot import ab3dmot_metrics
-
-            out[c].update(ab3dmot_metrics(per_class[c], rules, rules.match_threshold))
     return out

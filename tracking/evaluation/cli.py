@@ -16,7 +16,11 @@ from pathlib import Path
 
 MODES = ("kitti2d", "kitti3d", "jrdb3d")
 TABLE_FIELDS = ("HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDSW", "Frag", "MT", "ML", "IDF1")
-AB3DMOT_FIELDS = ("sAMOTA", "AMOTA", "AMOTP", "MOTA@best")
+# kitti3d prints what AB3DMOT's evaluator prints (all of it goes to --out)
+KITTI3D_FIELDS = (
+    "sAMOTA", "AMOTA", "AMOTP", "MOTA", "MOTP", "IDS", "FRAG", "FP", "FN", "MT", "ML", "Recall",
+    "Precision", "F1",
+)  # fmt: skip
 # Where a KITTI seqmap usually sits under --gt-dir when --seqmap is not given.
 _SEQMAP_GUESSES = ("seqmaps/train.seqmap", "evaluate_tracking.seqmap.train", "seqmap")
 
@@ -30,7 +34,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--results", required=True, type=Path, help="folder of SSSS.txt result files")
     p.add_argument("--seqmap", type=Path, help="sequence list 'SSSS empty 000000 END'")
     p.add_argument("--classes", nargs="+", default=["car", "pedestrian"], help="KITTI classes")
-    p.add_argument("--threshold", type=float, help="match threshold (default 0.5 / 0.25 / 0.3)")
+    p.add_argument(
+        "--threshold",
+        type=float,
+        help="match threshold (default: kitti2d 0.5; kitti3d 0.25 with 3D IoU, 0.5 with 2D; jrdb3d 0.3)",
+    )
+    p.add_argument(
+        "--iou",
+        choices=("3d", "2d"),
+        default="3d",
+        help="kitti3d: 3D box IoU or 2D image-box IoU (AB3DMOT's evaluate.py 3D / 2D)",
+    )
+    p.add_argument(
+        "--recall-curve",
+        action="store_true",
+        help="kitti3d: add the per-recall-point rows to --out",
+    )
     p.add_argument("--out", type=Path, help="write {class: {metric: value}} JSON here")
     p.add_argument(
         "--by-distance", action="store_true", help="add MOTA/MOTP/IDSW per 5 m range to the JSON"
@@ -93,16 +112,22 @@ def _run_kitti(args: argparse.Namespace):
     if seqmap is None:
         raise FileNotFoundError(f"no seqmap given and none found under {args.gt_dir}")
     classes = [c.lower() for c in args.classes]
+    if args.mode == "kitti3d":
+        from tracking.evaluation.ab3dmot import evaluate_ab3dmot, kitti3d_metrics
+
+        ab3d = evaluate_ab3dmot(
+            args.gt_dir, args.results, seqmap, classes, args.threshold, args.iou
+        )
+        ab3d_metrics = {c: kitti3d_metrics(r, curve=args.recall_curve) for c, r in ab3d.items()}
+        if not (args.by_distance or args.distance_plot is not None):
+            return ab3d_metrics, None
     rules = kitti_rules(args.mode, args.threshold)
     per_class = load_kitti_classes(args.gt_dir, args.results, seqmap, classes, args.mode, rules)
     scored = kitti_scored_sequences(per_class, rules)
     thr = rules.match_threshold
     metrics = {c: evaluate_sequences(scored[c], thr, thr) for c in classes}
-    if args.mode == "kitti3d":
-        from tracking.evaluation.ab3dmot import ab3dmot_metrics
-
-        for c in classes:
-            metrics[c].update(ab3dmot_metrics(per_class[c], rules, thr))
+    if args.mode == "kitti3d":  # the breakdown keeps its own matching (3D IoU at the threshold)
+        metrics = ab3d_metrics
     distance = None
     if args.by_distance or args.distance_plot is not None:
         distance = {c: distance_breakdown(scored[c], thr) for c in classes}
@@ -113,7 +138,7 @@ def print_table(metrics: dict[str, dict[str, float]], mode: str) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    fields = TABLE_FIELDS + (AB3DMOT_FIELDS if mode == "kitti3d" else ())
+    fields = KITTI3D_FIELDS if mode == "kitti3d" else TABLE_FIELDS
     table = Table(title=f"jrmot-eval ({mode})")
     table.add_column("class")
     for f in fields:
