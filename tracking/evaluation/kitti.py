@@ -1,5 +1,6 @@
-"""KITTI tracking protocols: 2D as TrackEval's ``Kitti2DBox`` applies it, and 3D as AB3DMOT's
-evaluator (3D IoU 0.25; see ``ab3dmot.py`` for the score sweep).
+"""KITTI tracking protocols: 2D as TrackEval's ``Kitti2DBox`` applies it; the same rules with 3D
+IoU (``mode="kitti3d"``) serve the per-distance breakdown only. AB3DMOT's 3D evaluator, with its
+own rules, is ``ab3dmot.py``; the file readers here serve both.
 
 Rules (``KittiRules``), applied per frame and class before scoring:
 
