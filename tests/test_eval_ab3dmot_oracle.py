@@ -176,3 +176,36 @@ def test_trajectory_counts_match_a_box_by_box_walk():
         for i, (vals, flags) in enumerate(tracks):
             v[gt_id == i], ign[gt_id == i] = vals, flags
         assert _trajectory_counts(gt_id, v, ign) == _slow_trajectory_counts(tracks)
+
+
+def _write(tmp_path: Path, gt: list[str], res: list[str]) -> tuple[Path, Path, Path]:
+    (tmp_path / "label_02").mkdir()
+    (tmp_path / "res").mkdir()
+    (tmp_path / "label_02" / "0000.txt").write_text("".join(r + "\n" for r in gt))
+    (tmp_path / "res" / "0000.txt").write_text("".join(r + "\n" for r in res))
+    (tmp_path / "seqmap").write_text("0000 empty 000000 000002\n")
+    return tmp_path, tmp_path / "res", tmp_path / "seqmap"
+
+
+def test_hand_made_frame_follows_the_evaluator_rules(tmp_path: Path):
+    box3d = "1.5 1.6 4.0 0.0 1.5 10.0 0.0"
+    gt = [
+        f"0 1 Car 0 0 0 0 0 100 100 {box3d}",
+        f"0 2 Van 0 0 0 300 0 400 100 {box3d}",  # neighbour: ignorable
+        "0 -1 DontCare -1 -1 -10 500 0 600 100 -1 -1 -1 -1000 -1000 -1000 -10",
+    ]
+    res = [
+        f"0 7 Car 0 0 0 0 0 100 50 {box3d} 1.0",  # 2D IoU exactly 0.5: a match at 0.5
+        f"0 8 Car 0 0 0 300 0 400 100 {box3d} 1.0",  # matched to the Van: an ignored TP
+        f"0 9 Car 0 0 0 510 0 600 100 {box3d} 1.0",  # 90 % inside DontCare: ignored
+        f"0 10 Van 0 0 0 700 0 800 100 {box3d} 1.0",  # neighbour type, unmatched: ignored
+        f"0 11 Car 0 0 0 900 0 1000 20 {box3d} 1.0",  # 20 px tall, unmatched: ignored
+        f"0 12 Car 0 0 0 900 100 1000 200 {box3d} 1.0",  # a false positive
+    ]
+    r = evaluate_ab3dmot(*_write(tmp_path, gt, res), ["car"], 0.5, "2d")["car"].summary
+    assert (r["TP"], r["Ignored_TP"], r["FP"], r["FN"], r["Ignored_FN"]) == (2, 1, 1, 0, 0)
+    assert (r["Tracker_Objects_Total"], r["Ignored_Tracker_Objects"]) == (6, 3)
+    assert (r["GT_Objects_Total"], r["Ignored_GT_Objects"], r["GT_Trajectories"]) == (2, 1, 2)
+    assert r["MOTA"] == 1 - 1 / 1  # one scored gt box, one FP
+    assert r["MOTP"] == (0.5 + 1.0) / 2  # ignored TPs count in MOTP
+    assert r["FAR"] == 1 / 3  # 3 frames: END - FIRST + 1
