@@ -144,3 +144,17 @@ def test_multirun_of_two_values(tmp_path):
         (sweep / str(i) / "train.log").read_text().count("instantiating trainer") == 1
         for i in (0, 1)
     )
+
+
+def test_plain_config_resolves_nodes_and_passes_plain_values() -> None:
+    from omegaconf import OmegaConf
+
+    from jrmot_train.modules.base import plain_config
+
+    node = OmegaConf.create({"a": 2, "b": "${a}", "c": [1, {"d": "${a}"}]})
+    plain = plain_config(node)
+    assert plain == {"a": 2, "b": 2, "c": [1, {"d": 2}]}
+    assert type(plain) is dict and type(plain["c"]) is list
+    assert plain_config(OmegaConf.create([1, "${0}"])) == [1, 1]
+    given = {"x": 1}
+    assert plain_config(given) is given and plain_config(None) is None

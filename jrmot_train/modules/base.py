@@ -9,11 +9,20 @@ from typing import Any
 
 import lightning as L
 import torch
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from models.bundle import ExportArtifact
 
 CLASS_KEY = "jrmot_module_class"
 METRICS_KEY = "jrmot_metrics"
+
+
+def plain_config(value: Any) -> Any:
+    """A Hydra/OmegaConf node as plain dicts and lists (interpolations resolved), so that it can
+    be saved as hyperparameters and written into a bundle manifest; other values unchanged."""
+    if isinstance(value, DictConfig | ListConfig):
+        return OmegaConf.to_container(value, resolve=True)
+    return value
 
 
 class ExportableModule(L.LightningModule):

@@ -10,10 +10,9 @@ from typing import Any
 import numpy as np
 import torch
 from lightning.pytorch.loggers import TensorBoardLogger
-from omegaconf import DictConfig, OmegaConf
 
 from datamodules.detection import PanoramaFrame
-from jrmot_train.modules.base import ExportableModule
+from jrmot_train.modules.base import ExportableModule, plain_config
 from models.bundle import ExportArtifact
 from models.detection import TilingConfig, build_detector, predict_panorama
 from models.detection.draw import draw_detections
@@ -21,10 +20,6 @@ from models.detection.metrics import ImageEval, average_precision
 
 # options naming pretrained files: the bundle carries the weights, so they are dropped on export
 _PRETRAINED_KEYS = ("weights", "weights_backbone")
-
-
-def _plain(value: Any) -> Any:
-    return OmegaConf.to_container(value, resolve=True) if isinstance(value, DictConfig) else value
 
 
 def export_config(net_config: Mapping[str, Any]) -> dict:
@@ -71,9 +66,9 @@ class DetectorModule(ExportableModule):
             optimizer=optimizer, scheduler=scheduler, scheduler_interval=scheduler_interval
         )
         self.save_hyperparameters(logger=False)
-        self.net_config = dict(_plain(net))
+        self.net_config = dict(plain_config(net))
         self.net = build_detector(**dict(self.net_config))
-        self.tiling = TilingConfig(**dict(_plain(tiling) or {}))
+        self.tiling = TilingConfig(**dict(plain_config(tiling) or {}))
         self.freeze_layers = freeze_layers
         self.image_frames = image_frames
         self.image_min_score = image_min_score

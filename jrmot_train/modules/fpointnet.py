@@ -10,9 +10,8 @@ from typing import Any
 import numpy as np
 import torch
 from lightning.pytorch.loggers import TensorBoardLogger
-from omegaconf import DictConfig, OmegaConf
 
-from jrmot_train.modules.base import ExportableModule
+from jrmot_train.modules.base import ExportableModule, plain_config
 from models.bundle import ExportArtifact
 from models.fpointnet import FPointNetLossWeights, FPointNetTargets, build_fpointnet, fpointnet_loss
 from models.fpointnet.metrics import box_metrics, paired_iou
@@ -27,10 +26,6 @@ VAL_METRICS = {
     "val/mean_iou_bev": "mean_iou_bev",
     "val/seg_accuracy": "seg_accuracy",
 }
-
-
-def _plain(value: Any) -> Any:
-    return OmegaConf.to_container(value, resolve=True) if isinstance(value, DictConfig) else value
 
 
 class FPointNetModule(ExportableModule):
@@ -50,11 +45,11 @@ class FPointNetModule(ExportableModule):
     ) -> None:
         super().__init__(optimizer=optimizer, scheduler=scheduler)
         self.save_hyperparameters(logger=False)
-        self.net_config = dict(_plain(net))
+        self.net_config = dict(plain_config(net))
         self.net = build_fpointnet(**self.net_config)
-        self.loss_weights = FPointNetLossWeights(**dict(_plain(loss) or {}))
+        self.loss_weights = FPointNetLossWeights(**dict(plain_config(loss) or {}))
         self.num_points = num_points
-        self.normalisation = dict(_plain(normalisation) or {})
+        self.normalisation = dict(plain_config(normalisation) or {})
         self.export_name = export_name
         self._val: list[dict[str, np.ndarray]] = []
 

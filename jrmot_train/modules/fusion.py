@@ -9,16 +9,11 @@ from typing import Any
 
 import torch
 import torch.nn.functional as F
-from omegaconf import DictConfig, OmegaConf
 
-from jrmot_train.modules.base import ExportableModule
+from jrmot_train.modules.base import ExportableModule, plain_config
 from models.bundle import ExportArtifact
 from models.fusion import build_fusion, cross_frame_retrieval
 from models.losses import SemiHardTripletLoss
-
-
-def _plain(value: Any) -> Any:
-    return OmegaConf.to_container(value, resolve=True) if isinstance(value, DictConfig) else value
 
 
 class FusionModule(ExportableModule):
@@ -35,9 +30,9 @@ class FusionModule(ExportableModule):
     ) -> None:
         super().__init__(optimizer=optimizer, scheduler=scheduler)
         self.save_hyperparameters(logger=False)
-        self.net_config = dict(_plain(net))
+        self.net_config = dict(plain_config(net))
         self.net = build_fusion(**self.net_config)
-        loss_cfg = dict(_plain(loss) or {})
+        loss_cfg = dict(plain_config(loss) or {})
         self.triplet = SemiHardTripletLoss(
             margin=float(loss_cfg.get("margin", 0.2)), squared=bool(loss_cfg.get("squared", True))
         )

@@ -10,19 +10,14 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from lightning.pytorch.loggers import TensorBoardLogger
-from omegaconf import DictConfig, OmegaConf
 from torchvision.utils import make_grid
 
-from jrmot_train.modules.base import ExportableModule
+from jrmot_train.modules.base import ExportableModule, plain_config
 from models.bundle import ExportArtifact
 from models.reid import build_reid
 from models.reid.distances import euclidean_distances
 from models.reid.losses import ReIDLossWeights, aligned_reid_loss
 from models.reid.metrics import RetrievalResult, retrieval_metrics
-
-
-def _plain(value: Any) -> Any:
-    return OmegaConf.to_container(value, resolve=True) if isinstance(value, DictConfig) else value
 
 
 class ReIDModule(ExportableModule):
@@ -52,10 +47,10 @@ class ReIDModule(ExportableModule):
     ) -> None:
         super().__init__(optimizer=optimizer, scheduler=scheduler)
         self.save_hyperparameters(logger=False)
-        self.net_config = dict(_plain(net))
+        self.net_config = dict(plain_config(net))
         self.net = build_reid(**self.net_config)
-        self.loss_weights = ReIDLossWeights(**dict(_plain(loss) or {}))
-        self.normalisation = dict(_plain(normalisation) or {})
+        self.loss_weights = ReIDLossWeights(**dict(plain_config(loss) or {}))
+        self.normalisation = dict(plain_config(normalisation) or {})
         self.export_name = export_name
         self.ranking_rows, self.ranking_top = ranking_rows, ranking_top
         self.trunk_lr_scale, self.freeze_trunk_bn = trunk_lr_scale, freeze_trunk_bn
