@@ -23,6 +23,7 @@ from torch.utils.data import DataLoader, Dataset
 
 from models.detection.predict import image_to_tensor
 from models.detection.tiling import TilingConfig, boxes_to_tile, cut_tile, tile_layout
+from tracking.io.jrdb.splits import read_split
 
 log = logging.getLogger(__name__)
 
@@ -141,23 +142,6 @@ class JRDBPanoramas:
         if self.ignore_occlusion >= 0:
             ignore |= occ >= self.ignore_occlusion
         return PanoramaFrame(image, boxes, ignore, where)
-
-
-def read_splits(root: str | Path) -> dict[str, list[str]]:
-    """``splits.json`` at a dataset root: {"train": [...], "val": [...], "test": [...]}."""
-    import json
-
-    path = Path(root) / "splits.json"
-    if not path.is_file():
-        raise DetectionDataError(f"{path}: missing (the dataset root must list its splits)")
-    try:
-        splits = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise DetectionDataError(f"{path}: line {err.lineno}: not JSON ({err.msg})") from err
-    for key in ("train", "val"):
-        if not isinstance(splits.get(key), list):
-            raise DetectionDataError(f"{path}: field '{key}' must be a list of sequence names")
-    return splits
 
 
 class TileDataset(Dataset):
@@ -296,7 +280,7 @@ class DetectionDataModule(L.LightningDataModule):
             )
         return JRDBPanoramas(
             root,
-            read_splits(root)[split],
+            read_split(root, split),
             frame_stride=self.frame_stride,
             ignore_occlusion=self.ignore_occlusion,
             min_height=self.min_height,

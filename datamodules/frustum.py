@@ -25,6 +25,7 @@ from torch.utils.data import DataLoader, Dataset, get_worker_info
 from tracking.geometry.boxes import as_boxes3d, points_in_boxes3d
 from tracking.geometry.frustum import Camera, extract_frustum, frustum_mask, rotate_boxes_z
 from tracking.geometry.projection import CylindricalCamera
+from tracking.io.jrdb.splits import read_split
 
 log = logging.getLogger(__name__)
 
@@ -366,19 +367,6 @@ def iter_jrdb_frustum_frames(
                 identities=np.array([str(l2.label_id[p[0]]) for p in pairs], dtype=object),
                 image=image,
             )
-
-
-def read_split(root: str | Path, split: str) -> list[str]:
-    """Sequence names of ``split`` from ``<root>/splits.json`` ({"train": [...], "val": [...]})."""
-    import json
-
-    path = Path(root) / "splits.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no splits file (generate the sample set first)")
-    splits = json.loads(path.read_text())
-    if split not in splits:
-        raise FrustumDataError(f"{path}: no split '{split}' (has {sorted(splits)})")
-    return [str(s) for s in splits[split]]
 
 
 class FrustumDataModule(L.LightningDataModule):

@@ -23,9 +23,10 @@ import torch
 from numpy.typing import NDArray
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from datamodules.frustum import FrustumFrame, iter_jrdb_frustum_frames, read_split
+from datamodules.frustum import FrustumFrame, iter_jrdb_frustum_frames
 from models.fpointnet.inference import fpointnet_on_boxes
 from tracking.geometry.projection import CylindricalCamera
+from tracking.io.jrdb.splits import read_split
 
 log = logging.getLogger(__name__)
 

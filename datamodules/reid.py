@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from models.backbones import IMAGENET_MEAN, IMAGENET_STD
+from tracking.io.jrdb.splits import read_splits
 
 log = logging.getLogger(__name__)
 
@@ -95,23 +96,6 @@ class CropSource(Protocol):
     def load(self, input_hw: tuple[int, int]) -> tuple[CropSet, CropSet]: ...
 
 
-def read_split_names(root: Path) -> dict[str, list[str]]:
-    """``splits.json`` of a JRDB-layout root: {"train": [...], "val": [...], "test": [...]}."""
-    import json
-
-    path = root / "splits.json"
-    if not path.is_file():
-        raise CropDataError(f"{path}: missing (a JRDB-layout root needs splits.json)")
-    try:
-        splits = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise CropDataError(f"{path}: line {err.lineno}: not JSON ({err.msg})") from err
-    for key in ("train", "val"):
-        if not isinstance(splits.get(key, []), list):
-            raise CropDataError(f"{path}: field '{key}' must be a list of sequence names")
-    return splits
-
-
 @dataclass
 class JRDBCropSource:
     """Crops cut from JRDB-format stitched-panorama 2D labels with track ids.
@@ -138,7 +122,7 @@ class JRDBCropSource:
         from tracking.io.jrdb import JRDBDataset
 
         root = Path(self.root)
-        splits = read_split_names(root)
+        splits = read_splits(root)
         dataset = JRDBDataset(root)
         train = self._crops(dataset, splits.get("train", []), input_hw)
         val_sequences = splits.get("val", [])

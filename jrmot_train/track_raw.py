@@ -16,7 +16,6 @@ Bring-your-own-detector: precomputed detections go through `jrmot-track npz|jrdb
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 from pathlib import Path
@@ -135,13 +134,12 @@ def _sequences(args) -> list[str]:
     from tracking.io.jrdb import JRDBDataset
 
     if args.split:
-        splits_path = args.root / "splits.json"
-        if not splits_path.exists():
-            raise SystemExit(f"{splits_path}: not found (needed by --split {args.split})")
-        splits = json.loads(splits_path.read_text())
-        if args.split not in splits:
-            raise SystemExit(f"{splits_path}: no split {args.split!r}; it has {sorted(splits)}")
-        return list(splits[args.split])
+        from tracking.io.jrdb.splits import read_split
+
+        try:
+            return read_split(args.root, args.split)
+        except (FileNotFoundError, ValueError) as err:
+            raise SystemExit(f"--split {args.split}: {err}") from err
     return JRDBDataset(args.root).sequences()
 
 

@@ -26,7 +26,6 @@ from datamodules.frustum import (
     FrustumDataset,
     JitterConfig,
     jrdb_frustum_frames,
-    read_split,
 )
 from datamodules.fusion_features import (
     FeatureCache,
@@ -41,6 +40,7 @@ from models.fpointnet import FPointNetTargets, build_fpointnet, fpointnet_loss
 from models.fpointnet.metrics import box_metrics
 from models.fusion import build_fusion, cross_frame_retrieval
 from models.losses import SemiHardTripletLoss
+from tracking.io.jrdb.splits import read_split
 
 
 def evaluate_fpointnet(model, dataset: FrustumDataset, batch_size: int = 64) -> dict:

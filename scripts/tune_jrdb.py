@@ -139,9 +139,10 @@ def calibrate_hull(root: Path, split: str = "train") -> dict:
     from tracking.box_models import CylindricalBoxModel
     from tracking.io.jrdb.calibration import read_jrdb_calibration
     from tracking.io.jrdb.labels import correspond_2d_3d, read_labels_2d, read_labels_3d
+    from tracking.io.jrdb.splits import read_split
 
     model = CylindricalBoxModel(read_jrdb_calibration(root / "calibration").stitched_camera())
-    names = json.loads((root / "splits.json").read_text())[split]
+    names = read_split(root, split)
     z, b, trunc = [], [], []
     for name in names:
         l3 = read_labels_3d(root / "labels" / "labels_3d" / f"{name}.json")

@@ -15,9 +15,9 @@ from datamodules.detection import (
     DetectionDataModule,
     JRDBPanoramas,
     TileDataset,
-    read_splits,
 )
 from models.detection import TilingConfig, predict_panorama, tiling_from_normalisation
+from tracking.io.jrdb.splits import read_splits
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 TILING = ["model.tiling.tile_width=288", "model.tiling.overlap=96"]
@@ -65,11 +65,10 @@ def test_augmented_tiles_are_seeded(synthetic_root) -> None:
 
 
 def test_bad_inputs_name_file_and_frame(synthetic_root, tmp_path) -> None:
-    with pytest.raises(DetectionDataError, match="splits.json: missing"):
-        read_splits(tmp_path)
-    (tmp_path / "splits.json").write_text('{"train": "a"}')
-    with pytest.raises(DetectionDataError, match="field 'train' must be a list"):
-        read_splits(tmp_path)
+    missing_root = tmp_path / "no_splits"
+    missing_root.mkdir()
+    with pytest.raises(FileNotFoundError, match="splits.json: missing"):
+        DetectionDataModule(root=str(missing_root)).setup("fit")
     name = read_splits(synthetic_root)["val"][0]
     bad_root = tmp_path / "bad"
     import shutil

@@ -128,8 +128,9 @@ def test_every_3d_recipe_composes(experiment, target, monitor, tmp_path):
 def test_training_frustums_from_detection_files(tiny_root, tmp_path):
     from dataclasses import replace
 
-    from datamodules.frustum import FrustumDataError, FrustumDataModule, read_split
+    from datamodules.frustum import FrustumDataError, FrustumDataModule
     from tracking.io.jrdb import JRDBDataset, write_labels_2d
+    from tracking.io.jrdb.splits import read_split
 
     ds = JRDBDataset(tiny_root)
     for seq in read_split(tiny_root, "train"):

@@ -474,3 +474,32 @@ def test_jrdb_kitti_like_columns_follow_the_toolkit_and_invert():
     # toolkit: x = -cy, y = -cz + h/2, z = cx, rotation_y = -rot_z
     np.testing.assert_allclose(k, [[1.8, 0.5, 0.6, 1.0, -0.2 + 0.9, 3.0, -0.4]], atol=1e-12)
     np.testing.assert_allclose(jrdb_kitti_like_to_boxes(k), box, atol=1e-12)
+
+
+def test_splits_reader_reads_and_names_file_line_and_split(tmp_path) -> None:
+    import pytest
+
+    from tracking.io.errors import DataFormatError
+    from tracking.io.jrdb.splits import read_split, read_splits
+
+    path = tmp_path / "splits.json"
+    with pytest.raises(FileNotFoundError, match=r"splits\.json: missing"):
+        read_splits(tmp_path)
+    path.write_text('{"train": ["b", "a"], "val": [], "test": ["c"]}')
+    assert read_splits(tmp_path) == {"train": ["b", "a"], "val": [], "test": ["c"]}
+    assert read_split(tmp_path, "train") == ["b", "a"]
+    with pytest.raises(DataFormatError, match=r"field 'extra': no such split \(has \['test'"):
+        read_split(tmp_path, "extra")
+    path.write_text('{"train": "a"}')
+    with pytest.raises(DataFormatError, match=r"splits\.json: field 'train': must be a list"):
+        read_splits(tmp_path)
+    path.write_text('{"train": ["a", 3]}')
+    with pytest.raises(DataFormatError, match="field 'train'"):
+        read_splits(tmp_path)
+    path.write_text('{\n"train": [,]}')
+    with pytest.raises(DataFormatError, match=r"splits\.json:line 2: not JSON") as err:
+        read_splits(tmp_path)
+    assert err.value.path == str(path) and err.value.line == 2
+    path.write_text('["a"]')
+    with pytest.raises(DataFormatError, match="expected an object"):
+        read_splits(tmp_path)

@@ -35,11 +35,12 @@ def tiny_sample_set(tmp_path_factory) -> Path:
 
 
 def test_sample_crops_follow_the_labels(tiny_sample_set):
-    from datamodules.reid import JRDBCropSource, read_split_names
+    from datamodules.reid import JRDBCropSource
     from tracking.io.jrdb import JRDBDataset
+    from tracking.io.jrdb.splits import read_splits
 
     train, val = JRDBCropSource(str(tiny_sample_set), min_height=12).load((64, 32))
-    splits = read_split_names(tiny_sample_set)
+    splits = read_splits(tiny_sample_set)
     assert {i.split("/")[0] for i in train.identities} <= set(splits["train"])
     assert {i.split("/")[0] for i in val.identities} <= set(splits["val"])
     # every kept crop is one label box of at least 12 px in its sequence
