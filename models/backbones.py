@@ -23,6 +23,8 @@ import torch
 import torchvision
 from torch import nn
 
+from models.weights import WeightsError, read_state_dict
+
 log = logging.getLogger(__name__)
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
@@ -75,10 +77,6 @@ OFFLINE_RELEASES: dict[str, OfflineRelease] = {
 }
 
 
-class WeightsError(ValueError):
-    """Weights that cannot be found or do not fit the architecture."""
-
-
 def weights_cache_dir() -> Path:
     return Path(os.environ.get("JRMOT_CACHE", Path.home() / ".cache" / "jrmot")) / "weights"
 
@@ -101,19 +99,6 @@ def resolve_weights_file(weights: str | os.PathLike[str]) -> Path:
     if not path.is_file():
         raise WeightsError(f"{path}: weights file not found")
     return path
-
-
-def read_state_dict(path: Path) -> dict[str, torch.Tensor]:
-    if path.suffix == ".safetensors":
-        from safetensors.torch import load_file
-
-        return load_file(str(path))
-    state = torch.load(path, map_location="cpu", weights_only=True)
-    if isinstance(state, dict) and "state_dict" in state and isinstance(state["state_dict"], dict):
-        state = state["state_dict"]
-    if not isinstance(state, dict):
-        raise WeightsError(f"{path}: expected a state dict, got {type(state).__name__}")
-    return state
 
 
 def torchvision_release_state_dict(name: str) -> dict[str, torch.Tensor]:

@@ -27,7 +27,9 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
+
+from models.weights import read_state_dict
 
 SCHEMA_VERSION = 1
 BUNDLE_FORMAT = "jrmot-bundle"
@@ -249,7 +251,7 @@ class Bundle:
         return self.entries[name]
 
     def state_dict(self, name: str) -> dict[str, torch.Tensor]:
-        return load_file(str(self.directory / self.entry(name).weights_file))
+        return read_state_dict(self.directory / self.entry(name).weights_file)
 
     def model(self, name: str, device: str | torch.device = "cpu") -> torch.nn.Module:
         """The model rebuilt from its manifest config, weights loaded strictly, in eval mode."""

@@ -22,7 +22,8 @@ from torchvision.models.detection.faster_rcnn import FastRCNNPredictor
 from torchvision.models.detection.mask_rcnn import MaskRCNNPredictor
 from torchvision.ops import MultiScaleRoIAlign
 
-from models.detection.weights import load_state_dict_file, resolve_weights
+from models.detection.weights import resolve_weights
+from models.weights import read_state_dict
 
 _BUILDERS = {
     ("fasterrcnn", "mobilenet_v3_large_320"): tvd.fasterrcnn_mobilenet_v3_large_320_fpn,
@@ -141,13 +142,13 @@ def build_rcnn(
             **kwargs,
         )
     if weights_backbone is not None and named_bb is None:
-        state = load_state_dict_file(resolve_weights(weights_backbone))
+        state = read_state_dict(resolve_weights(weights_backbone))
         missing, _ = model.backbone.body.load_state_dict(state, strict=False)
         if len(missing) == len(model.backbone.body.state_dict()):
             raise ValueError(f"{weights_backbone}: no key matches the {backbone} backbone")
     detector = RCNNDetector(model, arch)
     if weights is not None and named is None:
-        state = load_state_dict_file(resolve_weights(weights))
+        state = read_state_dict(resolve_weights(weights))
         if not any(k.startswith("model.") for k in state):
             state = {f"model.{k}": v for k, v in state.items()}
         detector.load_state_dict(state)

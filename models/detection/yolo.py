@@ -24,7 +24,8 @@ from models.detection.darknet import (
     load_darknet_weights,
     parse_darknet_cfg,
 )
-from models.detection.weights import load_state_dict_file, resolve_weights
+from models.detection.weights import resolve_weights
+from models.weights import read_state_dict
 
 YOLOV3_TINY_ANCHORS = ((10, 14), (23, 27), (37, 58), (81, 82), (135, 169), (344, 319))
 
@@ -327,7 +328,7 @@ def build_yolo(
             if num_classes != cfg_classes:
                 model.net.replace_heads(num_classes)
         else:
-            model.load_state_dict(load_state_dict_file(path))
+            model.load_state_dict(read_state_dict(path))
     return model
 
 

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import torch
-
 from models.fpointnet.box_coder import box_corners, decode_heading, encode_heading
 from models.fpointnet.loss import FPointNetLossWeights, FPointNetTargets, fpointnet_loss
 from models.fpointnet.model import FPointNet, FPointNetOutput
+from models.weights import read_state_dict
 
 __all__ = [
     "FPointNet",
@@ -47,20 +46,10 @@ def build_fpointnet(
         width=width,
     )
     if weights is not None:
-        model.load_state_dict(_read_state_dict(Path(weights)))
+        model.load_state_dict(read_state_dict(weights))
     return model
 
 
 def decode_boxes(model: FPointNet, out: FPointNetOutput):
     """(B, 7) float64 numpy boxes [x, y, z, l, w, h, yaw] in the frustum frame (argmax bins)."""
     return model.decode(out)[0].double().cpu().numpy()
-
-
-def _read_state_dict(path: Path) -> dict[str, torch.Tensor]:
-    if not path.exists():
-        raise FileNotFoundError(f"F-PointNet weights not found: {path}")
-    if path.suffix == ".safetensors":
-        from safetensors.torch import load_file
-
-        return load_file(str(path))
-    return torch.load(path, map_location="cpu", weights_only=True)

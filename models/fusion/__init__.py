@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import torch
-
 from models.fusion.metrics import RetrievalMetrics, cross_frame_retrieval
 from models.fusion.model import FusionMLP
+from models.weights import read_state_dict
 
 __all__ = ["FusionMLP", "RetrievalMetrics", "build_fusion", "cross_frame_retrieval"]
 
@@ -29,13 +28,5 @@ def build_fusion(
         raise ValueError(f"build_fusion: hidden needs two sizes (three layers), got {hidden}")
     model = FusionMLP(dim_2d, dim_3d, hidden, out_dim, dropout, input_norm, residual, init_3d_gain)
     if weights is not None:
-        path = Path(weights)
-        if not path.exists():
-            raise FileNotFoundError(f"fusion weights not found: {path}")
-        if path.suffix == ".safetensors":
-            from safetensors.torch import load_file
-
-            model.load_state_dict(load_file(str(path)))
-        else:
-            model.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+        model.load_state_dict(read_state_dict(weights))
     return model
