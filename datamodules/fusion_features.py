@@ -27,6 +27,14 @@ from datamodules.frustum import FrustumFrame, iter_jrdb_frustum_frames
 from models.fpointnet.inference import fpointnet_on_boxes
 from tracking.geometry.projection import CylindricalCamera
 from tracking.io.jrdb.splits import read_split
+from tracking.pipeline.crops import (
+    IMAGENET_MEAN,
+    IMAGENET_STD,
+    PIXEL_RANGE,
+    cut_crop,
+    normalise_crops,
+    resize_crop,
+)
 
 log = logging.getLogger(__name__)
 
@@ -37,21 +45,6 @@ CACHE_FIELDS = ("f2d", "f3d", "identity", "frame", "sequence", "has_3d")
 
 class FeatureCacheError(ValueError):
     """A feature cache file that is missing a field or whose fields disagree in length."""
-
-
-def crop_box(image: NDArray, box_xyxy: NDArray, panorama: bool) -> NDArray:
-    """(h, w, 3) pixels of one box, clipped to the image rows; a panorama box wraps its columns
-    around the seam (x2 > width reads columns from the left edge)."""
-    h, w = image.shape[:2]
-    x1, y1, x2, y2 = (float(v) for v in box_xyxy)
-    r0, r1 = int(np.clip(np.floor(y1), 0, h - 1)), int(np.clip(np.ceil(y2), 1, h))
-    c0, c1 = int(np.floor(x1)), int(np.ceil(x2))
-    if panorama:
-        cols = np.mod(np.arange(c0, max(c1, c0 + 1)), w)
-    else:
-        c0, c1 = int(np.clip(c0, 0, w - 1)), int(np.clip(c1, c0 + 1, w))
-        cols = np.arange(c0, c1)
-    return image[r0 : max(r1, r0 + 1)][:, cols]
 
 
 def colour_histogram_encoder(bins: int = 8) -> CropEncoder:
@@ -75,27 +68,21 @@ class ReIDCropEncoder:
     ``{"mean": [3], "std": [3], "input_hw": [H, W], "pixel_range": 255}`` (RGB)."""
 
     def __init__(self, model: torch.nn.Module, normalisation: dict, batch_size: int = 64) -> None:
-        import cv2  # noqa: F401  (checked here so a missing OpenCV fails at construction)
-
         self.model = model.eval()
-        self.mean = torch.tensor(normalisation.get("mean", [0.485, 0.456, 0.406]))[:, None, None]
-        self.std = torch.tensor(normalisation.get("std", [0.229, 0.224, 0.225]))[:, None, None]
+        self.mean = tuple(normalisation.get("mean", IMAGENET_MEAN))
+        self.std = tuple(normalisation.get("std", IMAGENET_STD))
         self.hw = tuple(normalisation.get("input_hw", [256, 128]))
-        self.pixel_range = float(normalisation.get("pixel_range", 255))
+        self.pixel_range = float(normalisation.get("pixel_range", PIXEL_RANGE))
         self.batch_size = batch_size
 
     @torch.no_grad()
     def __call__(self, crops: list[NDArray]) -> NDArray:
-        import cv2
-
+        """Crops cut by ``tracking.pipeline.crops.cut_crop`` at their own size -> (N, D2)."""
         feats = []
         for s in range(0, len(crops), self.batch_size):
-            chunk = [
-                cv2.resize(c, (self.hw[1], self.hw[0]), interpolation=cv2.INTER_LINEAR)
-                for c in crops[s : s + self.batch_size]
-            ]
-            x = torch.from_numpy(np.stack(chunk)).permute(0, 3, 1, 2).float() / self.pixel_range
-            out = self.model((x - self.mean) / self.std)
+            chunk = np.stack([resize_crop(c, self.hw) for c in crops[s : s + self.batch_size]])
+            x = torch.from_numpy(normalise_crops(chunk, self.mean, self.std, self.pixel_range))
+            out = self.model(x)
             # the global feature before normalisation, as the tracker's BundleReid passes it
             g = out.global_features if hasattr(out, "global_features") else out
             feats.append(g.float().numpy())
@@ -187,7 +174,7 @@ def cache_fusion_features(
         if not keep.any():
             continue
         panorama = isinstance(frame.camera, CylindricalCamera)
-        crops = [crop_box(frame.image, frame.boxes2d[k], panorama) for k in np.flatnonzero(keep)]
+        crops = [cut_crop(frame.image, frame.boxes2d[k], panorama) for k in np.flatnonzero(keep)]
         f2d.append(np.asarray(crop_encoder(crops), dtype=np.float32))
         shape = np.asarray(shape_encoder(frame), dtype=np.float32)
         f3d.append(shape[keep])

@@ -14,15 +14,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
-import cv2
 import lightning as L
 import numpy as np
 import torch
 from numpy.typing import NDArray
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from models.backbones import IMAGENET_MEAN, IMAGENET_STD
 from tracking.io.jrdb.splits import read_splits
+from tracking.pipeline.crops import (
+    IMAGENET_MEAN,
+    IMAGENET_STD,
+    PIXEL_RANGE,
+    cut_crop,
+    normalise_crops,
+    resize_crop,
+)
 
 log = logging.getLogger(__name__)
 
@@ -63,19 +69,15 @@ class CropSet:
         )
 
 
-def resize_crop(image: NDArray[np.uint8], input_hw: Sequence[int]) -> NDArray[np.uint8]:
-    return cv2.resize(image, (int(input_hw[1]), int(input_hw[0])), interpolation=cv2.INTER_AREA)
-
-
 def cut_panorama_crop(image: NDArray[np.uint8], box: NDArray[np.floating]) -> NDArray[np.uint8]:
-    """Crop an xyxy pixel box from a 360° panorama; x2 > width wraps across the seam."""
+    """A labelled xyxy box's pixels on the 360-degree panorama (``tracking.pipeline.crops``: the
+    deployment path; x2 > width wraps across the seam). A label box without area, or outside
+    the image rows, is an error in the labels, not a one-pixel crop."""
     height, width = image.shape[:2]
-    x1, y1, x2, y2 = (int(round(v)) for v in box)
-    y1, y2 = max(y1, 0), min(y2, height)
-    if x2 <= x1 or y2 <= y1:
+    x1, y1, x2, y2 = (float(v) for v in box)
+    if x2 <= x1 or min(y2, height) <= max(y1, 0):
         raise CropDataError(f"empty crop box {list(box)} in a {width}x{height} image")
-    columns = np.arange(x1, x2) % width
-    return image[y1:y2][:, columns]
+    return cut_crop(image, box, wrap=True)
 
 
 def split_by_identity(crops: CropSet, val_fraction: float, seed: int) -> tuple[CropSet, CropSet]:
@@ -276,8 +278,7 @@ class ReIDCropDataset(Dataset):
         self.crops = crops
         self.identity_names, self.labels = np.unique(crops.identities, return_inverse=True)
         _, self.group_ids = np.unique(crops.groups, return_inverse=True)
-        self.mean = torch.tensor(mean, dtype=torch.float32).view(3, 1, 1)
-        self.std = torch.tensor(std, dtype=torch.float32).view(3, 1, 1)
+        self.mean, self.std = tuple(mean), tuple(std)
 
     def __len__(self) -> int:
         return len(self.crops)
@@ -289,9 +290,8 @@ class ReIDCropDataset(Dataset):
             image = image[:, ::-1]
         if key.shift_y or key.shift_x:
             image = np.roll(image, (key.shift_y, key.shift_x), axis=(0, 1))
-        tensor = torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).float() / 255.0
         return {
-            "image": (tensor - self.mean) / self.std,
+            "image": torch.from_numpy(normalise_crops(image, self.mean, self.std)),
             "label": torch.tensor(self.labels[key.index], dtype=torch.int64),
             "group": torch.tensor(self.group_ids[key.index], dtype=torch.int64),
             "index": torch.tensor(key.index, dtype=torch.int64),
@@ -418,7 +418,7 @@ class ReIDDataModule(L.LightningDataModule):
             "mean": list(self.mean),
             "std": list(self.std),
             "input_hw": list(self.input_hw),
-            "pixel_range": 255,
+            "pixel_range": PIXEL_RANGE,
             "channels": "RGB",
         }
 

@@ -27,9 +27,6 @@ from models.weights import WeightsError, read_state_dict
 
 log = logging.getLogger(__name__)
 
-IMAGENET_MEAN = (0.485, 0.456, 0.406)
-IMAGENET_STD = (0.229, 0.224, 0.225)
-
 
 @dataclass(frozen=True)
 class OfflineRelease:

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import FloatArray
+from tracking.pipeline.crops import IMAGENET_MEAN, IMAGENET_STD, PIXEL_RANGE, normalise_crops
 from tracking.pipeline.detection_block import APPEARANCES, Appearance, DetectionBlock, PipelineError
 from tracking.pipeline.reference import FrustumCentroidEstimator
 from tracking.pipeline.stages import AppearanceEncoder, BoxEstimator3D, Detector2D, FeatureFusion
@@ -103,15 +104,9 @@ class BundleReid:
 
     @torch.no_grad()
     def __call__(self, crops: NDArray[np.uint8]) -> NDArray[np.float32]:
-        x = (
-            torch.from_numpy(np.ascontiguousarray(crops))
-            .to(self.device)
-            .permute(0, 3, 1, 2)
-            .float()
-        )
-        mean = torch.as_tensor(self.mean, device=self.device)[:, None, None]
-        std = torch.as_tensor(self.std, device=self.device)[:, None, None]
-        out = self.model((x / self.pixel_range - mean) / std)
+        # normalised by the function training's Dataset uses (tracking.pipeline.crops)
+        x = normalise_crops(crops, self.mean, self.std, self.pixel_range)
+        out = self.model(torch.from_numpy(x).to(self.device))
         g = out.global_features if hasattr(out, "global_features") else out
         return g.float().cpu().numpy()
 
@@ -231,10 +226,10 @@ def build_block(
         encoder = BundleReid(
             bundle.model(reid_name, device),
             tuple(norm.get("input_hw", (256, 128))),
-            np.asarray(norm.get("mean", (0.485, 0.456, 0.406)), np.float32),
-            np.asarray(norm.get("std", (0.229, 0.224, 0.225)), np.float32),
+            np.asarray(norm.get("mean", IMAGENET_MEAN), np.float32),
+            np.asarray(norm.get("std", IMAGENET_STD), np.float32),
             device,
-            float(norm.get("pixel_range", 255.0)),
+            float(norm.get("pixel_range", PIXEL_RANGE)),
         )
     else:
         encoder = ColourHistogramEncoder()

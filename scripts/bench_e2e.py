@@ -32,6 +32,7 @@ def untrained_bundle(out: Path, max_detections: int = 20) -> Path:
     from models.fpointnet import build_fpointnet
     from models.fusion import build_fusion
     from models.reid import build_reid
+    from tracking.pipeline.crops import IMAGENET_MEAN, IMAGENET_STD, PIXEL_RANGE
 
     conf = Path(__file__).resolve().parents[1] / "conf" / "model"
     torch.manual_seed(0)
@@ -65,9 +66,9 @@ def untrained_bundle(out: Path, max_detections: int = 20) -> Path:
             reid.state_dict(),
             {
                 "input_hw": [128, 64],
-                "mean": [0.485, 0.456, 0.406],
-                "std": [0.229, 0.224, 0.225],
-                "pixel_range": 255,
+                "mean": list(IMAGENET_MEAN),
+                "std": list(IMAGENET_STD),
+                "pixel_range": PIXEL_RANGE,
             },
         ),
         ExportArtifact(

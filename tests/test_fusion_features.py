@@ -12,17 +12,17 @@ from datamodules.fusion_features import (
     IdentityBatchSampler,
     cache_fusion_features,
     colour_histogram_encoder,
-    crop_box,
 )
 from models.fpointnet import build_fpointnet
 from tests.test_frustum_dataset import synthetic_frame
+from tracking.pipeline.crops import cut_crop
 
 
 def test_crop_wraps_the_panorama_seam_and_clips_pinhole_boxes():
     img = np.arange(4 * 10 * 3, dtype=np.uint8).reshape(4, 10, 3)
-    crop = crop_box(img, [8, 1, 12, 3], panorama=True)
+    crop = cut_crop(img, [8, 1, 12, 3], wrap=True)
     np.testing.assert_array_equal(crop, img[1:3][:, [8, 9, 0, 1]])
-    np.testing.assert_array_equal(crop_box(img, [8, -2, 12, 3], panorama=False), img[0:3, 8:10])
+    np.testing.assert_array_equal(cut_crop(img, [8, -2, 12, 3], wrap=False), img[0:3, 8:10])
 
 
 def test_cache_round_trip_with_the_fpointnet_encoder(tmp_path):

@@ -120,10 +120,12 @@ def test_jrdb_source_without_val_sequences_holds_out_identities(tmp_path):
 
 
 def test_jrdb_source_without_splits_file(tmp_path):
-    with pytest.raises(CropDataError, match="splits.json: missing"):
+    from tracking.io.errors import DataFormatError
+
+    with pytest.raises(FileNotFoundError, match="splits.json: missing"):
         JRDBCropSource(root=str(tmp_path)).load((16, 8))
     (tmp_path / "splits.json").write_text('{"train": ')
-    with pytest.raises(CropDataError, match="splits.json: line 1: not JSON"):
+    with pytest.raises(DataFormatError, match="splits.json:line 1: not JSON"):
         JRDBCropSource(root=str(tmp_path)).load((16, 8))
 
 
