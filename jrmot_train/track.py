@@ -20,19 +20,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import yaml
+
+from tracking.config import ConfigError, parse_overrides
 
 log = logging.getLogger("jrmot.track")
-
-
-def parse_overrides(items: list[str]) -> dict:
-    out = {}
-    for it in items:
-        key, sep, value = it.partition("=")
-        if not sep:
-            raise SystemExit(f"--set expects key=value, got {it!r}")
-        out[key] = yaml.safe_load(value)
-    return out
 
 
 def _tracker_args(p: argparse.ArgumentParser, default_preset: str | None) -> None:
@@ -197,12 +188,16 @@ def run_jrdb_cmd(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    if argv and argv[0] == "raw":
-        from jrmot_train.track_raw import main as raw_main
+    try:
+        if argv and argv[0] == "raw":
+            from jrmot_train.track_raw import main as raw_main
 
-        return raw_main(argv[1:])
-    args = build_parser().parse_args(argv)
-    return {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command](args)
+            return raw_main(argv[1:])
+        args = build_parser().parse_args(argv)
+        commands = {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}
+        return commands[args.command](args)
+    except ConfigError as err:  # a bad --set or preset: the message, not a traceback
+        raise SystemExit(f"jrmot-track: {err}") from err
 
 
 if __name__ == "__main__":

@@ -20,6 +20,8 @@ import logging
 import sys
 from pathlib import Path
 
+from tracking.config import parse_overrides
+
 log = logging.getLogger("jrmot.track_raw")
 
 
@@ -110,22 +112,6 @@ def build_parser(prog: str = "jrmot-track raw") -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     p.add_argument("-v", "--verbose", action="store_true")
     return p
-
-
-def _parse_value(text: str):
-    import yaml
-
-    return yaml.safe_load(text)
-
-
-def parse_overrides(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--set {item!r}: expected KEY=VALUE")
-        out[key.strip()] = _parse_value(value)
-    return out
 
 
 def _sequences(args) -> list[str]:

@@ -15,7 +15,6 @@ through ``models.registry.build_model(kind, config)`` and returns it in eval mod
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -29,7 +28,7 @@ from typing import Any
 import torch
 from safetensors.torch import save_file
 
-from models.weights import read_state_dict
+from models.weights import read_state_dict, sha256_of
 
 SCHEMA_VERSION = 1
 BUNDLE_FORMAT = "jrmot-bundle"
@@ -77,14 +76,6 @@ class BundleEntry:
     metrics: dict[str, float]
     source_checkpoint: str | None
     exported_at: str
-
-
-def sha256_of(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def _check_json(value: Any, where: str) -> None:

@@ -7,6 +7,7 @@ with it under ``"state_dict"`` (Lightning checkpoints) or ``"model"`` (common re
 
 from __future__ import annotations
 
+import hashlib
 import pickle
 from collections.abc import Mapping
 from pathlib import Path
@@ -19,6 +20,15 @@ NESTED_STATE_KEYS = ("state_dict", "model")
 
 class WeightsError(ValueError):
     """Weights that cannot be found, read, or do not fit the architecture."""
+
+
+def sha256_of(path: str | Path) -> str:
+    """Hex sha256 of a file, read in 1 MiB chunks (bundle manifests, fetched releases)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
 
 
 def read_state_dict(path: str | Path) -> dict[str, torch.Tensor]:

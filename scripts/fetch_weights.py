@@ -26,18 +26,11 @@ PROJECT_ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(PROJECT_ROOT))  # a script run from anywhere finds the project
 
 from models.backbones import OFFLINE_RELEASES, OfflineRelease, weights_cache_dir  # noqa: E402
+from models.weights import sha256_of  # noqa: E402
 
 
 class FetchError(RuntimeError):
     pass
-
-
-def sha256_of(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def wanted_files(release: OfflineRelease) -> list[tuple[str, str, str]]:

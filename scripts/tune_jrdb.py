@@ -30,6 +30,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from tracking.config import parse_overrides  # noqa: E402
 from tracking.types import FrameInput  # noqa: E402
 
 # tracker overrides of each variant, as in conf/demo/default.yaml (variants + ablations)
@@ -163,14 +164,6 @@ def calibrate_hull(root: Path, split: str = "train") -> dict:
             round(float(sv), 3)], "residual_mean_px": r.mean(axis=0).round(2).tolist()}  # fmt: skip
 
 
-def parse_set(items: list[str]) -> dict:
-    out = {}
-    for it in items:
-        key, _, value = it.partition("=")
-        out[key] = yaml.safe_load(value)
-    return out
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -202,7 +195,7 @@ def main() -> None:
     if args.diagnose:
         print(json.dumps({"diagnose": diagnose(args.root, sequences)}), flush=True)
     camera = read_jrdb_calibration(args.root / "calibration").stitched_camera()
-    base = parse_set(args.set)
+    base = parse_overrides(args.set)
     runs: list[tuple[str, dict]] = []
     if args.variants:
         runs = [(name, {**base, **ov}) for name, ov in VARIANTS.items()]

@@ -22,7 +22,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tracking.config import load_preset  # noqa: E402
+from tracking.config import load_preset, parse_overrides  # noqa: E402
 from tracking.runners.kitti import KittiRunnerConfig, run_kitti  # noqa: E402
 
 DEFAULT_DATA = Path(
@@ -120,14 +120,6 @@ def run_and_score(
         return trackeval_kitti_2d(data_root, Path(tmp), cls)
 
 
-def parse_set(items: list[str]) -> dict:
-    out = {}
-    for it in items:
-        key, _, value = it.partition("=")
-        out[key] = yaml.safe_load(value)
-    return out
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -143,7 +135,7 @@ def main() -> None:
         help="2d: trackeval 1.3.0 KITTI 2D (HOTA/MOTA); 3d: AB3DMOT's 3D protocol (sAMOTA)",
     )  # fmt: skip
     args = ap.parse_args()
-    base = parse_set(args.set)
+    base = parse_overrides(args.set)
     runs: list[tuple[str, dict, bool]] = []
     if args.ablation:
         for name, ov in ABLATIONS.items():

@@ -76,3 +76,13 @@ def test_builders_load_through_it(tmp_path) -> None:
     _same(build_fpointnet(**args, weights=tmp_path / "fpn.pt").state_dict(), fpn.state_dict())
     with pytest.raises(FileNotFoundError, match=r"nope\.pt"):
         build_fpointnet(**args, weights=tmp_path / "nope.pt")
+
+
+def test_sha256_of_matches_hashlib_on_a_multi_chunk_file(tmp_path) -> None:
+    import hashlib
+
+    from models.weights import sha256_of
+
+    data = bytes(range(256)) * 9000  # over two 1 MiB chunks
+    (tmp_path / "blob").write_bytes(data)
+    assert sha256_of(tmp_path / "blob") == hashlib.sha256(data).hexdigest()

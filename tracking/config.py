@@ -7,6 +7,7 @@ Each behaviour that deliberately differs from the paper is an option whose comme
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -178,6 +179,22 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
         ):  # fmt: skip
             if len(getattr(out, key)) != n:
                 raise ConfigError(f"{where}.{key}: expected {n} values")
+    return out
+
+
+def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
+    """Command-line ``--set KEY=VALUE`` items -> ``{KEY: VALUE parsed as YAML}`` for
+    ``TrackerConfig.override`` (``association.p_assn=0.6``, ``kalman.hull_scale_2d=[1.1, 1.0]``).
+    ``ConfigError`` names the item without ``=`` or whose value is not YAML."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as err:
+            raise ConfigError(f"--set {item!r}: the value is not YAML ({err})") from err
     return out
 
 
