@@ -98,8 +98,12 @@ def _missing_module(name: str) -> str | None:
 def stage_generate(d: Demo) -> None:
     c = d.cfg["generate"]
     d.run_cmd("generate", [d.fmt(a) for a in c["argv"]], c["budget_s"])
-    if not (d.data / "splits.json").exists():
-        raise StageFailed(f"the generator wrote no {d.data / 'splits.json'}")
+    from tracking.io.jrdb.splits import read_splits
+
+    try:
+        read_splits(d.data)  # the reader every later stage uses
+    except (FileNotFoundError, ValueError) as err:
+        raise StageFailed(f"the generator wrote no readable splits: {err}") from err
 
 
 def _find_checkpoint(run_dir: Path) -> Path | None:
