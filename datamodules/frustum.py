@@ -33,6 +33,7 @@ from datamodules.frustum_frames import (
 )
 from tracking.geometry.boxes import points_in_boxes3d
 from tracking.geometry.frustum import Camera, extract_frustum, frustum_mask, rotate_boxes_z
+from tracking.io.jrdb.splits import read_split
 
 __all__ = [
     "FrustumDataError",
@@ -209,17 +210,6 @@ def _jitter(box: NDArray, cfg: JitterConfig, rng: np.random.Generator) -> NDArra
     return np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
 
 
-def read_split(root: str | Path, split: str) -> list[str]:
-    """Sequence names of ``split`` from ``<root>/splits.json`` ({"train": [...], "val": [...]})."""
-    import json
-
-    path = Path(root) / "splits.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no splits file (generate the sample set first)")
-    splits = json.loads(path.read_text())
-    if split not in splits:
-        raise FrustumDataError(f"{path}: no split '{split}' (has {sorted(splits)})")
-    return [str(s) for s in splits[split]]
 
 
 class FrustumDataModule(L.LightningDataModule):

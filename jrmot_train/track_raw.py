@@ -16,7 +16,6 @@ Bring-your-own-detector: precomputed detections go through `jrmot-track npz|jrdb
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 from pathlib import Path
@@ -28,6 +27,8 @@ if TYPE_CHECKING:
     from tracking.pipeline.detection_block import DetectionBlock
     from tracking.pipeline.run import SequenceReport
     from tracking.sources.frame import FrameSource
+
+from tracking.config import parse_overrides
 
 log = logging.getLogger("jrmot.track_raw")
 
@@ -135,35 +136,18 @@ def _add_output_args(out) -> None:
     out.add_argument("--mp4", action="store_true", help="also mp4 videos of the pictures")
 
 
-def _parse_value(text: str):
-    import yaml
-
-    return yaml.safe_load(text)
-
-
-def parse_overrides(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--set {item!r}: expected KEY=VALUE")
-        out[key.strip()] = _parse_value(value)
-    return out
-
-
 def _sequences(args) -> list[str]:
     if args.sequences:
         return list(args.sequences)
     from tracking.io.jrdb import JRDBDataset
 
     if args.split:
-        splits_path = args.root / "splits.json"
-        if not splits_path.exists():
-            raise SystemExit(f"{splits_path}: not found (needed by --split {args.split})")
-        splits = json.loads(splits_path.read_text())
-        if args.split not in splits:
-            raise SystemExit(f"{splits_path}: no split {args.split!r}; it has {sorted(splits)}")
-        return list(splits[args.split])
+        from tracking.io.jrdb.splits import read_split
+
+        try:
+            return read_split(args.root, args.split)
+        except (FileNotFoundError, ValueError) as err:
+            raise SystemExit(f"--split {args.split}: {err}") from err
     return JRDBDataset(args.root).sequences()
 
 

@@ -15,7 +15,6 @@ through ``models.registry.build_model(kind, config)`` and returns it in eval mod
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -27,7 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
+
+from models.weights import read_state_dict, sha256_of
 
 SCHEMA_VERSION = 1
 BUNDLE_FORMAT = "jrmot-bundle"
@@ -75,14 +76,6 @@ class BundleEntry:
     metrics: dict[str, float]
     source_checkpoint: str | None
     exported_at: str
-
-
-def sha256_of(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def _check_json(value: Any, where: str) -> None:
@@ -249,7 +242,7 @@ class Bundle:
         return self.entries[name]
 
     def state_dict(self, name: str) -> dict[str, torch.Tensor]:
-        return load_file(str(self.directory / self.entry(name).weights_file))
+        return read_state_dict(self.directory / self.entry(name).weights_file)
 
     def model(self, name: str, device: str | torch.device = "cpu") -> torch.nn.Module:
         """The model rebuilt from its manifest config, weights loaded strictly, in eval mode."""

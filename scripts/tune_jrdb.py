@@ -30,6 +30,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from tracking.config import parse_overrides  # noqa: E402
 from tracking.types import FrameInput  # noqa: E402
 
 # tracker overrides of each variant, as in conf/demo/default.yaml (variants + ablations)
@@ -139,9 +140,10 @@ def calibrate_hull(root: Path, split: str = "train") -> dict:
     from tracking.box_models import CylindricalBoxModel
     from tracking.io.jrdb.calibration import read_jrdb_calibration
     from tracking.io.jrdb.labels import correspond_2d_3d, read_labels_2d, read_labels_3d
+    from tracking.io.jrdb.splits import read_split
 
     model = CylindricalBoxModel(read_jrdb_calibration(root / "calibration").stitched_camera())
-    names = json.loads((root / "splits.json").read_text())[split]
+    names = read_split(root, split)
     z, b, trunc = [], [], []
     for name in names:
         l3 = read_labels_3d(root / "labels" / "labels_3d" / f"{name}.json")
@@ -160,14 +162,6 @@ def calibrate_hull(root: Path, split: str = "train") -> dict:
     sv = np.median((hh + r[:, 3] - r[:, 1]) / hh)
     return {"split": split, "n_boxes": int(use.sum()), "hull_scale_2d": [round(float(su), 3),
             round(float(sv), 3)], "residual_mean_px": r.mean(axis=0).round(2).tolist()}  # fmt: skip
-
-
-def parse_set(items: list[str]) -> dict:
-    out = {}
-    for it in items:
-        key, _, value = it.partition("=")
-        out[key] = yaml.safe_load(value)
-    return out
 
 
 def main() -> None:
@@ -201,7 +195,7 @@ def main() -> None:
     if args.diagnose:
         print(json.dumps({"diagnose": diagnose(args.root, sequences)}), flush=True)
     camera = read_jrdb_calibration(args.root / "calibration").stitched_camera()
-    base = parse_set(args.set)
+    base = parse_overrides(args.set)
     runs: list[tuple[str, dict]] = []
     if args.variants:
         runs = [(name, {**base, **ov}) for name, ov in VARIANTS.items()]

@@ -15,8 +15,8 @@ from tracking.io.jrdb.sequences import (
     official_split,
     official_splits,
     sequence_index,
-    splits_for_root,
 )
+from tracking.io.jrdb.splits import read_splits
 
 
 def test_the_lists_have_the_toolkit_shape() -> None:
@@ -59,27 +59,27 @@ def _seq_folders(root: Path, names) -> Path:
 
 def test_splits_for_root_defaults_and_override(tmp_path: Path) -> None:
     train = _seq_folders(tmp_path / "train", JRDB_TRAIN_SEQUENCES[:3])
-    assert splits_for_root(train) == {
+    assert read_splits(train) == {
         "train": official_split("train"),
         "val": official_split("val"),
     }
     test = _seq_folders(tmp_path / "test", JRDB_TEST_SEQUENCES[:1])
-    assert splits_for_root(test) == {"test": official_split("test")}
+    assert read_splits(test) == {"test": official_split("test")}
     (train / "splits.json").write_text(json.dumps({"train": ["a"], "val": ["b"]}))
-    assert splits_for_root(train) == {"train": ["a"], "val": ["b"]}
+    assert read_splits(train) == {"train": ["a"], "val": ["b"]}
 
 
 def test_splits_for_root_errors(tmp_path: Path) -> None:
     own = _seq_folders(tmp_path / "own", ["my-room_0"])
     with pytest.raises(FileNotFoundError, match=r"splits.json: missing.*my-room_0"):
-        splits_for_root(own)
+        read_splits(own)
     download = tmp_path / "download"
     (download / "train_dataset_with_activity").mkdir(parents=True)
     with pytest.raises(FileNotFoundError, match="is the JRDB download folder"):
-        splits_for_root(download)
+        read_splits(download)
     (own / "splits.json").write_text('{"train": ["a"], "val": "b"}')
     with pytest.raises(DataFormatError, match="field 'val'"):
-        splits_for_root(own)
+        read_splits(own)
     (own / "splits.json").write_text('{"train": [\n')
     with pytest.raises(DataFormatError, match="line 2"):
-        splits_for_root(own)
+        read_splits(own)

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import torch
-
 from models.fusion.metrics import RetrievalMetrics, cross_frame_retrieval
 from models.fusion.model import FusionMLP
+from models.weights import read_state_dict
 
 __all__ = ["FusionMLP", "RetrievalMetrics", "build_fusion", "cross_frame_retrieval"]
 
@@ -31,13 +30,5 @@ def build_fusion(
         dim_2d, dim_3d, (sizes[0], sizes[1]), out_dim, dropout, input_norm, residual, init_3d_gain
     )
     if weights is not None:
-        path = Path(weights)
-        if not path.exists():
-            raise FileNotFoundError(f"fusion weights not found: {path}")
-        if path.suffix == ".safetensors":
-            from safetensors.torch import load_file
-
-            model.load_state_dict(load_file(str(path)))
-        else:
-            model.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+        model.load_state_dict(read_state_dict(weights))
     return model

@@ -9,15 +9,10 @@ index (``tracking.io.jrdb.leaderboard``). Both lists happen to be sorted by name
 
 Validation: the seven sequences that ``detection_eval/README.md`` of the same toolkit suggests
 ("Suggested Validation Split"); ``train`` is the other 20 labelled sequences. JRDB's download
-ships no split file; a ``splits.json`` at a dataset root overrides these (``splits_for_root``).
+ships no split file; a ``splits.json`` at a dataset root overrides these (``tracking.io.jrdb.splits.read_splits``).
 """
 
 from __future__ import annotations
-
-import json
-from pathlib import Path
-
-from tracking.io.errors import DataFormatError
 
 # The download's two roots (JRDB 2019): the labelled train set and the unlabelled test set.
 TRAIN_ROOT_NAME = "train_dataset_with_activity"
@@ -130,56 +125,3 @@ def sequence_index(name: str) -> int:
 
 def is_test_sequence(name: str) -> bool:
     return name in JRDB_TEST_SEQUENCES
-
-
-def read_splits_json(path: str | Path) -> dict[str, list[str]]:
-    """A ``splits.json``: {"train": [...], "val": [...], ...} (lists of sequence names)."""
-    p = Path(path)
-    try:
-        tree = json.loads(p.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as err:
-        raise DataFormatError(p, f"not JSON ({err.msg})", line=err.lineno) from None
-    if not isinstance(tree, dict):
-        raise DataFormatError(p, "expected an object {split: [sequence, ...]}")
-    for key, names in tree.items():
-        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-            raise DataFormatError(p, "must be a list of sequence names", field=str(key))
-    return {str(k): list(v) for k, v in tree.items()}
-
-
-def splits_for_root(root: str | Path) -> dict[str, list[str]]:
-    """The splits of a JRDB-layout root: its ``splits.json`` when present (the generated sample
-    set writes one; a user may add one to override), else JRDB 2019's official splits.
-
-    The default is taken only where the root's sequences are JRDB's own: a train root gets
-    {"train", "val"} (the test names are absent from it), a test root {"test"}. A root with
-    neither a ``splits.json`` nor JRDB sequence names raises ``FileNotFoundError`` saying so.
-    """
-    base = Path(root)
-    path = base / "splits.json"
-    if path.is_file():
-        return read_splits_json(path)
-    present = _sequence_folders(base)
-    if present and present <= set(JRDB_TRAIN_SEQUENCES):
-        return {"train": official_split("train"), "val": official_split("val")}
-    if present and present <= set(JRDB_TEST_SEQUENCES):
-        return {"test": official_split("test")}
-    if not present and (base / TRAIN_ROOT_NAME).is_dir():
-        raise FileNotFoundError(
-            f"{base} is the JRDB download folder, not a dataset root: use "
-            f"{base / TRAIN_ROOT_NAME} (paths.jrdb_root={base} does that for every jrdb_* recipe)"
-        )
-    unknown = sorted(present - set(JRDB_TRAIN_SEQUENCES) - set(JRDB_TEST_SEQUENCES))
-    raise FileNotFoundError(
-        f"{path}: missing, and the root's sequences are not all JRDB 2019 train or test "
-        f"sequences (found {len(present)}, unknown: {unknown[:3]}); add a splits.json "
-        '({"train": [...], "val": [...]}) or point the root at train_dataset_with_activity/'
-    )
-
-
-def _sequence_folders(root: Path) -> set[str]:
-    names: set[str] = set()
-    for base in (root / "images" / "image_stitched", root / "pointclouds" / "upper_velodyne"):
-        if base.is_dir():
-            names.update(p.name for p in base.iterdir() if p.is_dir())
-    return names
