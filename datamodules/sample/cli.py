@@ -41,7 +41,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--set", action="append", default=[], metavar="FIELD=JSON",
         help="any other SampleSetConfig field, e.g. --set 'walkers=[10,14]' --set spawn_rate=0.8",
     )  # fmt: skip
-    p.add_argument("--overwrite", action="store_true", help="write into a non-empty foreign folder")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="remove the generated set already in --out first (a folder the generator did not "
+        "write is never removed)",
+    )
     p.add_argument("--preview", type=Path, default=None, help="also write a PNG of one frame")
     p.add_argument("--quiet", action="store_true", help="print only the JSON summary")
     return p

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import logging
+import shutil
 import time
 from pathlib import Path
 
@@ -117,15 +118,51 @@ def _boxes2d(frame: FrameData) -> JRDBBoxes2D:
     )
 
 
+# What the generator writes at the root of a set: an old set is removed only if it holds a
+# marker file and nothing but these, so ``overwrite`` never deletes a folder it did not write.
+_MARKERS = ("generator.json", "splits.json")
+_GENERATED = frozenset(
+    {"calibration", "images", "pointclouds", "labels", "timestamps", *_MARKERS}
+)
+
+
 def _check_out_dir(out_dir: Path, overwrite: bool) -> None:
+    """Refuse a non-empty ``out_dir`` unless ``overwrite``; then remove the old generated set.
+
+    A stale set left in place would mix old frames and sequences with the new ones (more images
+    than labels, old sequences still listed), so the folder must be empty or be replaced whole.
+    """
     if out_dir.exists() and not out_dir.is_dir():
         raise SampleSetError(f"{out_dir}: exists and is not a folder")
-    if out_dir.is_dir() and any(out_dir.iterdir()):
-        if not (out_dir / "generator.json").is_file() and not overwrite:
-            raise SampleSetError(
-                f"{out_dir}: folder is not empty and holds no generator.json (not a generated "
-                "sample set); choose another folder or pass overwrite=True"
-            )
+    if not out_dir.is_dir():
+        return
+    entries = sorted(e.name for e in out_dir.iterdir())
+    if not entries:
+        return
+    markers = [m for m in _MARKERS if (out_dir / m).is_file()]
+    foreign = [e for e in entries if e not in _GENERATED]
+    if not markers or foreign:
+        why = (
+            "holds no generator.json or splits.json"
+            if not markers
+            else f"holds entries the generator does not write: {', '.join(foreign[:5])}"
+        )
+        raise SampleSetError(
+            f"{out_dir}: folder is not empty and {why} (not a generated sample set); "
+            "choose another folder (nothing was removed)"
+        )
+    if not overwrite:
+        raise SampleSetError(
+            f"{out_dir}: holds a generated sample set ({', '.join(entries)}); pass --overwrite "
+            "(overwrite=True) to remove it first, or choose another folder"
+        )
+    log.warning("%s: removing the old generated set first: %s", out_dir, ", ".join(entries))
+    for name in entries:
+        path = out_dir / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
 
 
 def write_frame(ds: JRDBDataset, seq: str, frame: FrameData, jpeg_quality: int) -> int:

@@ -22,10 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from tracking.evaluation.benchmark import read_sequences
-from tracking.evaluation.kitti import check_tracking_rows, split_by_frame
+from tracking.evaluation.kitti import ResultFileError, check_tracking_rows, split_by_frame
 from tracking.evaluation.sequence import SequenceData
 from tracking.evaluation.summary import evaluate_sequences
 from tracking.geometry.iou import iou3d
+from tracking.io.jrdb.dataset import read_image_timestamps
 from tracking.io.jrdb.labels import read_labels_3d
 from tracking.io.jrdb.results import JRDBTracks, read_jrdb_tracking_file, tracks_from_labels_3d
 
@@ -81,14 +82,30 @@ def jrdb_sequences(
     seqs = []
     for name, g in gt.items():
         r = results.get(name) or JRDBTracks.from_arrays([], [], np.zeros((0, 7)))
-        last = max(g.frame.max(initial=-1), r.frame.max(initial=-1))
-        frames = n_frames[name] if n_frames else int(last) + 1
+        # the frame range is the ground truth's: results past it are refused, not scored
+        frames = n_frames[name] if n_frames else int(g.frame.max(initial=-1)) + 1
         for rows in (g, r):
-            check_tracking_rows(
-                rows.source or name, rows.frame, rows.track_id, rows.type, rows.lines, frames
-            )
+            _check_rows(rows, name, frames)
         seqs.append(jrdb_sequence(name, g, r, frames, rules))
     return seqs
+
+
+def _check_rows(rows: JRDBTracks, name: str, n_frames: int) -> None:
+    """``check_tracking_rows`` for rows read from a text file; rows from JSON labels or built in
+    memory have no line (-1), so their frame range and duplicate ids are named by frame."""
+    path = rows.source or name
+    if (rows.lines >= 0).all():
+        check_tracking_rows(path, rows.frame, rows.track_id, rows.type, rows.lines, n_frames)
+        return
+    _check_result_frames(rows, n_frames, "the ground truth")
+    valid = np.flatnonzero(rows.track_id >= 0)
+    pairs, counts = np.unique(
+        np.stack([rows.frame[valid], rows.track_id[valid]], axis=1), axis=0, return_counts=True
+    )
+    if (counts > 1).any():
+        f, tid = pairs[np.flatnonzero(counts > 1)[0]]
+        raise ResultFileError(path, None, f"track id {tid} appears twice in frame {f}", "track_id")
+    check_tracking_rows(path, rows.frame, rows.track_id, rows.type, rows.lines, None)
 
 
 def evaluate_jrdb_tracks(
@@ -127,12 +144,46 @@ def jrdb_gt_sequences(gt_dir: str | Path) -> list[str]:
 
 def read_jrdb_gt(gt_dir: str | Path, name: str) -> JRDBTracks:
     """Ground truth of one sequence: KITTI-like ``label_02/NAME.txt`` or JRDB ``NAME.json``."""
+    return _read_gt(gt_dir, name)[0]
+
+
+def _read_gt(gt_dir: str | Path, name: str) -> tuple[JRDBTracks, int, str]:
+    """Ground truth of one sequence, its frame count and where that count comes from.
+
+    The count is the sequence's, never the results': the image timestamps
+    (``gt_dir/timestamps/NAME/frames_img.json``) when there, else the frames JRDB's JSON labels
+    list (empty ones included), else the last ground-truth row of a ``.txt`` file.
+    """
     for path in _gt_candidates(Path(gt_dir), name):
         if path.is_file():
             if path.suffix == ".json":
-                return tracks_from_labels_3d(read_labels_3d(path), str(path))
-            return read_jrdb_tracking_file(path)
+                labels = read_labels_3d(path)
+                gt = tracks_from_labels_3d(labels, str(path))
+                n, how = max(labels, default=-1) + 1, f"the frames listed in {path}"
+            else:
+                gt = read_jrdb_tracking_file(path)
+                n, how = int(gt.frame.max(initial=-1)) + 1, f"the last ground-truth frame of {path}"
+            stamps = Path(gt_dir) / "timestamps" / name / "frames_img.json"
+            if stamps.is_file():
+                n, how = max(read_image_timestamps(stamps), default=-1) + 1, f"{stamps}"
+            return gt, n, how
     raise FileNotFoundError(f"ground truth for sequence {name} not found under {gt_dir}")
+
+
+def _check_result_frames(res: JRDBTracks, n_frames: int, how: str) -> None:
+    """A result row outside the ground truth's frames 0..n-1 means the frames do not line up
+    (e.g. a file shifted by one): scoring it would be silently wrong, so it is refused."""
+    out = np.flatnonzero((res.frame < 0) | (res.frame >= n_frames))
+    if len(out):
+        r = int(out[0])
+        line = int(res.lines[r]) if res.lines[r] >= 0 else None
+        raise ResultFileError(
+            res.source,
+            line,
+            f"frame {res.frame[r]} outside the ground truth's frames 0..{n_frames - 1} "
+            f"({len(out)} rows; range from {how}; pass --seqmap to state the frame count)",
+            "frame",
+        )
 
 
 def read_jrdb_layout(
@@ -146,6 +197,8 @@ def read_jrdb_layout(
     Ground truth: ``gt_dir/label_02/NAME.txt`` (KITTI-like), ``gt_dir/NAME.txt``, or JRDB's JSON
     labels ``gt_dir/labels/labels_3d/NAME.json`` (a JRDB dataset root) / ``gt_dir/NAME.json``.
     Results: ``results_dir/NAME.txt``. Sequences from ``seqmap``, ``sequences`` or the gt files.
+    Frame counts from ``seqmap``, else from the ground truth (``_read_gt``): a result frame
+    outside them is a ``ResultFileError``.
     """
     res_dir = Path(results_dir)
     if seqmap is not None:
@@ -154,13 +207,15 @@ def read_jrdb_layout(
         infos = dict.fromkeys(sequences or jrdb_gt_sequences(gt_dir))
     gt, res, n_frames = {}, {}, {}
     for name, count in infos.items():
-        gt[name] = read_jrdb_gt(gt_dir, name)
+        gt[name], gt_count, how = _read_gt(gt_dir, name)
         path = res_dir / f"{name}.txt"
         if not path.is_file():
             raise FileNotFoundError(f"result file for sequence {name} not found: {path}")
         res[name] = read_jrdb_tracking_file(path)
-        last = max(gt[name].frame.max(initial=-1), res[name].frame.max(initial=-1))
-        n_frames[name] = count if count is not None else int(last) + 1
+        if count is None:
+            count = gt_count
+            _check_result_frames(res[name], count, how)
+        n_frames[name] = count
     return gt, res, n_frames
 
 

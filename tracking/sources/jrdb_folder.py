@@ -7,6 +7,7 @@ frames, the frame timestamps and the calibration (``<root>/calibration``).
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Literal
@@ -16,7 +17,12 @@ import numpy as np
 from tracking.sources.frame import LIDARS, SensorFrame, SkipCounter, SourceError
 from tracking.sources.images import decode_image
 
+log = logging.getLogger(__name__)
+
 DEFAULT_FPS = 15.0  # JRDB's frame rate, used when a sequence has no timestamps
+
+
+NONFINITE_POINTS = "nonfinite_points"  # the skips key: points, not frames
 
 
 class JrdbFolderSource:
@@ -25,7 +31,8 @@ class JrdbFolderSource:
     on_bad_frame: "skip" (counted, logged) or "raise" for a frame whose image does not decode
     or whose point cloud cannot be read. A frame whose point cloud file is missing is kept
     without that scan (its detections may stay 2D-only) and counted as ``no_pointcloud``.
-    calibration_dir: defaults to ``<root>/calibration``.
+    calibration_dir: defaults to ``<root>/calibration``. LiDAR points with a non-finite
+    coordinate are dropped and counted, per point, as ``nonfinite_points`` in ``skips``.
     """
 
     def __init__(
@@ -77,7 +84,10 @@ class JrdbFolderSource:
                 np.zeros(len(cloud)) if inten is None else np.asarray(inten, np.float64).reshape(-1)
             )
             pts = np.column_stack([cloud.xyz(), inten])
-            clouds[lidar] = pts[np.isfinite(pts[:, :3]).all(axis=1)]
+            finite = np.isfinite(pts[:, :3]).all(axis=1)
+            if not finite.all():  # no-return points: dropped, counted per point for the report
+                self.skips.counts[NONFINITE_POINTS] += int((~finite).sum())
+            clouds[lidar] = pts[finite]
         return clouds
 
     def __iter__(self) -> Iterator[SensorFrame]:
@@ -96,3 +106,11 @@ class JrdbFolderSource:
                 self.skips.skip("bad_frame", str(err))
                 continue
             yield SensorFrame(self.name, frame, self._timestamp(index, frame), image, clouds, data)
+        if self.skips.counts[NONFINITE_POINTS]:
+            log.warning(
+                "%s/%s: dropped %d LiDAR points with a non-finite coordinate (%s)",
+                self.root,
+                self.name,
+                self.skips.counts[NONFINITE_POINTS],
+                NONFINITE_POINTS,
+            )

@@ -5,6 +5,7 @@ Layout::
 
     calibration/{defaults,lidars,cameras}.yaml
     images/image_stitched/<seq>/<frame:06d>.jpg     images/image_<k>/<seq>/<frame:06d>.jpg
+                                                    (or .jpeg/.png/.bmp, any case)
     pointclouds/{upper,lower}_velodyne/<seq>/<frame:06d>.pcd
     labels/labels_3d/<seq>.json                     labels/labels_2d_stitched/<seq>.json
     labels/labels_2d/<seq>_image<k>.json            (single camera k, raw image pixels)
@@ -114,8 +115,31 @@ class JRDBDataset:
         return JRDBSequence(self, name)
 
 
-def _frame_stems(folder: Path, ext: str) -> list[int]:
-    return sorted(int(p.stem) for p in folder.glob(f"*.{ext}") if p.stem.isdigit())
+# Image files a sequence folder may hold (matched case-insensitively: ``.JPG`` and ``.png`` too).
+IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp")
+
+
+def _frame_files(folder: Path, extensions: tuple[str, ...]) -> dict[int, Path]:
+    """{frame: file} of the ``<digits>.<ext>`` files in ``folder`` (ext any case), ascending;
+    ``DataFormatError`` if one frame has two files or the folder holds no frame at all."""
+    found: dict[int, Path] = {}
+    for p in folder.iterdir():
+        if not (p.suffix.lower() in extensions and p.stem.isdigit() and p.is_file()):
+            continue
+        frame = int(p.stem)
+        if frame in found:
+            raise DataFormatError(
+                folder, f"frame {frame} has two files: {found[frame].name} and {p.name}"
+            )
+        found[frame] = p
+    if not found:
+        raise DataFormatError(
+            folder,
+            f"sequence has 0 frames: no <digits>.<ext> file with ext one of {extensions} "
+            "(any case)",
+            field="frames",
+        )
+    return dict(sorted(found.items()))
 
 
 class JRDBSequence:
@@ -131,10 +155,12 @@ class JRDBSequence:
         self.name = name
         images = dataset.root / "images" / "image_stitched" / name
         clouds = dataset.root / "pointclouds" / LIDARS[0] / name
+        self._stitched: dict[int, Path] = {}
         if images.is_dir():
-            self.frame_ids = _frame_stems(images, "jpg")
+            self._stitched = _frame_files(images, IMAGE_EXTENSIONS)
+            self.frame_ids = list(self._stitched)
         elif clouds.is_dir():
-            self.frame_ids = _frame_stems(clouds, "pcd")
+            self.frame_ids = list(_frame_files(clouds, (".pcd",)))
         else:
             raise FileNotFoundError(
                 f"JRDB sequence '{name}' not found: neither {images} nor {clouds}"
@@ -144,7 +170,18 @@ class JRDBSequence:
         self._labels: dict[str, dict] = {}  # file path -> {frame: boxes}, for label_pairs
 
     def image_path(self, frame: int, camera: str | int = "stitched") -> Path:
-        return self.dataset.image_path(self.name, frame, camera)
+        """The image file of ``frame`` as found (any of ``IMAGE_EXTENSIONS``, any case); the
+        ``.jpg`` path of the layout when there is none."""
+        if str(camera) == "stitched" and frame in self._stitched:
+            return self._stitched[frame]
+        default = self.dataset.image_path(self.name, frame, camera)
+        if default.is_file():
+            return default
+        for ext in IMAGE_EXTENSIONS:
+            for variant in (ext, ext.upper()):
+                if default.with_suffix(variant).is_file():
+                    return default.with_suffix(variant)
+        return default
 
     def pointcloud_path(self, frame: int, lidar: str) -> Path:
         return self.dataset.pointcloud_path(lidar, self.name, frame)

@@ -193,6 +193,10 @@ def _read_compressed(src, body, names, dtypes, counts, n_points) -> dict[str, ND
         raw = lzf.decompress(body[8 : 8 + compressed], uncompressed) if uncompressed else b""
     except ValueError as exc:
         raise DataFormatError(src, f"LZF data is corrupt ({exc})", field="DATA") from None
+    if raw is None:  # lzf's answer when the stream would decode to more than `uncompressed` bytes
+        raise DataFormatError(
+            src, f"LZF data is corrupt (decodes to more than {uncompressed} bytes)", field="DATA"
+        )
     if len(raw) != uncompressed:
         raise DataFormatError(
             src, f"LZF data gave {len(raw)} bytes, expected {uncompressed}", field="DATA"

@@ -40,6 +40,8 @@ class SeqmapEntry:
 def read_seqmap(path: str | Path) -> list[SeqmapEntry]:
     """A KITTI/trackeval seqmap (``SSSS empty 000000 END``, END exclusive)."""
     t = read_text_table(path, SEQMAP_FIELDS, what="KITTI seqmap")
+    if len(t) == 0:  # scoring nothing would print all-zero metrics as if it were a result
+        raise DataFormatError(t.path, "lists no sequences (empty seqmap)", field="sequence")
     first, end = t.ints(2), t.ints(3)
     for r in range(len(t)):
         if end[r] <= first[r]:
