@@ -7,8 +7,10 @@ safetensors only (no Lightning, no pickle). Layout::
       manifest.json          schema version, one entry per model, sha256 of every weights file
       <name>.safetensors     the model's state dict
 
-A bundle is written atomically (a temporary sibling folder, then a rename) and merges into an
-existing bundle, so models can be exported one at a time. ``load_bundle`` verifies the schema
+A bundle is written to a temporary sibling folder, then swapped in by two renames (old away, new
+in); a write killed between them leaves the previous bundle as ``.<name>.old-*``, which
+``load_bundle`` and the next ``write_bundle`` restore. Stale staging folders are removed after
+each write. Writes merge into an existing bundle, so models can be exported one at a time. ``load_bundle`` verifies the schema
 version and every checksum before anything is built; ``Bundle.model(name)`` rebuilds the module
 through ``models.registry.build_model(kind, config)`` and returns it in eval mode.
 """
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import shutil
 import uuid
@@ -28,6 +31,8 @@ from typing import Any
 
 import torch
 from safetensors.torch import load_file, save_file
+
+log = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 1
 BUNDLE_FORMAT = "jrmot-bundle"
@@ -109,17 +114,35 @@ def _entry_to_json(entry: BundleEntry) -> dict[str, Any]:
 _ENTRY_FIELDS = ("kind", "config", "weights_file", "sha256", "normalisation", "class_names")
 
 
+def _is_plain_name(name: str) -> bool:
+    """A bare file name: no folder part, not absolute, not '.' or '..' (so it stays inside)."""
+    return (
+        bool(name)
+        and name not in (".", "..")
+        and "/" not in name
+        and "\\" not in name
+        and not os.path.isabs(name)
+        and "\0" not in name
+    )
+
+
 def _entry_from_json(name: str, raw: Any, manifest: Path) -> BundleEntry:
     if not isinstance(raw, dict):
         raise BundleError(f"{manifest}: models.{name} must be an object, got {type(raw).__name__}")
     missing = [key for key in _ENTRY_FIELDS if key not in raw]
     if missing:
         raise BundleError(f"{manifest}: models.{name} lacks field(s) {missing}")
+    weights_file = str(raw["weights_file"])
+    if not _is_plain_name(weights_file):
+        raise BundleError(
+            f"{manifest}: models.{name}.weights_file {weights_file!r} points outside the bundle "
+            "folder; it must be a file name inside it (e.g. 'reid.safetensors')"
+        )
     return BundleEntry(
         name=name,
         kind=str(raw["kind"]),
         config=dict(raw["config"]),
-        weights_file=str(raw["weights_file"]),
+        weights_file=weights_file,
         sha256=str(raw["sha256"]),
         normalisation=dict(raw["normalisation"]),
         class_names=tuple(raw["class_names"]),
@@ -182,6 +205,7 @@ def write_bundle(
     new one is complete.
     """
     directory = Path(directory)
+    _recover_interrupted_swap(directory)
     artifacts = list(artifacts)
     names = [a.name for a in artifacts]
     if len(set(names)) != len(names):
@@ -220,16 +244,61 @@ def write_bundle(
             )
         _write_manifest(staging, entries)
         if directory.exists():
-            retired = directory.parent / f".{directory.name}.old-{uuid.uuid4().hex[:8]}"
+            # No rename swaps two folders at once: between these two renames only the old
+            # bundle exists (as .old-*), and a loader finding it alone restores it.
+            retired = directory.parent / f".{directory.name}{_OLD}{uuid.uuid4().hex[:8]}"
             directory.rename(retired)
             staging.rename(directory)
-            shutil.rmtree(retired)
         else:
             staging.rename(directory)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+    _remove_stale_staging(directory)
     return directory
+
+
+_TMP, _OLD = ".tmp-", ".old-"  # staging and retired folders: .<bundle name>.tmp-XXXXXXXX
+
+
+def _staging_folders(directory: Path, kind: str) -> list[Path]:
+    """Sibling ``.<name>.tmp-*`` / ``.<name>.old-*`` folders of ``directory``, oldest first."""
+    if not directory.parent.is_dir():
+        return []
+    found = [p for p in directory.parent.glob(f".{directory.name}{kind}*") if p.is_dir()]
+    return sorted(found, key=lambda p: p.stat().st_mtime)
+
+
+def _remove_stale_staging(directory: Path) -> None:
+    """Delete the staging and retired folders left by this or an interrupted write (each holds
+    a full copy of the weights). Writes to one bundle are not meant to run concurrently."""
+    for stale in _staging_folders(directory, _TMP) + _staging_folders(directory, _OLD):
+        shutil.rmtree(stale, ignore_errors=True)
+        log.info("removed stale bundle staging folder %s", stale)
+
+
+def _recover_interrupted_swap(directory: Path) -> None:
+    """A write killed between its two renames leaves no ``directory`` but the previous bundle as
+    ``.<name>.old-*``: put that back (the interrupted export did not finish) and say so."""
+    if directory.exists():
+        return
+    retired = _staging_folders(directory, _OLD)
+    if not retired:
+        return
+    previous = retired[-1]
+    try:
+        previous.rename(directory)
+    except OSError as err:
+        raise BundleError(
+            f"{directory}: missing; an interrupted bundle write left the previous bundle in "
+            f"{previous}, which could not be restored ({err}); rename it to {directory.name}"
+        ) from err
+    log.warning(
+        "%s: a bundle write was interrupted; restored the previous bundle from %s "
+        "(re-run the export that was cut off)",
+        directory,
+        previous.name,
+    )
 
 
 @dataclass(frozen=True)
@@ -270,6 +339,7 @@ class Bundle:
 def load_bundle(directory: str | os.PathLike[str]) -> Bundle:
     """Read and verify a bundle: schema version, every weights file present with its sha256."""
     directory = Path(directory)
+    _recover_interrupted_swap(directory)
     entries = _read_manifest(directory)
     for entry in entries.values():
         path = directory / entry.weights_file

@@ -109,8 +109,8 @@ def check_tracking_rows(
     lines: IntArray,
     n_frames: int | None,
 ) -> None:
-    """Unknown class (any case), frame outside 0..n_frames-1, a track id twice in a frame:
-    ``ResultFileError`` naming file and line."""
+    """Unknown class (any case), frame outside 0..n_frames-1, a track id twice in a frame within
+    one class: ``ResultFileError`` naming file and line."""
     unknown = np.flatnonzero(~np.isin(np.char.lower(types.astype(str)), list(KITTI_TYPES)))
     if len(unknown):
         r = int(unknown[0])
@@ -130,8 +130,11 @@ def check_tracking_rows(
                 f"frame {frame[r]} outside the sequence's 0..{n_frames - 1}",
                 "frame",
             )
+    # ids are per class (as trackeval reads them): the same id on a Car and a Pedestrian is fine
     valid = np.flatnonzero(track_id >= 0)
-    key = frame[valid] * (int(track_id.max(initial=0)) + 1) + track_id[valid]
+    _, cls = np.unique(np.char.lower(types.astype(str)), return_inverse=True)
+    width = int(track_id.max(initial=0)) + 1
+    key = (frame[valid] * (int(cls.max(initial=0)) + 1) + cls[valid]) * width + track_id[valid]
     uniq, counts = np.unique(key, return_counts=True)
     if (counts > 1).any():
         rows = valid[np.flatnonzero(key == uniq[counts > 1][0])]
