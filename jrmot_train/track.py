@@ -10,11 +10,15 @@ kitti: the folder layout of the KITTI tracking root as it is (``calib/``,
 writes ``OUT/SSSS.txt`` per sequence (all classes in one file), ready for ``jrmot-eval`` and
 trackeval. npz / jrdb write ``OUT/tracks/<seq>.npz`` and ``OUT/{jrdb,kitti}/<seq>.txt``.
 Tracker settings: ``--preset`` (``tracking/presets``) and ``--set key=value`` overrides.
+Bad detection lines/rows are skipped, counted, named in one warning and in ``OUT/summary.json``;
+``--strict`` makes any skip an error. Bad input ends with one ``jrmot-track: error: ...`` line
+and exit status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 from pathlib import Path
@@ -39,6 +43,12 @@ def _tracker_args(p: argparse.ArgumentParser, default_preset: str | None) -> Non
     p.add_argument("--preset", default=default_preset, help="tracker preset name or YAML path")
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="config override (repeat)"
+    )
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="make any skip an error: a bad detection line/row stops the run (default: skip it, "
+        "count it, warn, and list it in OUT/summary.json)",
     )
 
 
@@ -100,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run_kitti_cmd(args) -> int:
     from tracking.config import load_preset
-    from tracking.runners.kitti import KittiRunnerConfig, run_kitti
+    from tracking.runners.kitti import KittiRunnerConfig, run_kitti_report
 
     overrides = parse_overrides(args.set)
     suffix = "_3d" if args.protocol == "3d" else ""
@@ -111,11 +121,26 @@ def run_kitti_cmd(args) -> int:
         return "kitti_2d" if args.mode == "2d" else f"kitti_{c.lower()}{suffix}"
 
     configs = {c: load_preset(preset(c)).override(overrides) for c in args.classes}
-    rc = KittiRunnerConfig(use_rrc=not args.no_rrc, mode=args.mode)
-    paths = run_kitti(args.root, args.out, args.classes, configs, rc, args.split, args.sequences)
-    log.info("wrote %d sequence files to %s", len(paths), args.out)
-    print(f"wrote {len(paths)} files to {args.out}")
+    rc = KittiRunnerConfig(
+        use_rrc=not args.no_rrc, mode=args.mode, on_bad_line="raise" if args.strict else "skip"
+    )
+    report = run_kitti_report(
+        args.root, args.out, args.classes, configs, rc, args.split, args.sequences
+    )
+    summary = {"command": "kitti", "strict": bool(args.strict), **report.summary()}
+    write_summary(args.out, summary)
+    log.info("wrote %d sequence files to %s", len(report.paths), args.out)
+    skipped = f", skipped {len(report.skipped)} bad detection lines" if report.skipped else ""
+    print(f"wrote {len(report.paths)} files to {args.out}{skipped}")
     return 0
+
+
+def write_summary(out: Path, summary: dict) -> Path:
+    """``OUT/summary.json``: what the run wrote and what it skipped (counts and names)."""
+    path = Path(out) / "summary.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    return path
 
 
 def _run_base_frame(args, sequences) -> int:
@@ -126,7 +151,10 @@ def _run_base_frame(args, sequences) -> int:
     from tracking.pipeline.run import SequenceTracks
     from tracking.tracker import Tracker
 
-    cfg = load_preset(args.preset).override(parse_overrides(args.set))
+    overrides = parse_overrides(args.set)
+    if args.strict:
+        overrides["on_bad_detection"] = "raise"
+    cfg = load_preset(args.preset).override(overrides)
     camera = None
     if args.jrdb_calib is not None:
         from tracking.io.jrdb.calibration import read_jrdb_calibration
@@ -134,12 +162,17 @@ def _run_base_frame(args, sequences) -> int:
         camera = read_jrdb_calibration(args.jrdb_calib).stitched_camera()
     formats = [f for f in args.formats.split(",") if f]
     count = 0
+    skipped: dict[str, dict[str, int]] = {}
     for name, frames in sequences:
         tracker = Tracker(cfg, CylindricalBoxModel(camera) if camera is not None else None)
         sets = [tracker.step(fr) for fr in frames]
         tracks = SequenceTracks.from_tracksets(name, sets, [fr.frame for fr in frames])
         write_sequence_outputs(args.out, tracks, camera, formats)
         if tracker.stats.skipped_rows_3d or tracker.stats.skipped_rows_2d:
+            skipped[name] = {
+                "rows_3d": int(tracker.stats.skipped_rows_3d),
+                "rows_2d": int(tracker.stats.skipped_rows_2d),
+            }
             log.warning(
                 "%s: skipped %d 3D and %d 2D detection rows",
                 name,
@@ -147,6 +180,11 @@ def _run_base_frame(args, sequences) -> int:
                 tracker.stats.skipped_rows_2d,
             )
         count += 1
+    write_summary(
+        args.out,
+        {"command": args.command, "strict": bool(args.strict), "sequences": count,
+         "skipped_detection_rows": skipped},
+    )  # fmt: skip
     print(f"tracked {count} sequences into {args.out}")
     return 0
 
@@ -202,7 +240,26 @@ def main(argv: list[str] | None = None) -> int:
 
         return raw_main(argv[1:])
     args = build_parser().parse_args(argv)
-    return {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command](args)
+    command = {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command]
+    try:
+        return command(args)
+    except _input_errors() as err:  # bad input: one line, as jrmot-eval; bugs keep a traceback
+        print(f"jrmot-track: error: {err}", file=sys.stderr)
+        return 2
+
+
+def _input_errors() -> tuple[type[BaseException], ...]:
+    """The project's own error types for bad input (files, configs, frames)."""
+    from tracking.config import ConfigError
+    from tracking.evaluation.kitti import ResultFileError
+    from tracking.io.errors import DataFormatError
+    from tracking.sources.frame import SourceError
+    from tracking.types import TrackerInputError
+
+    return (
+        DataFormatError, TrackerInputError, SourceError, ConfigError, ResultFileError,
+        FileNotFoundError, IsADirectoryError,
+    )  # fmt: skip
 
 
 if __name__ == "__main__":

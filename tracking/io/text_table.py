@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -76,11 +77,14 @@ def read_text_table(
     what: str,
     delimiter: str | None = None,
     optional_fields: int = 0,
+    exclude_lines: frozenset[int] = frozenset(),
 ) -> TextTable:
     """Read ``path`` into a ``TextTable`` with ``len(fields)`` columns.
 
     The last ``optional_fields`` of ``fields`` may be missing on every row (all rows must then
     agree); missing cells read as ``"nan"``. ``delimiter=None`` splits on whitespace.
+    ``exclude_lines``: 1-based lines to leave out (bad lines a caller chose to skip, see
+    ``read_skipping_bad_lines``).
     """
     p = require_file(path, what)
     fields = tuple(fields)
@@ -92,7 +96,7 @@ def read_text_table(
     text = p.read_text(encoding="utf-8-sig", errors="replace")  # -sig: tolerate a BOM
     for number, raw in enumerate(text.splitlines(), start=1):
         stripped = raw.strip()
-        if not stripped or stripped.startswith("#"):
+        if not stripped or stripped.startswith("#") or number in exclude_lines:
             continue
         cells = [c.strip() for c in stripped.split(delimiter)]
         if not n_min <= len(cells) <= n_max:
@@ -113,3 +117,31 @@ def read_text_table(
     cells_arr = np.array(rows, dtype=np.str_).reshape(len(rows), n_max)
     n_present = n_max if width is None else width
     return TextTable(str(p), fields, cells_arr, np.array(lines, dtype=np.int64), n_present)
+
+
+T = TypeVar("T")
+
+
+def read_skipping_bad_lines(
+    read: Callable[[frozenset[int]], T], on_bad_line: str, skipped: list[DataFormatError] | None
+) -> T:
+    """``read(exclude_lines)``, leaving out each line it reports bad when ``on_bad_line`` is
+    ``"skip"`` (the errors go to ``skipped``, in order); ``"raise"``: the first error is raised.
+
+    An error that names no line (a file-level problem) is always raised. Each bad line costs one
+    more pass over the file, which is fine for the few bad lines a file has.
+    """
+    if on_bad_line not in ("skip", "raise"):
+        raise ValueError(f"on_bad_line must be 'skip' or 'raise', got {on_bad_line!r}")
+    bad: list[DataFormatError] = []
+    while True:
+        try:
+            out = read(frozenset(int(e.line) for e in bad if e.line is not None))
+        except DataFormatError as err:
+            if on_bad_line == "raise" or err.line is None or any(e.line == err.line for e in bad):
+                raise
+            bad.append(err)
+            continue
+        if skipped is not None:
+            skipped.extend(bad)
+        return out

@@ -97,14 +97,23 @@ class SequenceTracks:
             )
 
 
+def _umask() -> int:
+    """The process umask (reading it means setting it: put straight back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Call ``write(tmp)`` on a temporary file next to ``path``, then rename it over ``path``
-    (whatever ``write`` returns, e.g. a byte count, is ignored)."""
+    (whatever ``write`` returns, e.g. a byte count, is ignored). The file gets the mode a plain
+    ``open`` would give (0666 less the umask), not mkstemp's 0600."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     os.close(fd)
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a result file is 0644-ish
         write(Path(tmp))
         os.replace(tmp, path)
     finally:

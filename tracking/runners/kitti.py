@@ -19,6 +19,7 @@ from tracking.box_models import PinholeBoxModel
 from tracking.config import TrackerConfig
 from tracking.geometry.boxes import ground_to_kitti_camera
 from tracking.geometry.iou import iou2d
+from tracking.io.errors import DataFormatError
 from tracking.io.kitti.calib import KittiCalib, read_kitti_calib
 from tracking.io.kitti.detections import (
     Detections2DTable,
@@ -50,6 +51,9 @@ class KittiRunnerConfig:
     # KITTI images are 1224-1242 x 370-376 and calib files do not say which: clipping only
     image_width: int = 1242
     image_height: int = 375
+    # A bad line of a detection file (junk, wrong column count, impossible box, frame past the
+    # sequence): "skip" it (counted, named in one warning and the report) or "raise" (--strict).
+    on_bad_line: str = "skip"
 
 
 def pair_2d_3d(
@@ -141,18 +145,47 @@ def tracksets_to_kitti(tracksets: list[TrackSet], cls: str, source: str = "") ->
     )
 
 
+def _past_the_end(path: Path, frame: np.ndarray, n_frames: int, rc, skipped) -> np.ndarray:
+    """Rows with a frame inside 0..n_frames-1; the others are bad lines (skipped or raised)."""
+    out = np.flatnonzero(frame >= n_frames)
+    if len(out):
+        err = DataFormatError(
+            path,
+            f"{len(out)} detections at frames past the sequence's 0..{n_frames - 1} "
+            f"(first: frame {frame[out[0]]})",
+            field="frame",
+        )
+        if rc.on_bad_line == "raise":
+            raise err
+        skipped.extend([err] * len(out))
+    return np.flatnonzero(frame < n_frames)
+
+
 def load_kitti_sequence(
-    root: Path, seq: str, cls: str, n_frames: int, rc: KittiRunnerConfig
+    root: Path,
+    seq: str,
+    cls: str,
+    n_frames: int,
+    rc: KittiRunnerConfig,
+    skipped: list[DataFormatError] | None = None,
 ) -> tuple[PinholeBoxModel, list[FrameInput]]:
-    """Read calib + detections of one sequence and class into tracker frames."""
+    """Read calib + detections of one sequence and class into tracker frames.
+
+    Bad detection lines follow ``rc.on_bad_line``; skipped ones are appended to ``skipped``.
+    """
+    skipped = [] if skipped is None else skipped
     layout = KittiTrackingLayout(root)
     calib = read_kitti_calib(layout.calib(seq))
-    d3 = read_pointrcnn_detections(layout.detections_3d(cls, seq))
+    p3 = layout.detections_3d(cls, seq)
+    d3 = read_pointrcnn_detections(p3, on_bad_line=rc.on_bad_line, skipped=skipped)
+    d3 = d3.select(_past_the_end(p3, d3.frame, n_frames, rc, skipped))
     d2 = None
     if rc.use_rrc:
         p2 = layout.detections_2d(cls, seq)
         if p2.is_file():
-            d2 = read_rrc_detections(p2)
+            d2 = read_rrc_detections(p2, on_bad_line=rc.on_bad_line, skipped=skipped)
+            keep = _past_the_end(p2, d2.frame, n_frames, rc, skipped)
+            d2 = Detections2DTable(d2.frame[keep], d2.boxes[keep], d2.score[keep], d2.source)
         else:
             log.warning("no RRC detections at %s: 3D only", p2)
     return kitti_box_model(calib, rc), kitti_frames(d3, d2, n_frames, rc)
@@ -183,9 +216,53 @@ def run_kitti(
     """Track every sequence of ``split`` for each class; write ``out_dir/SSSS.txt`` with the rows
     of all classes (one tracker per class and sequence); return the paths written.
 
-    config: one config for all classes or ``{class: config}``.
+    config: one config for all classes or ``{class: config}``. Skipped bad detection lines are
+    logged in one warning; ``run_kitti_report`` also returns them.
     """
+    return run_kitti_report(root, out_dir, classes, config, rc, split, sequences).paths
+
+
+@dataclass
+class KittiRunReport:
+    """What a KITTI run wrote and what it skipped: ``skipped`` holds one ``DataFormatError``
+    per bad detection line left out (file, line, field, problem)."""
+
+    paths: list[Path]
+    skipped: list[DataFormatError]
+
+    def summary(self) -> dict:
+        """JSON-ready: the files written and the skipped lines, counted and named."""
+        by_file: dict[str, int] = {}
+        for err in self.skipped:
+            by_file[err.path] = by_file.get(err.path, 0) + 1
+        return {
+            "files": [str(p) for p in self.paths],
+            "skipped_detection_lines": len(self.skipped),
+            "skipped_by_file": by_file,
+            "skipped": list(dict.fromkeys(str(e) for e in self.skipped))[:100],
+        }
+
+
+def warn_skipped(skipped: list[DataFormatError], limit: int = 5) -> None:
+    """One warning for all skipped lines of a run: the count and the first ``limit`` named."""
+    if skipped:
+        shown = "; ".join(str(e) for e in skipped[:limit])
+        more = f"; and {len(skipped) - limit} more" if len(skipped) > limit else ""
+        log.warning("skipped %d bad detection lines: %s%s", len(skipped), shown, more)
+
+
+def run_kitti_report(
+    root: str | Path,
+    out_dir: str | Path,
+    classes: str | list[str],
+    config: TrackerConfig | dict[str, TrackerConfig],
+    rc: KittiRunnerConfig | None = None,
+    split: str = "train",
+    sequences: list[str] | None = None,
+) -> KittiRunReport:
+    """``run_kitti`` returning the paths and the skipped bad lines."""
     rc = rc or KittiRunnerConfig()
+    skipped: list[DataFormatError] = []
     root, out = Path(root), Path(out_dir)
     classes = [classes] if isinstance(classes, str) else list(classes)
     configs = config if isinstance(config, dict) else {c: config for c in classes}
@@ -195,7 +272,9 @@ def run_kitti(
             continue
         parts = []
         for k, cls in enumerate(classes):
-            model, frames = load_kitti_sequence(root, entry.name, cls, entry.n_frames, rc)
+            model, frames = load_kitti_sequence(
+                root, entry.name, cls, entry.n_frames, rc, skipped
+            )
             if rc.mode == "2d":
                 tracker2d = Tracker2D(configs[cls])
                 sets = [tracker2d.step(fr) for fr in frames]
@@ -217,4 +296,5 @@ def run_kitti(
         path = out / f"{entry.name}.txt"
         write_tracking_file(path, concat_objects(parts, entry.name))
         written.append(path)
-    return written
+    warn_skipped(skipped)
+    return KittiRunReport(written, skipped)

@@ -18,6 +18,8 @@ Optional keys may be absent. A file of only 3D rows needs just ``frame``, ``scor
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +53,19 @@ def read_detections_npz(
 ) -> tuple[str, list[FrameInput]]:
     """(sequence name, one FrameInput per frame) from a detection NPZ."""
     p = Path(path)
+    try:
+        return _read_npz(p, n_frames)
+    except (zipfile.BadZipFile, EOFError, zlib.error) as err:
+        raise DetectionsFileError(
+            f"{p}: not a readable NPZ file ({type(err).__name__}: {err}); truncated or corrupt?"
+        ) from None
+    except ValueError as err:
+        if isinstance(err, TrackerInputError):
+            raise
+        raise DetectionsFileError(f"{p}: not a readable NPZ file ({err})") from None
+
+
+def _read_npz(p: Path, n_frames: int | None) -> tuple[str, list[FrameInput]]:
     with np.load(p, allow_pickle=False) as z:
         frame_raw = _get(z, p, "frame", (), None, True)
         assert frame_raw is not None

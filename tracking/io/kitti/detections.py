@@ -18,7 +18,7 @@ from tracking.geometry.boxes import ground_to_kitti_camera, kitti_camera_to_grou
 from tracking.geometry.transforms import FloatArray
 from tracking.io.errors import DataFormatError
 from tracking.io.grouping import group_by_frame
-from tracking.io.text_table import TextTable, read_text_table
+from tracking.io.text_table import TextTable, read_skipping_bad_lines, read_text_table
 
 RRC_FIELDS = ("frame", "x1", "y1", "x2", "y2", "score")
 POINTRCNN_FIELDS = (
@@ -97,9 +97,21 @@ class Detections3DTable:
         return {f: self.select(i) for f, i in group_by_frame(self.frame).items()}
 
 
-def read_rrc_detections(path: str | Path) -> Detections2DTable:
-    """An RRC 2D detection CSV. An empty file is a sequence without detections."""
-    t = read_text_table(path, RRC_FIELDS, what="RRC 2D detections", delimiter=",")
+def read_rrc_detections(
+    path: str | Path, *, on_bad_line: str = "raise", skipped: list[DataFormatError] | None = None
+) -> Detections2DTable:
+    """An RRC 2D detection CSV. An empty file is a sequence without detections.
+
+    on_bad_line: "raise" (``DataFormatError`` naming file, line and field) or "skip" (the line
+    is left out and its error appended to ``skipped``).
+    """
+    return read_skipping_bad_lines(lambda exclude: _read_rrc(path, exclude), on_bad_line, skipped)
+
+
+def _read_rrc(path: str | Path, exclude: frozenset[int]) -> Detections2DTable:
+    t = read_text_table(
+        path, RRC_FIELDS, what="RRC 2D detections", delimiter=",", exclude_lines=exclude
+    )
     if len(t) == 0:
         return Detections2DTable(np.zeros(0, np.int64), np.zeros((0, 4)), np.zeros(0), t.path)
     frame = t.ints(0)
@@ -109,9 +121,23 @@ def read_rrc_detections(path: str | Path) -> Detections2DTable:
     return Detections2DTable(frame, boxes, t.floats(5), t.path)
 
 
-def read_pointrcnn_detections(path: str | Path) -> Detections3DTable:
-    """A PointRCNN 3D detection CSV; sizes must be positive (``DataFormatError`` otherwise)."""
-    t = read_text_table(path, POINTRCNN_FIELDS, what="PointRCNN 3D detections", delimiter=",")
+def read_pointrcnn_detections(
+    path: str | Path, *, on_bad_line: str = "raise", skipped: list[DataFormatError] | None = None
+) -> Detections3DTable:
+    """A PointRCNN 3D detection CSV; sizes must be positive (``DataFormatError`` otherwise).
+
+    on_bad_line: "raise" or "skip" (the bad line left out, its error appended to ``skipped``).
+    """
+    return read_skipping_bad_lines(
+        lambda exclude: _read_pointrcnn(path, exclude), on_bad_line, skipped
+    )
+
+
+def _read_pointrcnn(path: str | Path, exclude: frozenset[int]) -> Detections3DTable:
+    t = read_text_table(
+        path, POINTRCNN_FIELDS, what="PointRCNN 3D detections", delimiter=",",
+        exclude_lines=exclude,
+    )  # fmt: skip
     if len(t) == 0:
         z = np.zeros(0)
         return Detections3DTable(
