@@ -121,9 +121,7 @@ def _boxes2d(frame: FrameData) -> JRDBBoxes2D:
 # What the generator writes at the root of a set: an old set is removed only if it holds a
 # marker file and nothing but these, so ``overwrite`` never deletes a folder it did not write.
 _MARKERS = ("generator.json", "splits.json")
-_GENERATED = frozenset(
-    {"calibration", "images", "pointclouds", "labels", "timestamps", *_MARKERS}
-)
+_GENERATED = frozenset({"calibration", "images", "pointclouds", "labels", "timestamps", *_MARKERS})
 
 
 def _check_out_dir(out_dir: Path, overwrite: bool) -> None:

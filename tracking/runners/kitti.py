@@ -272,9 +272,7 @@ def run_kitti_report(
             continue
         parts = []
         for k, cls in enumerate(classes):
-            model, frames = load_kitti_sequence(
-                root, entry.name, cls, entry.n_frames, rc, skipped
-            )
+            model, frames = load_kitti_sequence(root, entry.name, cls, entry.n_frames, rc, skipped)
             if rc.mode == "2d":
                 tracker2d = Tracker2D(configs[cls])
                 sets = [tracker2d.step(fr) for fr in frames]
