@@ -97,7 +97,7 @@ def _check_rows(rows: JRDBTracks, name: str, n_frames: int) -> None:
     if (rows.lines >= 0).all():
         check_tracking_rows(path, rows.frame, rows.track_id, rows.type, rows.lines, n_frames)
         return
-    _check_result_frames(rows, n_frames, "the ground truth")
+    _check_result_frames(rows, n_frames, "the ground truth", path)
     valid = np.flatnonzero(rows.track_id >= 0)
     pairs, counts = np.unique(
         np.stack([rows.frame[valid], rows.track_id[valid]], axis=1), axis=0, return_counts=True
@@ -170,7 +170,7 @@ def _read_gt(gt_dir: str | Path, name: str) -> tuple[JRDBTracks, int, str]:
     raise FileNotFoundError(f"ground truth for sequence {name} not found under {gt_dir}")
 
 
-def _check_result_frames(res: JRDBTracks, n_frames: int, how: str) -> None:
+def _check_result_frames(res: JRDBTracks, n_frames: int, how: str, path: str = "") -> None:
     """A result row outside the ground truth's frames 0..n-1 means the frames do not line up
     (e.g. a file shifted by one): scoring it would be silently wrong, so it is refused."""
     out = np.flatnonzero((res.frame < 0) | (res.frame >= n_frames))
@@ -178,7 +178,7 @@ def _check_result_frames(res: JRDBTracks, n_frames: int, how: str) -> None:
         r = int(out[0])
         line = int(res.lines[r]) if res.lines[r] >= 0 else None
         raise ResultFileError(
-            res.source,
+            path or res.source,
             line,
             f"frame {res.frame[r]} outside the ground truth's frames 0..{n_frames - 1} "
             f"({len(out)} rows; range from {how}; pass --seqmap to state the frame count)",
