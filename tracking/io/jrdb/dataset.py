@@ -43,6 +43,8 @@ log = logging.getLogger(__name__)
 # The readers' one error type: every JRDB reader raises it (it is ``DataFormatError``).
 JRDBError = DataFormatError
 STITCHED_TIMESTAMP_CAMERA = "stitched_image0"
+# Image files a sequence folder may hold (matched case-insensitively: ``.JPG`` and ``.png`` too).
+IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp")
 
 
 @dataclass(frozen=True)
@@ -74,8 +76,18 @@ class JRDBDataset:
         return self.root / "pointclouds" / lidar_name(lidar) / seq / f"{frame:06d}.pcd"
 
     def image_path(self, seq: str, frame: int, camera: str | int = "stitched") -> Path:
-        """camera: "stitched" or a single camera's index (0, 2, 4, 6, 8 in JRDB)."""
-        return self.root / "images" / f"image_{camera}" / seq / f"{frame:06d}.jpg"
+        """camera: "stitched" or a single camera's index (0, 2, 4, 6, 8 in JRDB).
+
+        The layout's ``.jpg`` path, or the file there with another of ``IMAGE_EXTENSIONS`` (any
+        case) when only that exists (so writers get ``.jpg`` and readers find ``.png``)."""
+        path = self.root / "images" / f"image_{camera}" / seq / f"{frame:06d}.jpg"
+        if path.is_file():
+            return path
+        for ext in IMAGE_EXTENSIONS:
+            for variant in (ext, ext.upper()):
+                if path.with_suffix(variant).is_file():
+                    return path.with_suffix(variant)
+        return path
 
     def labels_3d_path(self, seq: str) -> Path:
         return self.root / "labels" / "labels_3d" / f"{seq}.json"
@@ -113,10 +125,6 @@ class JRDBDataset:
 
     def sequence(self, name: str) -> JRDBSequence:
         return JRDBSequence(self, name)
-
-
-# Image files a sequence folder may hold (matched case-insensitively: ``.JPG`` and ``.png`` too).
-IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp")
 
 
 def _frame_files(folder: Path, extensions: tuple[str, ...]) -> dict[int, Path]:
@@ -174,14 +182,7 @@ class JRDBSequence:
         ``.jpg`` path of the layout when there is none."""
         if str(camera) == "stitched" and frame in self._stitched:
             return self._stitched[frame]
-        default = self.dataset.image_path(self.name, frame, camera)
-        if default.is_file():
-            return default
-        for ext in IMAGE_EXTENSIONS:
-            for variant in (ext, ext.upper()):
-                if default.with_suffix(variant).is_file():
-                    return default.with_suffix(variant)
-        return default
+        return self.dataset.image_path(self.name, frame, camera)
 
     def pointcloud_path(self, frame: int, lidar: str) -> Path:
         return self.dataset.pointcloud_path(lidar, self.name, frame)
