@@ -238,9 +238,13 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] == "raw":
         from jrmot_train.track_raw import main as raw_main
 
-        return raw_main(argv[1:])
-    args = build_parser().parse_args(argv)
-    command = {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command]
+        def command(_args) -> int:
+            return raw_main(argv[1:])
+
+        args = None
+    else:
+        args = build_parser().parse_args(argv)
+        command = {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command]
     try:
         return command(args)
     except _input_errors() as err:  # bad input: one line, as jrmot-eval; bugs keep a traceback
@@ -253,13 +257,18 @@ def _input_errors() -> tuple[type[BaseException], ...]:
     from tracking.config import ConfigError
     from tracking.evaluation.kitti import ResultFileError
     from tracking.io.errors import DataFormatError
+    from tracking.pipeline.detection_block import PipelineError
     from tracking.sources.frame import SourceError
     from tracking.types import TrackerInputError
 
-    return (
+    errors: tuple[type[BaseException], ...] = (
         DataFormatError, TrackerInputError, SourceError, ConfigError, ResultFileError,
-        FileNotFoundError, IsADirectoryError,
+        PipelineError, FileNotFoundError, IsADirectoryError,
     )  # fmt: skip
+    bundle = sys.modules.get("models.bundle")  # only where the run loaded it (it imports torch)
+    if bundle is not None:
+        errors += (bundle.BundleError,)
+    return errors
 
 
 if __name__ == "__main__":

@@ -497,6 +497,14 @@ CASES = [
          lambda t: make_kitti_root(t, bad_line="2,2,abc,150,660,230,5.0,1.5,1.6,4.0,0,1.6,15,0,0"),
          _track_kitti("--strict"),
          Exits(2, ("jrmot-track: error:", "Car/0000.txt:line 3", "field 'x1'"))),
+    Case(
+        "track_raw_missing_bundle",
+        lambda t: t,
+        lambda t: __import__("jrmot_train.track", fromlist=["main"]).main(
+            ["raw", "--root", str(t / "none"), "--out", str(t / "out"), "--bundle", str(t / "nob")]
+        ),
+        Exits(2, ("jrmot-track: error:", "nob", "no manifest.json")),
+    ),
     # evaluation CLI
     Case("eval_jrdb3d_results_shifted_one_frame", lambda t: _jrdb_eval_layout(t, range(1, 4)),
          _eval, Exits(2, ("jrmot-eval: error:", "s.txt:line 3", "frame 3 outside the ground "
