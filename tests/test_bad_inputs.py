@@ -3,8 +3,9 @@
 Each row of ``CASES`` says how to make one bad input under ``tmp_path``, what to run on it (a
 reader, or a CLI through its ``main(argv)``), and what must come out: an error of a given type
 whose message holds given fragments (``Raises``), a CLI exit status with a one-line message and
-no traceback (``Exits``), or a run that goes on past a counted, named skip (``Skips``). A new
-reader or CLI gets its rows here. (Installed console scripts are run elsewhere.)
+no traceback (``Exits``), a run that goes on past a counted, named skip (``Skips``), or an
+odd but valid input read in full (``Accepts``). A new reader or CLI gets its rows here.
+(Installed console scripts are run elsewhere.)
 
 Behaviour that is not "bad input in, clear outcome out" (the bundle swap after a crash, result
 file modes, ids reused across classes scoring as distinct ids) has its own tests below.
@@ -69,11 +70,20 @@ class Skips:
 
 
 @dataclass(frozen=True)
+class Accepts:
+    """An input that looks odd but is valid: ``run`` goes on and ``count(made, returned)``
+    equals ``n`` (e.g. the frames read)."""
+
+    count: Callable[[Any, Any], int]
+    n: int
+
+
+@dataclass(frozen=True)
 class Case:
     name: str
     make: Callable[[Path], Any]  # tmp_path -> whatever ``run`` needs
     run: Callable[[Any], Any]
-    expect: Raises | Exits | Skips
+    expect: Raises | Exits | Skips | Accepts
 
 
 # ---------------------------------------------------------------------------------------------
@@ -453,9 +463,9 @@ CASES = [
          Raises(DataFormatError, ("calib.txt", "field 'R0_rect'", "missing calibration key"))),
     # sources: JRDB folder (the generated set, altered)
     Case("jrdb_png_panoramas", make_png_panoramas, run_folder_source,
-         Skips(lambda made, out: len(out[1]), 2, ())),
+         Accepts(lambda made, out: len(out[1]), 2)),
     Case("jrdb_upper_case_jpg", make_upper_case_jpg, run_folder_source,
-         Skips(lambda made, out: len(out[1]), 2, ())),
+         Accepts(lambda made, out: len(out[1]), 2)),
     Case("jrdb_zero_frames", make_no_image_files, run_folder_source,
          Raises(DataFormatError, ("image_stitched", "sequence has 0 frames"))),
     Case("jrdb_nonfinite_lidar_points", make_nonfinite_points, run_folder_source,
@@ -463,14 +473,15 @@ CASES = [
                ("dropped 4 LiDAR points with a non-finite coordinate",))),
     # sources: rosbag
     Case("rosbag_missing_topic", make_bag, run_bag_missing_topic,
-         Raises("tracking.sources.frame.SourceError", ("'/no/such/topic' not in the bag", "velodyne_points"))),
+         Raises("tracking.sources.frame.SourceError",
+                ("'/no/such/topic' not in the bag", "velodyne_points"))),
     # models: bundle
     Case("bundle_weights_outside_relative", make_weights_outside_relative, run_load_bundle,
-         Raises("models.bundle.BundleError", ("models.m.weights_file", "../outside.safetensors",
-                            "outside the bundle"))),
+         Raises("models.bundle.BundleError",
+                ("models.m.weights_file", "../outside.safetensors", "outside the bundle"))),
     Case("bundle_weights_outside_absolute", make_weights_outside_absolute, run_load_bundle,
-         Raises("models.bundle.BundleError", ("models.m.weights_file", "elsewhere.safetensors",
-                            "outside the bundle"))),
+         Raises("models.bundle.BundleError",
+                ("models.m.weights_file", "elsewhere.safetensors", "outside the bundle"))),
     Case("bundle_changed_weights", make_changed_weights, run_load_bundle,
          Raises("models.bundle.BundleError", ("m.safetensors", "does not match the manifest"))),
     # runners: NPZ and KITTI detections
@@ -547,6 +558,8 @@ def test_bad_input(case: Case, tmp_path: Path, capsys, caplog, request):
             assert fragment in err, (fragment, err)
         for fragment in expect.absent:
             assert fragment not in err, (fragment, err)
+    elif isinstance(expect, Accepts):
+        assert expect.count(made, case.run(made)) == expect.n
     else:
         with caplog.at_level(logging.WARNING):
             out = case.run(made)
