@@ -145,7 +145,13 @@ def tracksets_to_kitti(tracksets: list[TrackSet], cls: str, source: str = "") ->
     )
 
 
-def _past_the_end(path: Path, frame: np.ndarray, n_frames: int, rc, skipped) -> np.ndarray:
+def _past_the_end(
+    path: Path,
+    frame: np.ndarray,
+    n_frames: int,
+    rc: KittiRunnerConfig,
+    skipped: list[DataFormatError],
+) -> np.ndarray:
     """Rows with a frame inside 0..n_frames-1; the others are bad lines (skipped or raised)."""
     out = np.flatnonzero(frame >= n_frames)
     if len(out):
@@ -246,8 +252,9 @@ class KittiRunReport:
 def warn_skipped(skipped: list[DataFormatError], limit: int = 5) -> None:
     """One warning for all skipped lines of a run: the count and the first ``limit`` named."""
     if skipped:
-        shown = "; ".join(str(e) for e in skipped[:limit])
-        more = f"; and {len(skipped) - limit} more" if len(skipped) > limit else ""
+        named = list(dict.fromkeys(str(e) for e in skipped))  # past-the-end rows share one
+        shown = "; ".join(named[:limit])
+        more = f"; and {len(named) - limit} more" if len(named) > limit else ""
         log.warning("skipped %d bad detection lines: %s%s", len(skipped), shown, more)
 
 
