@@ -37,10 +37,10 @@ def test_set_overrides_parse_yaml_values_and_name_bad_items() -> None:
         parse_overrides(["a=[1,"])
 
 
-def test_track_cli_reports_a_bad_set_without_a_traceback(tmp_path) -> None:
-    import pytest
-
+def test_track_cli_reports_a_bad_set_without_a_traceback(tmp_path, capsys) -> None:
     from jrmot_train.track import main
 
-    with pytest.raises(SystemExit, match="jrmot-track: --set 'oops': expected KEY=VALUE"):
-        main(["kitti", "--root", str(tmp_path), "--out", str(tmp_path), "--set", "oops"])
+    assert main(["kitti", "--root", str(tmp_path), "--out", str(tmp_path), "--set", "oops"]) == 2
+    err = capsys.readouterr().err
+    assert "jrmot-track: error: --set 'oops': expected KEY=VALUE" in err
+    assert "Traceback" not in err

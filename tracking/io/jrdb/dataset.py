@@ -5,6 +5,7 @@ Layout::
 
     calibration/{defaults,lidars,cameras}.yaml
     images/image_stitched/<seq>/<frame:06d>.jpg     images/image_<k>/<seq>/<frame:06d>.jpg
+                                                    (or .jpeg/.png/.bmp, any case)
     pointclouds/{upper,lower}_velodyne/<seq>/<frame:06d>.pcd
     labels/labels_3d/<seq>.json                     labels/labels_2d_stitched/<seq>.json
     labels/labels_2d/<seq>_image<k>.json            (single camera k, raw image pixels)
@@ -42,6 +43,8 @@ log = logging.getLogger(__name__)
 # The readers' one error type: every JRDB reader raises it (it is ``DataFormatError``).
 JRDBError = DataFormatError
 STITCHED_TIMESTAMP_CAMERA = "stitched_image0"
+# Image files a sequence folder may hold (matched case-insensitively: ``.JPG`` and ``.png`` too).
+IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp")
 
 
 @dataclass(frozen=True)
@@ -73,8 +76,18 @@ class JRDBDataset:
         return self.root / "pointclouds" / lidar_name(lidar) / seq / f"{frame:06d}.pcd"
 
     def image_path(self, seq: str, frame: int, camera: str | int = "stitched") -> Path:
-        """camera: "stitched" or a single camera's index (0, 2, 4, 6, 8 in JRDB)."""
-        return self.root / "images" / f"image_{camera}" / seq / f"{frame:06d}.jpg"
+        """camera: "stitched" or a single camera's index (0, 2, 4, 6, 8 in JRDB).
+
+        The layout's ``.jpg`` path, or the file there with another of ``IMAGE_EXTENSIONS`` (any
+        case) when only that exists (so writers get ``.jpg`` and readers find ``.png``)."""
+        path = self.root / "images" / f"image_{camera}" / seq / f"{frame:06d}.jpg"
+        if path.is_file():
+            return path
+        for ext in IMAGE_EXTENSIONS:
+            for variant in (ext, ext.upper()):
+                if path.with_suffix(variant).is_file():
+                    return path.with_suffix(variant)
+        return path
 
     def labels_3d_path(self, seq: str) -> Path:
         return self.root / "labels" / "labels_3d" / f"{seq}.json"
@@ -114,8 +127,27 @@ class JRDBDataset:
         return JRDBSequence(self, name)
 
 
-def _frame_stems(folder: Path, ext: str) -> list[int]:
-    return sorted(int(p.stem) for p in folder.glob(f"*.{ext}") if p.stem.isdigit())
+def _frame_files(folder: Path, extensions: tuple[str, ...]) -> dict[int, Path]:
+    """{frame: file} of the ``<digits>.<ext>`` files in ``folder`` (ext any case), ascending;
+    ``DataFormatError`` if one frame has two files or the folder holds no frame at all."""
+    found: dict[int, Path] = {}
+    for p in folder.iterdir():
+        if not (p.suffix.lower() in extensions and p.stem.isdigit() and p.is_file()):
+            continue
+        frame = int(p.stem)
+        if frame in found:
+            raise DataFormatError(
+                folder, f"frame {frame} has two files: {found[frame].name} and {p.name}"
+            )
+        found[frame] = p
+    if not found:
+        raise DataFormatError(
+            folder,
+            f"sequence has 0 frames: no <digits>.<ext> file with ext one of {extensions} "
+            "(any case)",
+            field="frames",
+        )
+    return dict(sorted(found.items()))
 
 
 class JRDBSequence:
@@ -131,10 +163,12 @@ class JRDBSequence:
         self.name = name
         images = dataset.root / "images" / "image_stitched" / name
         clouds = dataset.root / "pointclouds" / LIDARS[0] / name
+        self._stitched: dict[int, Path] = {}
         if images.is_dir():
-            self.frame_ids = _frame_stems(images, "jpg")
+            self._stitched = _frame_files(images, IMAGE_EXTENSIONS)
+            self.frame_ids = list(self._stitched)
         elif clouds.is_dir():
-            self.frame_ids = _frame_stems(clouds, "pcd")
+            self.frame_ids = list(_frame_files(clouds, (".pcd",)))
         else:
             raise FileNotFoundError(
                 f"JRDB sequence '{name}' not found: neither {images} nor {clouds}"
@@ -144,6 +178,10 @@ class JRDBSequence:
         self._labels: dict[str, dict] = {}  # file path -> {frame: boxes}, for label_pairs
 
     def image_path(self, frame: int, camera: str | int = "stitched") -> Path:
+        """The image file of ``frame`` as found (any of ``IMAGE_EXTENSIONS``, any case); the
+        ``.jpg`` path of the layout when there is none."""
+        if str(camera) == "stitched" and frame in self._stitched:
+            return self._stitched[frame]
         return self.dataset.image_path(self.name, frame, camera)
 
     def pointcloud_path(self, frame: int, lidar: str) -> Path:
