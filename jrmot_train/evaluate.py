@@ -13,6 +13,7 @@ import lightning as L
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from conf import HYDRA_CONFIG_PATH
 from jrmot_train.utils import build_data_and_model, instantiate_loggers
 
 log = logging.getLogger(__name__)
@@ -37,7 +38,7 @@ def evaluate(cfg: DictConfig) -> dict[str, float]:
     return metrics
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="eval.yaml")
+@hydra.main(version_base="1.3", config_path=HYDRA_CONFIG_PATH, config_name="eval.yaml")
 def main(cfg: DictConfig) -> None:
     print(json.dumps(evaluate(cfg), indent=2))
 

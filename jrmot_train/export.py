@@ -16,6 +16,7 @@ import hydra
 import torch
 from omegaconf import DictConfig
 
+from conf import HYDRA_CONFIG_PATH
 from jrmot_train.modules.base import CLASS_KEY, ExportableModule
 from models.bundle import ExportArtifact, write_bundle
 
@@ -58,7 +59,7 @@ def export(ckpt_paths: Sequence[str | Path], bundle_dir: str | Path) -> Path:
     return Path(bundle_dir)
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="export.yaml")
+@hydra.main(version_base="1.3", config_path=HYDRA_CONFIG_PATH, config_name="export.yaml")
 def main(cfg: DictConfig) -> None:
     paths = list(cfg.ckpt_paths or ([cfg.ckpt_path] if cfg.get("ckpt_path") else []))
     bundle = export(paths, cfg.bundle_dir)

@@ -14,6 +14,7 @@ import lightning as L
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from conf import HYDRA_CONFIG_PATH
 from jrmot_train.utils import (
     build_data_and_model,
     instantiate_callbacks,
@@ -52,7 +53,7 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     return metrics, objects
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="train.yaml")
+@hydra.main(version_base="1.3", config_path=HYDRA_CONFIG_PATH, config_name="train.yaml")
 def main(cfg: DictConfig) -> float | None:
     if cfg.get("print_config", True):
         log.info("config:\n%s", OmegaConf.to_yaml(cfg, resolve=False))

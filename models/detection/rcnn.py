@@ -22,6 +22,7 @@ from torchvision.models.detection.faster_rcnn import FastRCNNPredictor
 from torchvision.models.detection.mask_rcnn import MaskRCNNPredictor
 from torchvision.ops import MultiScaleRoIAlign
 
+from models.backbones import downloading_release
 from models.detection.weights import load_state_dict_file, resolve_weights
 
 _BUILDERS = {
@@ -111,23 +112,25 @@ def build_rcnn(
         kwargs["trainable_backbone_layers"] = trainable_backbone_layers
     builder = _BUILDERS.get((arch, backbone))
     if builder is not None:
-        model = builder(
-            weights=named,
-            weights_backbone=named_bb,
-            num_classes=None if named else num_classes,
-            **kwargs,
-        )
+        with downloading_release(" and ".join(n for n in (named, named_bb) if n) or None):
+            model = builder(
+                weights=named,
+                weights_backbone=named_bb,
+                num_classes=None if named else num_classes,
+                **kwargs,
+            )
         if named:
             _new_heads(model, arch, num_classes)
     else:  # Mask R-CNN on a MobileNetV3 FPN, which torchvision has no builder for
         if named:
             raise ValueError(f"no named torchvision release for {arch}/{backbone}")
-        body = mobilenet_backbone(
-            backbone_name="mobilenet_v3_large",
-            weights=named_bb,
-            fpn=True,
-            trainable_layers=trainable_backbone_layers if trainable_backbone_layers else 6,
-        )
+        with downloading_release(named_bb):
+            body = mobilenet_backbone(
+                backbone_name="mobilenet_v3_large",
+                weights=named_bb,
+                fpn=True,
+                trainable_layers=trainable_backbone_layers if trainable_backbone_layers else 6,
+            )
         kwargs.pop("trainable_backbone_layers", None)
         # the MobileNet FPN gives two levels plus a pooled one; anchors as torchvision's
         # MobileNet Faster R-CNN, RoI pooling over the two real levels
