@@ -10,3 +10,12 @@ job_logging:
   handlers:
     file:
       filename: ${hydra.runtime.output_dir}/${hydra.job.name}.log
+# --help: how to call the entry point, then Hydra's list of config groups and the composed config
+help:
+  app_name: jrmot-${hydra.job.name}
+  header: |
+    ${hydra.help.app_name}: jrmot's Hydra entry point (docs/training.md).
+      jrmot-train experiment=<recipe> [debug=fast_dev_run] [key=value ...]
+      jrmot-evaluate experiment=<recipe> ckpt_path=PATH
+      jrmot-export ckpt_paths=[A.ckpt,B.ckpt] bundle_dir=DIR
+    The recipes are the experiment group below; any key of the config can be overridden.
