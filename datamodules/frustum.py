@@ -179,6 +179,8 @@ class FrustumDataset(Dataset):
         if fr is None or fr.num_in_box < self.min_points:
             # a jittered box that lost the object falls back to the labelled box
             fr = extract_frustum(pool.camera, pts, pool.box2d, self.num_points, rng)
+        if fr is None:  # pools are built from boxes with points (_add_frame): a broken invariant
+            raise FrustumDataError(f"item {index}: no LiDAR point in its labelled box's frustum")
         box3d = rotate_boxes_z(pool.box3d[None], -fr.angle)
         seg = points_in_boxes3d(fr.points[:, :3], box3d)[0]
         one_hot = np.zeros(self.num_classes, dtype=np.float32)

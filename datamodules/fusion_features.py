@@ -25,6 +25,7 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 
 from datamodules.frustum import FrustumFrame, iter_jrdb_frustum_frames
 from models.fpointnet.inference import fpointnet_on_boxes
+from models.fpointnet.model import FPointNet
 from tracking.geometry.projection import CylindricalCamera
 from tracking.io.jrdb.splits import read_split
 from tracking.pipeline.crops import (
@@ -97,7 +98,7 @@ class FPointNetShapeEncoder:
     """
 
     def __init__(
-        self, model: torch.nn.Module, num_points: int = 1024, min_points: int = 5, seed: int = 0
+        self, model: FPointNet, num_points: int = 1024, min_points: int = 5, seed: int = 0
     ) -> None:
         self.model = model.eval()
         self.num_points = num_points
@@ -333,10 +334,13 @@ class FusionDataModule(L.LightningDataModule):
 
         bundle = load_bundle(self.bundle_dir)
         fpn = bundle.model("fpointnet")
+        if not isinstance(fpn, FPointNet):
+            raise TypeError(f"{bundle.directory}: model 'fpointnet' is a {type(fpn).__name__}")
         norm = bundle.entries["fpointnet"].normalisation
         shape = FPointNetShapeEncoder(
             fpn, int(norm.get("num_points", 1024)), int(norm.get("min_points", 5)), self.seed
         )
+        crops: Callable[[list[NDArray]], NDArray]
         if self.crop_encoder == "reid":
             crops = ReIDCropEncoder(bundle.model("reid"), bundle.entries["reid"].normalisation)
         else:

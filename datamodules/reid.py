@@ -77,7 +77,7 @@ def cut_panorama_crop(image: NDArray[np.uint8], box: NDArray[np.floating]) -> ND
     x1, y1, x2, y2 = (float(v) for v in box)
     if x2 <= x1 or min(y2, height) <= max(y1, 0):
         raise CropDataError(f"empty crop box {list(box)} in a {width}x{height} image")
-    return cut_crop(image, box, wrap=True)
+    return cut_crop(image, np.asarray(box, dtype=np.float64), wrap=True)
 
 
 def split_by_identity(crops: CropSet, val_fraction: float, seed: int) -> tuple[CropSet, CropSet]:

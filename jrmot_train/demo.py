@@ -112,8 +112,10 @@ def stage_generate(d: Demo) -> None:
 
 def _find_checkpoint(run_dir: Path) -> Path | None:
     cks = sorted(run_dir.rglob("*.ckpt"), key=lambda p: (p.name != "last.ckpt", p.stat().st_mtime))
+    if not cks:
+        return None
     best = [p for p in cks if p.name != "last.ckpt"]
-    return (best or cks or [None])[-1] if cks else None
+    return (best or cks)[-1]
 
 
 def train_stage(model: str) -> Callable[[Demo], None]:

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 import hydra
 import lightning as L
@@ -27,7 +27,7 @@ def evaluate(cfg: DictConfig) -> dict[str, float]:
     trainer: L.Trainer = instantiate(
         cfg.trainer, logger=instantiate_loggers(cfg.get("logger")) or False
     )
-    results: list[dict[str, Any]] = trainer.validate(
+    results: list[Mapping[str, float]] = trainer.validate(
         model=model, datamodule=datamodule, ckpt_path=ckpt, weights_only=False
     )
     metrics = {k: float(v) for k, v in results[0].items()} if results else {}

@@ -21,7 +21,9 @@ import argparse
 import json
 import logging
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -226,6 +228,7 @@ def run_jrdb_cmd(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    command: Callable[[Any], int]
     if argv and argv[0] == "raw":
         from jrmot_train.track_raw import main as raw_main
 

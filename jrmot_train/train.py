@@ -7,11 +7,12 @@ Returns the value of ``optimized_metric`` so Hydra sweepers can optimise it.
 from __future__ import annotations
 
 import logging
-from typing import Any
+from typing import Any, cast
 
 import hydra
 import lightning as L
 from hydra.utils import instantiate
+from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
 from conf import HYDRA_CONFIG_PATH
@@ -35,7 +36,7 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     log.info("instantiating trainer <%s>", cfg.trainer._target_)
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     for logger in loggers:
-        logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
+        logger.log_hyperparams(cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True)))
 
     if cfg.get("train", True):
         # Our own checkpoints hold config objects (optimizer partials): a full unpickle is intended.
@@ -44,7 +45,8 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
         )
     metrics = {k: v for k, v in trainer.callback_metrics.items()}
     if cfg.get("test", False):
-        best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
+        ckpt_cb = trainer.checkpoint_callback
+        best = ckpt_cb.best_model_path if isinstance(ckpt_cb, ModelCheckpoint) else ""
         trainer.validate(
             model=model, datamodule=datamodule, ckpt_path=best or None, weights_only=False
         )

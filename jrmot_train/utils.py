@@ -28,7 +28,7 @@ def instantiate_group(config: DictConfig | None, what: str) -> list[Any]:
         if entry is None:
             continue
         if not isinstance(entry, DictConfig) or "_target_" not in entry:
-            raise ValueError(f"{what}.{name} has no _target_")
+            raise ValueError(f"{what}.{name!s} has no _target_")
         log.info("instantiating %s.%s <%s>", what, name, entry._target_)
         objects.append(instantiate(entry))
     return objects

@@ -11,6 +11,7 @@ import json
 import logging
 import sys
 from pathlib import Path
+from typing import Any
 
 from datamodules.sample.config import SampleSetConfig
 from datamodules.sample.generate import SampleSetError, generate_sample_set
@@ -57,7 +58,7 @@ def config_from_args(args: argparse.Namespace) -> SampleSetConfig:
         sequences=args.sequences, frames=args.frames, seed=args.seed, width=args.width,
         lidar_azimuth_step_deg=args.azimuth_step, ego_motion=args.ego_motion,
     )  # fmt: skip
-    extra = {}
+    extra: dict[str, Any] = {}
     names = {f.name for f in dataclasses.fields(SampleSetConfig)}
     for item in args.set:
         key, sep, raw = item.partition("=")

@@ -3,6 +3,7 @@ during training; rank-1 / mAP of held-out identities ranked across frames at val
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -62,6 +63,9 @@ class ReIDModule(ExportableModule):
     def optimizer_parameters(self) -> Any:
         if self.trunk_lr_scale == 1.0:
             return super().optimizer_parameters()
+        # the recipe's optimizer is a Hydra ``_partial_`` (functools.partial): its lr is a keyword
+        if not isinstance(self.optimizer_factory, functools.partial):
+            raise TypeError("trunk_lr_scale needs a partial optimizer (optimizer._partial_: true)")
         base_lr = self.optimizer_factory.keywords["lr"]
         trunk = [p for p in self.net.trunk.parameters() if p.requires_grad]
         trunk_ids = {id(p) for p in trunk}

@@ -91,8 +91,8 @@ def crop_panorama(
 
 def normalise_crops(
     crops: NDArray[np.uint8],
-    mean: Sequence[float] = IMAGENET_MEAN,
-    std: Sequence[float] = IMAGENET_STD,
+    mean: Sequence[float] | NDArray[np.floating] = IMAGENET_MEAN,
+    std: Sequence[float] | NDArray[np.floating] = IMAGENET_STD,
     pixel_range: float = PIXEL_RANGE,
 ) -> NDArray[np.float32]:
     """(..., h, w, 3) uint8 RGB -> (..., 3, h, w) float32 ``(x / pixel_range - mean) / std``."""

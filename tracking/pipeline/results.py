@@ -107,7 +107,7 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
 def write_sequence_outputs(
     out_dir: Path,
     tracks: SequenceTracks,
-    camera: CylindricalCamera,
+    camera: CylindricalCamera | None,
     formats: list[str],
     detections: list | None = None,
 ) -> dict[str, Path]:
