@@ -160,7 +160,9 @@ def iter_jrdb_frustum_frames(
 
     2D and 3D labels correspond through their shared ``label_id`` ("pedestrian:12"); objects
     with only one of the two, or of another category, are left out. Points are both velodynes
-    merged, [x, y, z, intensity * intensity_scale].
+    merged, [x, y, z, intensity * intensity_scale]. A ``label_id`` listed twice in one frame
+    (2D or 3D) is a ``FrustumDataError`` naming the labels file, the frame and the id: which
+    of the two boxes belongs to the other side's label cannot be told, so no guess is made.
     """
     import cv2
 
@@ -177,6 +179,8 @@ def iter_jrdb_frustum_frames(
             l3, l2 = labels3d.get(frame), labels2d.get(frame)
             if l3 is None or l2 is None:
                 continue
+            _require_unique_label_ids(ds.labels_2d_stitched_path(seq_name), frame, l2.label_id)
+            _require_unique_label_ids(ds.labels_3d_path(seq_name), frame, l3.label_id)
             row3 = {str(lid): k for k, lid in enumerate(l3.label_id)}
             pairs = [
                 (k2, row3[str(lid)], str(lid).split(":")[0])
@@ -202,6 +206,19 @@ def iter_jrdb_frustum_frames(
                 identities=np.array([str(l2.label_id[p[0]]) for p in pairs], dtype=object),
                 image=image,
             )
+
+
+def _require_unique_label_ids(path: Path, frame: int, label_ids: NDArray) -> None:
+    """FrustumDataError naming ``path``, ``frame`` and the id when a ``label_id`` labels two
+    objects of one frame: pairing 2D and 3D labels by id would silently keep only one of them
+    (``JRDBSequence.label_pairs`` refuses the same)."""
+    from tracking.io.jrdb.labels import first_duplicate
+
+    twice = first_duplicate(np.asarray(label_ids, dtype=str))
+    if twice is not None:
+        raise FrustumDataError(
+            f"{path}: frame {frame}: field 'label_id': {twice!r} labels two objects"
+        )
 
 
 def detection_frames(
