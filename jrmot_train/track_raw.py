@@ -169,6 +169,7 @@ def _sequences(args) -> list[str]:
 
 def make_sources(args):
     """Yield one frame source per sequence (folder) or the single bag."""
+    from tracking.pipeline.panorama_check import require_panorama_size_calibration
     from tracking.sources.jrdb_folder import JrdbFolderSource
 
     if args.rosbag is not None:
@@ -180,6 +181,7 @@ def make_sources(args):
         from tracking.io.jrdb import JRDBCalibration
 
         calib = JRDBCalibration.from_dir(args.calibration)
+        require_panorama_size_calibration(args.calibration)
         topics = dict(DEFAULT_CLOUD_TOPICS)
         if args.cloud_topic:
             topics = {}
@@ -203,6 +205,7 @@ def make_sources(args):
         raise SystemExit("give --root (a JRDB-format folder) or --rosbag")
     for name in _sequences(args):
         src = JrdbFolderSource(args.root, name, on_bad_frame=args.on_bad_frame)
+        require_panorama_size_calibration(src.calibration.source)
         if args.max_frames is not None:
             src.frame_ids = src.frame_ids[: args.max_frames]
         yield src

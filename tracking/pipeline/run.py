@@ -19,6 +19,7 @@ import numpy as np
 
 from tracking.geometry.transforms import FloatArray
 from tracking.pipeline.detection_block import DetectionBlock
+from tracking.pipeline.panorama_check import check_panorama_size, frame_image_name
 from tracking.pipeline.stages import StageTimer
 from tracking.sources.frame import FrameSource
 
@@ -146,6 +147,9 @@ def run_sequence(
 ) -> tuple[SequenceTracks, SequenceReport, list | None]:
     """Detect and track every frame of ``source``; ``pictures(frame, image, points, trackset)`` per frame.
 
+    A panorama of another size than ``source.camera`` is a ``PanoramaCalibrationError`` naming
+    the image (whatever ``on_bad_frame`` says: it is the calibration that does not fit).
+
     Returns the tracks, the report and (with ``keep_detections``) each frame's ``FrameDetections``.
     """
     import time
@@ -156,6 +160,10 @@ def run_sequence(
     t0 = time.perf_counter()
     for sf in source:
         where = f"{source.name}: frame {sf.frame}"
+        # frames of another size than calibrated would put every 3D box off: refuse them
+        check_panorama_size(
+            sf.image, source.camera, frame_image_name(source, sf.sequence, sf.frame)
+        )
         with timer.time("frame"):
             points = sf.points_base(source.lidar_to_base)
             dets = block(sf.image, points, source.camera, timer, where, sf.frame)
