@@ -10,6 +10,12 @@ kitti: the folder layout of the KITTI tracking root as it is (``calib/``,
 writes ``OUT/SSSS.txt`` per sequence (all classes in one file), ready for ``jrmot-eval`` and
 trackeval. npz / jrdb write ``OUT/tracks/<seq>.npz`` and ``OUT/{jrdb,kitti}/<seq>.txt``.
 Tracker settings: ``--preset`` (``tracking/presets``) and ``--set key=value`` overrides.
+
+Every mode writes OUT whole or not at all: the run is staged in a folder beside OUT and swapped
+in once it succeeds, with ``OUT/run_manifest.json`` (command line, settings, preset, bundle
+sha256, versions, times). A failed run leaves OUT as it was (partial results stay in the
+staging folder, which the log names); a non-empty OUT that is not an earlier jrmot-track output
+is refused before anything runs (``tracking/pipeline/output_dir.py``).
 """
 
 from __future__ import annotations
@@ -43,6 +49,8 @@ def _tracker_args(p: argparse.ArgumentParser, default_preset: str | None) -> Non
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from tracking.pipeline.output_dir import OUT_HELP
+
     ap = argparse.ArgumentParser(
         prog="jrmot-track",
         description=__doc__,
@@ -57,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="KITTI tracking root (calib/, detections_*/, seqmaps/)",
     )
-    k.add_argument("--out", type=Path, required=True)
+    k.add_argument("--out", type=Path, required=True, help=OUT_HELP)
     k.add_argument("--classes", nargs="+", default=["Car", "Pedestrian"])
     k.add_argument("--split", default="train", help="seqmaps/<split>.seqmap")
     k.add_argument("--sequences", nargs="*", default=None)
@@ -77,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument(
         "--detections", type=Path, nargs="+", required=True, help="NPZ files or folders of them"
     )
-    n.add_argument("--out", type=Path, required=True)
+    n.add_argument("--out", type=Path, required=True, help=OUT_HELP)
     n.add_argument(
         "--jrdb-calib",
         type=Path,
@@ -91,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
         "jrdb", help="3D detections as JRDB label JSON (one <seq>.json per sequence)"
     )
     j.add_argument("--detections", type=Path, required=True)
-    j.add_argument("--out", type=Path, required=True)
+    j.add_argument("--out", type=Path, required=True, help=OUT_HELP)
     j.add_argument("--jrdb-calib", type=Path, default=None)
     j.add_argument("--formats", default="jrdb,kitti")
     _tracker_args(j, "jrdb")
@@ -195,6 +203,8 @@ def run_jrdb_cmd(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from tracking.pipeline.output_dir import run_into_out
+
     argv = list(sys.argv[1:] if argv is None else argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     if argv and argv[0] == "raw":
@@ -202,7 +212,9 @@ def main(argv: list[str] | None = None) -> int:
 
         return raw_main(argv[1:])
     args = build_parser().parse_args(argv)
-    return {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command](args)
+    run = {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command]
+    # staged beside --out, swapped in whole on success, with run_manifest.json (output_dir.py)
+    return run_into_out(args, argv[1:], args.command, run)
 
 
 if __name__ == "__main__":

@@ -9,6 +9,11 @@ frame, and writes, per sequence, atomically once the sequence is done:
     OUT/detections/<seq>.npz  the detection block's output, for `jrmot-track npz` [--save-detections]
     OUT/pictures/<seq>/       bird's-eye view / panorama PNGs (+ mp4)     [--bev --panorama --mp4]
     OUT/timings.json          per-stage latency (ms per frame) and frames per second
+    OUT/run_manifest.json     command line, settings, preset, bundle sha256, versions, times
+
+The run is staged beside OUT and swapped in whole once it succeeds: OUT never mixes two runs'
+files; a failed run leaves OUT as it was (partial results in the staging folder, logged); a
+non-empty OUT that is not an earlier jrmot-track output is refused.
 
 Bring-your-own-detector: precomputed detections go through `jrmot-track npz|jrdb|kitti` instead.
 """
@@ -125,7 +130,9 @@ def _add_tracker_args(trk) -> None:
 
 
 def _add_output_args(out) -> None:
-    out.add_argument("--out", type=Path, required=True)
+    from tracking.pipeline.output_dir import OUT_HELP
+
+    out.add_argument("--out", type=Path, required=True, help=OUT_HELP)
     out.add_argument(
         "--formats", default="jrdb,kitti", help="comma list of jrdb, kitti (npz is always written)"
     )
@@ -212,11 +219,19 @@ def make_sources(args):
 
 
 def main(argv: list[str] | None = None) -> int:
+    from tracking.pipeline.output_dir import run_into_out
+
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    return run_into_out(args, argv, "raw", _run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The run itself, writing under ``args.out`` (the staging folder ``main`` gives it)."""
     from models.stages import resolve_device
     from tracking.pipeline.run import write_report
 
@@ -233,12 +248,11 @@ def main(argv: list[str] | None = None) -> int:
     for source in make_sources(args):
         report = track_source(args, source, block, overrides, formats)
         reports.append(report)
-        # the report is rewritten after every sequence: a later failure keeps what is done
+        # rewritten after every sequence: a later failure keeps what is done (in the staging folder)
         write_report(
             args.out / "timings.json", reports, {"device": str(device), "bundle": str(args.bundle)}
         )
         print(_summary_line(source.name, report))
-    print(f"wrote {args.out}")
     return 0
 
 
