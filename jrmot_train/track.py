@@ -13,6 +13,12 @@ Tracker settings: ``--preset`` (``tracking/presets``) and ``--set key=value`` ov
 Bad detection lines/rows are skipped, counted, named in one warning and in ``OUT/summary.json``;
 ``--strict`` makes any skip an error. Bad input ends with one ``jrmot-track: error: ...`` line
 and exit status 2.
+
+Every mode writes OUT whole or not at all: the run is staged in a folder beside OUT and swapped
+in once it succeeds, with ``OUT/run_manifest.json`` (command line, settings, preset, bundle
+sha256, versions, times). A failed run leaves OUT as it was (partial results stay in the
+staging folder, which the log names); a non-empty OUT that is not an earlier jrmot-track output
+is refused before anything runs (``tracking/pipeline/output_dir.py``).
 """
 
 from __future__ import annotations
@@ -46,6 +52,8 @@ def _tracker_args(p: argparse.ArgumentParser, default_preset: str | None) -> Non
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from tracking.pipeline.output_dir import OUT_HELP
+
     ap = argparse.ArgumentParser(
         prog="jrmot-track",
         description=__doc__,
@@ -60,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="KITTI tracking root (calib/, detections_*/, seqmaps/)",
     )
-    k.add_argument("--out", type=Path, required=True)
+    k.add_argument("--out", type=Path, required=True, help=OUT_HELP)
     k.add_argument("--classes", nargs="+", default=["Car", "Pedestrian"])
     k.add_argument("--split", default="train", help="seqmaps/<split>.seqmap")
     k.add_argument("--sequences", nargs="*", default=None)
@@ -80,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument(
         "--detections", type=Path, nargs="+", required=True, help="NPZ files or folders of them"
     )
-    n.add_argument("--out", type=Path, required=True)
+    n.add_argument("--out", type=Path, required=True, help=OUT_HELP)
     n.add_argument(
         "--jrdb-calib",
         type=Path,
@@ -94,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
         "jrdb", help="3D detections as JRDB label JSON (one <seq>.json per sequence)"
     )
     j.add_argument("--detections", type=Path, required=True)
-    j.add_argument("--out", type=Path, required=True)
+    j.add_argument("--out", type=Path, required=True, help=OUT_HELP)
     j.add_argument("--jrdb-calib", type=Path, default=None)
     j.add_argument("--formats", default="jrdb,kitti")
     _tracker_args(j, "jrdb")
@@ -226,6 +234,8 @@ def run_jrdb_cmd(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from tracking.pipeline.output_dir import run_into_out
+
     argv = list(sys.argv[1:] if argv is None else argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     command: Callable[[Any], int]
@@ -238,7 +248,12 @@ def main(argv: list[str] | None = None) -> int:
         args = None
     else:
         args = build_parser().parse_args(argv)
-        command = {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command]
+        run = {"kitti": run_kitti_cmd, "npz": run_npz_cmd, "jrdb": run_jrdb_cmd}[args.command]
+
+        def command(a) -> int:
+            # staged beside --out, swapped in whole on success, with run_manifest.json
+            return run_into_out(a, argv[1:], a.command, run)
+
     try:
         return command(args)
     except _input_errors() as err:  # bad input: one line, as jrmot-eval; bugs keep a traceback
