@@ -122,11 +122,12 @@ class BundleFPointNet:
     (the same code as the fusion feature cache and training's frustums): one batch per frame,
     boxes rotated back to the base frame, the penultimate layer as the 3D feature.
 
-    The model stays on the CPU: the shared helper builds CPU tensors (the heavy image models
-    still use the GPU).
+    The model lives on ``device``; the helper sends each frame's frustum batch to the model's
+    device and returns numpy on the CPU.
     """
 
     model: FPointNet
+    device: torch.device
     num_points: int = 1024
     min_points: int = 5
     intensity_scale: float = DEFAULT_INTENSITY_SCALE
@@ -153,6 +154,7 @@ class BundleFPointNet:
         res = fpointnet_on_boxes(
             self.model, camera, pts, boxes2d, classes, self.num_points, self.rng, self.min_points
         )
+        _sync(self.device)
         boxes = np.where(res.valid[:, None], res.boxes3d, np.nan)
         return boxes, res.features, res.valid
 
@@ -206,7 +208,9 @@ def build_block(
         _bundle_reid(_loaded(bundle), device) if reid == "bundle" else ColourHistogramEncoder()
     )
     estimator: BoxEstimator3D = (
-        _bundle_fpointnet(_loaded(bundle)) if box3d == "fpointnet" else FrustumCentroidEstimator()
+        _bundle_fpointnet(_loaded(bundle), device)
+        if box3d == "fpointnet"
+        else FrustumCentroidEstimator()
     )
     fuse = _fusion_stage(bundle, device, fusion, box3d) if appearance == "fused" else None
     return DetectionBlock(
@@ -264,14 +268,14 @@ def _bundle_reid(bundle: Bundle, device: torch.device) -> BundleReid:
     )
 
 
-def _bundle_fpointnet(bundle: Bundle) -> BundleFPointNet:
-    """The bundle's F-PointNet (on the CPU) with its frustum normalisation; the person class is
+def _bundle_fpointnet(bundle: Bundle, device: torch.device) -> BundleFPointNet:
+    """The bundle's F-PointNet on ``device`` with its frustum normalisation; the person class is
     the one it scores (the first class when it has none called pedestrian)."""
     from models.fpointnet.model import FPointNet
 
     fp_name = _entry_by_kind(bundle, "fpointnet")
     fp_entry = bundle.entry(fp_name)
-    model = bundle.model(fp_name, "cpu")
+    model = bundle.model(fp_name, device)
     if not isinstance(model, FPointNet):
         raise PipelineError(
             f"{bundle.directory}: model {fp_name!r} of kind 'fpointnet' built a "
@@ -281,6 +285,7 @@ def _bundle_fpointnet(bundle: Bundle) -> BundleFPointNet:
     fnorm = fp_entry.normalisation
     return BundleFPointNet(
         model,
+        device,
         num_points=int(fnorm.get("num_points", 1024)),
         min_points=int(fnorm.get("min_points", 5)),
         intensity_scale=float(fnorm.get("intensity_scale", DEFAULT_INTENSITY_SCALE)),

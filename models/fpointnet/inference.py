@@ -43,6 +43,8 @@ def fpointnet_on_boxes(
     """Run ``model`` (eval mode) on the frustum of every 2D box (N, 4) of one frame.
 
     points: (P, C >= model.in_channels) xyz + channels in the caller frame, as in training.
+    The batch goes to the device of the model's parameters (CPU or GPU); the result is numpy
+    on the CPU.
     """
     boxes2d = np.asarray(boxes2d, dtype=np.float64).reshape(-1, 4)
     class_ids = np.asarray(class_ids, dtype=np.int64).reshape(-1)
@@ -65,12 +67,15 @@ def fpointnet_on_boxes(
         rows.append(k)
     if not rows:
         return out
-    res = model(torch.from_numpy(np.stack(batch)), torch.from_numpy(np.stack(hot)))
+    device = next(model.parameters()).device
+    res = model(
+        torch.from_numpy(np.stack(batch)).to(device), torch.from_numpy(np.stack(hot)).to(device)
+    )
     boxes, scores = model.decode(res)
-    boxes_np = boxes.double().numpy()
+    boxes_np = boxes.double().cpu().numpy()
     for j, k in enumerate(rows):
         out.boxes3d[k] = rotate_boxes_z(boxes_np[j : j + 1], angles[j])[0]
-    out.scores[rows] = scores.double().numpy()
-    out.features[rows] = res.feature.float().numpy()
+    out.scores[rows] = scores.double().cpu().numpy()
+    out.features[rows] = res.feature.float().cpu().numpy()
     out.valid[rows] = True
     return out
