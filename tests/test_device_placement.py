@@ -6,6 +6,9 @@ There is no GPU here, so the GPU case runs under ``FakeCuda``: a torch function 
 "cuda" tensors are CPU tensors the mode remembers as being on cuda. It answers ``.device`` /
 ``.is_cuda`` for them, and raises as real CUDA does on an op that mixes cuda and CPU tensors or
 on ``.numpy()`` of a cuda tensor. A stage that forgets the device therefore fails here.
+
+The jrdb_* training recipes take the GPU when one is present (accelerator auto) and fall back to
+the CPU here.
 """
 
 from __future__ import annotations
@@ -18,12 +21,15 @@ from typing import Any
 import numpy as np
 import pytest
 import torch
+from hydra.utils import instantiate
+from lightning.pytorch.accelerators import CPUAccelerator, CUDAAccelerator
 from torch.overrides import TorchFunctionMode
 from torch.utils._pytree import tree_flatten, tree_map
 
 from models.bundle import ExportArtifact, write_bundle
 from models.registry import build_model
 from models.stages import build_block, resolve_device
+from tests.test_framework_helpers import CONF_DIR, compose_config
 from tracking.geometry.projection import CylindricalCamera
 from tracking.pipeline.stages import StageTimer
 
@@ -233,3 +239,36 @@ def test_fake_cuda_catches_a_forgotten_move_and_a_numpy_of_a_gpu_tensor(fake_cud
         with pytest.raises(TypeError, match="numpy"):
             y.numpy()
         assert y.cpu().device == CPU and y.cpu().numpy().shape == (4, 2)
+
+
+JRDB_RECIPES = sorted(p.stem for p in (CONF_DIR / "experiment").glob("jrdb_*.yaml"))
+
+
+def test_there_are_jrdb_recipes():
+    assert len(JRDB_RECIPES) >= 6 and "jrdb_reid" in JRDB_RECIPES
+
+
+@pytest.mark.parametrize("recipe", JRDB_RECIPES)
+def test_jrdb_recipe_takes_the_gpu_when_present_else_the_cpu(tmp_path, recipe):
+    cfg = compose_config(tmp_path, [f"experiment={recipe}"])
+    assert cfg.trainer.accelerator == "auto" and cfg.trainer.devices == 1
+    assert "precision" not in cfg.trainer  # 32-bit unless trainer=gpu asks for 16-mixed
+    gpu = compose_config(tmp_path, [f"experiment={recipe}", "trainer=gpu"])
+    assert (gpu.trainer.accelerator, gpu.trainer.precision) == ("auto", "16-mixed")
+    ddp = compose_config(tmp_path, [f"experiment={recipe}", "trainer=ddp"])
+    assert (ddp.trainer.strategy, ddp.trainer.devices, ddp.trainer.precision) == (
+        "ddp",
+        4,
+        "16-mixed",
+    )
+    forced = compose_config(tmp_path, [f"experiment={recipe}", "trainer.accelerator=cpu"])
+    assert forced.trainer.accelerator == "cpu"
+    trainer = instantiate(
+        cfg.trainer,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+    )
+    expected = CUDAAccelerator if torch.cuda.is_available() else CPUAccelerator
+    assert isinstance(trainer.accelerator, expected) and trainer.num_devices == 1

@@ -21,6 +21,9 @@ model:
     tile_width: 480
     overlap: 160
 trainer:
+  # the GPU when one is present, else the CPU; devices and precision stay the trainer
+  # group's (trainer=gpu: 16-mixed, trainer=ddp: 4 GPUs); trainer.accelerator=cpu forces CPU
+  accelerator: auto
   max_epochs: 30
 callbacks:
   model_checkpoint:

@@ -9,6 +9,9 @@ tags: [jrdb, fpointnet]
 seed: 0
 optimized_metric: val/ap3d_50
 trainer:
+  # the GPU when one is present, else the CPU; devices and precision stay the trainer
+  # group's (trainer=gpu: 16-mixed, trainer=ddp: 4 GPUs); trainer.accelerator=cpu forces CPU
+  accelerator: auto
   max_epochs: 100
 callbacks:
   model_checkpoint:

@@ -12,6 +12,9 @@ model:
   net:
     weights: torchvision:ResNet50_Weights.IMAGENET1K_V2
 trainer:
+  # the GPU when one is present, else the CPU; devices and precision stay the trainer
+  # group's (trainer=gpu: 16-mixed, trainer=ddp: 4 GPUs); trainer.accelerator=cpu forces CPU
+  accelerator: auto
   max_epochs: 80
   use_distributed_sampler: false
 callbacks:

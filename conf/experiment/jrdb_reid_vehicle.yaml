@@ -9,6 +9,9 @@ tags: [jrdb, reid, vehicle]
 seed: 0
 optimized_metric: val/mAP
 trainer:
+  # the GPU when one is present, else the CPU; devices and precision stay the trainer
+  # group's (trainer=gpu: 16-mixed, trainer=ddp: 4 GPUs); trainer.accelerator=cpu forces CPU
+  accelerator: auto
   max_epochs: 60
   use_distributed_sampler: false
 callbacks:
