@@ -56,6 +56,15 @@ class BoxModel(Protocol):
         """(T,) hull lies fully within the image (not truncated)."""
         ...
 
+    def to_image(self, hull: FloatArray) -> FloatArray:
+        """(T, 4) hulls as the camera reports boxes: clipped to the image where it has borders;
+        a panorama's wrap across the seam (x2 > width) is kept. May modify ``hull`` in place."""
+        ...
+
+    def canonical(self, hull: FloatArray) -> FloatArray:
+        """(T, 4) hulls in the model's x convention (a panorama: x1 in [0, width)); in place."""
+        ...
+
 
 def corner_state_jacobian(boxes: FloatArray) -> FloatArray:
     """(T, 8, 3, 9) d(corner) / d(state) for (T, 7) boxes (corner order of ``box3d_corners``)."""
@@ -139,6 +148,14 @@ class PinholeBoxModel:
             & (hull[:, 3] <= self.height - 1)
         )
 
+    def to_image(self, hull: FloatArray) -> FloatArray:
+        hull[:, [0, 2]] = np.clip(hull[:, [0, 2]], 0, self.width - 1)
+        hull[:, [1, 3]] = np.clip(hull[:, [1, 3]], 0, self.height - 1)
+        return hull
+
+    def canonical(self, hull: FloatArray) -> FloatArray:
+        return hull
+
 
 @dataclass(frozen=True)
 class CylindricalBoxModel:
@@ -166,10 +183,7 @@ class CylindricalBoxModel:
         b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
         uv, ok = self._corners_uv(b)
         hull = np.concatenate([uv.min(axis=1), uv.max(axis=1)], axis=1)
-        shift = np.floor(hull[:, 0] / self.width) * self.width
-        hull[:, 0] -= shift
-        hull[:, 2] -= shift
-        return hull, ok
+        return self.canonical(hull), ok
 
     def jacobian(self, boxes: FloatArray) -> FloatArray:
         b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
@@ -190,6 +204,16 @@ class CylindricalBoxModel:
     def inside_image(self, hull: FloatArray) -> np.ndarray:
         return (hull[:, 1] >= 0) & (hull[:, 3] <= self.height - 1)
 
+    def to_image(self, hull: FloatArray) -> FloatArray:
+        # the panorama has no left/right border: a box across the seam keeps x2 > width
+        return hull
+
+    def canonical(self, hull: FloatArray) -> FloatArray:
+        shift = np.floor(hull[:, 0] / self.width) * self.width
+        hull[:, 0] -= shift
+        hull[:, 2] -= shift
+        return hull
+
 
 def hull_scale_matrix(scale_u: float, scale_v: float) -> FloatArray:
     """(4, 4) map of a hull [x1, y1, x2, y2] to the hull scaled about its centre by (su, sv)."""
@@ -207,7 +231,7 @@ class ScaledHullModel:
     The hull of a 3D box's 8 corners is wider than the silhouette inside it (a person's 2D box
     spans about half the hull's width on the generated JRDB set): ``scale_u`` and ``scale_v``
     (width and height factors) model a detector's box as ``A @ hull`` and its Jacobian as
-    ``A @ J``. Residuals and the image checks are the inner model's.
+    ``A @ J``. Residuals, the image checks and the x convention are the inner model's.
     """
 
     inner: BoxModel
@@ -234,7 +258,7 @@ class ScaledHullModel:
 
     def project(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray]:
         hull, ok = self.inner.project(boxes)
-        return self._wrap(hull @ self._A.T), ok
+        return self.inner.canonical(hull @ self._A.T), ok
 
     def jacobian(self, boxes: FloatArray) -> FloatArray:
         return self._A @ self.inner.jacobian(boxes)
@@ -242,18 +266,16 @@ class ScaledHullModel:
     def hull_and_jacobian(self, boxes: FloatArray) -> tuple[FloatArray, np.ndarray, FloatArray]:
         hull, ok, J = self.inner.hull_and_jacobian(boxes)
         A = self._A
-        return self._wrap(hull @ A.T), ok, A @ J
-
-    def _wrap(self, hull: FloatArray) -> FloatArray:
-        """Panorama hulls keep x1 in [0, width) (the inner model's convention)."""
-        if isinstance(self.inner, CylindricalBoxModel):
-            shift = np.floor(hull[:, 0] / self.width) * self.width
-            hull[:, 0] -= shift
-            hull[:, 2] -= shift
-        return hull
+        return self.inner.canonical(hull @ A.T), ok, A @ J
 
     def residual(self, z: FloatArray, h: FloatArray) -> FloatArray:
         return self.inner.residual(z, h)
 
     def inside_image(self, hull: FloatArray) -> np.ndarray:
         return self.inner.inside_image(hull)
+
+    def to_image(self, hull: FloatArray) -> FloatArray:
+        return self.inner.to_image(hull)
+
+    def canonical(self, hull: FloatArray) -> FloatArray:
+        return self.inner.canonical(hull)

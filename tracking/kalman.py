@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from tracking.config import KalmanConfig
-from tracking.geometry.transforms import FloatArray
+from tracking.geometry.transforms import FloatArray, wrap_angle
 
 STATE_DIM = 9
 MEAS3D_DIM = 7
@@ -47,10 +47,6 @@ def predict(
     return x @ F.T, F @ P @ F.T + Q
 
 
-def wrap(a: FloatArray) -> FloatArray:
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def innovation_3d(z: FloatArray, x: FloatArray, heading_flip: bool) -> FloatArray:
     """(E, 7) residuals z - H x of paired boxes (E, 7) and states (E, 9); yaw wrapped.
 
@@ -58,7 +54,7 @@ def innovation_3d(z: FloatArray, x: FloatArray, heading_flip: bool) -> FloatArra
     opposite heading, so the residual is taken to the flipped box (within +-pi/2).
     """
     nu = z - x[:, :MEAS3D_DIM]
-    d = wrap(nu[:, YAW])
+    d = wrap_angle(nu[:, YAW])
     if heading_flip:
         d = np.where(d > np.pi / 2, d - np.pi, np.where(d < -np.pi / 2, d + np.pi, d))
     nu[:, YAW] = d
@@ -112,5 +108,5 @@ def pda_update(
     P_new = P - (1.0 - b0) * KSK + K @ spread @ Kt
     P_new = 0.5 * (P_new + P_new.transpose(0, 2, 1))
     if x_new.shape[1] == STATE_DIM:  # the 3D box state; the 2D pixel variant has no angle
-        x_new[:, YAW] = wrap(x_new[:, YAW])
+        x_new[:, YAW] = wrap_angle(x_new[:, YAW])
     return x_new, P_new

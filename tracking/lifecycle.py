@@ -6,13 +6,17 @@
 
 ``hits`` counts matched frames; ``misses`` counts consecutive unmatched frames (reset by a match).
 Births (new TENTATIVE tracks) come only from detections outside every track's gate.
+``TrackTable`` holds the tracks themselves: births append rows, deletions select them.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
+from typing import Any, TypeVar
 
 import numpy as np
+
+from tracking.geometry.transforms import FloatArray
 
 TENTATIVE, CONFIRMED, DELETED = 0, 1, 2
 STATE_NAMES = ("tentative", "confirmed", "deleted")
@@ -47,3 +51,72 @@ class Lifecycle:
 def birth_mask(gate: np.ndarray, scores: np.ndarray, min_score: float) -> np.ndarray:
     """(M,) detections that start tracks: in no track's gate and scoring at least ``min_score``."""
     return ~gate.any(axis=0) & (scores >= min_score)
+
+
+def column(*trailing: int, dtype: type = np.float64) -> Any:
+    """A ``TrackTable`` field: a (T, *trailing) array of ``dtype``."""
+    return field(metadata={"trailing": trailing, "dtype": dtype})
+
+
+def optional_column() -> Any:
+    """A ``TrackTable`` field: a (T, F) float array whose F is known from the first data, or None
+    until then (appearance features); rows of tracks that never had one are NaN."""
+    return field(metadata={"optional": True})
+
+
+Table = TypeVar("Table", bound="TrackTable")
+
+
+@dataclass
+class TrackTable:
+    """A tracker's live tracks as aligned arrays, one row per track.
+
+    Subclasses declare their fields with ``column`` / ``optional_column``; ``empty``, ``select``
+    and ``append`` act on every declared field, so a new per-track array is one line.
+    """
+
+    @classmethod
+    def empty(cls: type[Table]) -> Table:
+        kw: dict[str, Any] = {}
+        for f in fields(cls):
+            if f.metadata.get("optional"):
+                kw[f.name] = None
+            else:
+                kw[f.name] = np.zeros((0, *f.metadata["trailing"]), dtype=f.metadata["dtype"])
+        return cls(**kw)
+
+    def __len__(self) -> int:
+        return len(getattr(self, fields(self)[0].name))
+
+    def select(self: Table, keep: np.ndarray) -> Table:
+        """The tracks where ``keep`` (a (T,) bool mask or index array)."""
+        kw: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            kw[f.name] = None if v is None else v[keep]
+        return type(self)(**kw)
+
+    def append(self: Table, other: Table) -> Table:
+        """These tracks followed by ``other``'s; an optional field only one side has is NaN on
+        the other side's rows."""
+        n_self, n_other = len(self), len(other)
+        kw: dict[str, Any] = {}
+        for f in fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if a is None and b is None:
+                kw[f.name] = None
+                continue
+            if a is None:
+                a = np.full((n_self, b.shape[1]), np.nan)
+            if b is None:
+                b = np.full((n_other, a.shape[1]), np.nan)
+            kw[f.name] = np.concatenate([a, b])
+        return type(self)(**kw)
+
+    def ensure(self, name: str, dim: int) -> FloatArray:
+        """The optional field ``name``, created as (T, dim) NaN if it is still None."""
+        v = getattr(self, name)
+        if v is None:
+            v = np.full((len(self), dim), np.nan)
+            setattr(self, name, v)
+        return v

@@ -13,26 +13,33 @@ One instance tracks one sequence; track ids come from its own counter.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from tracking import kalman
-from tracking.box_models import BoxModel, CylindricalBoxModel, ScaledHullModel
+from tracking.association import (
+    Association,
+    AssociationParams,
+    CostChoice,
+    MeasurementPrediction,
+    associate,
+    distinct_rows,
+)
+from tracking.box_models import BoxModel, ScaledHullModel
 from tracking.config import TrackerConfig
 from tracking.costs import appearance_cost, iou2d_cost, iou3d_cost
-from tracking.gating import candidate_pairs, chi2_gate, mahalanobis_sq
 from tracking.geometry.boxes import BOX2D_FIELDS, BOX3D_FIELDS
 from tracking.geometry.transforms import FloatArray
-from tracking.jpda import (
-    Clusters,
-    gate_clusters,
-    hungarian_matches,
-    jpda_marginals,
-    row_entropy,
+from tracking.lifecycle import (
+    CONFIRMED,
+    DELETED,
+    Lifecycle,
+    TrackTable,
+    birth_mask,
+    column,
+    optional_column,
 )
-from tracking.lifecycle import CONFIRMED, DELETED, Lifecycle, birth_mask
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackerInputError, TrackSet
 
 log = logging.getLogger(__name__)
@@ -40,122 +47,22 @@ log = logging.getLogger(__name__)
 MIN_SIZE = 0.05  # metres; a PDA update must not shrink a box to zero or below
 
 
-def _rows_of(pair_track: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct sorted rows of ``pair_track`` and each pair's index into them (np.unique, faster)."""
-    present = np.bincount(pair_track, minlength=n) > 0
-    rows = np.flatnonzero(present)
-    lookup = np.cumsum(present) - 1
-    return rows, lookup[pair_track]
-
-
-def _choose_cost(
-    mode: str,
-    app: FloatArray,
-    iou_cost: Callable[[], FloatArray],
-    marginals: Callable[[FloatArray], tuple[FloatArray, FloatArray]],
-    clusters: Clusters,
-    pair_track: np.ndarray,
-) -> tuple[FloatArray, FloatArray]:
-    """Marginals from the appearance cost ('appearance'), or per cluster whichever of appearance
-    and IoU gives the lower entropy ('entropy', the paper's rule).
-
-    app: (E,) appearance pair costs, NaN where a track has no feature yet: a cluster holding such
-    a pair uses the IoU cost.
-    """
-    finite = np.isfinite(app)
-    beta_a, beta0_a = marginals(np.where(finite, app, 0.0))
-    bad_cl = np.unique(clusters.track_label[pair_track[~finite]])
-    beta, beta0 = marginals(iou_cost())
-    if mode == "appearance":
-        use_a = np.ones(clusters.n, dtype=bool)
-    else:
-        h_a = np.bincount(clusters.track_label, row_entropy(beta_a, beta0_a), clusters.n)
-        h_i = np.bincount(clusters.track_label, row_entropy(beta, beta0), clusters.n)
-        use_a = h_a < h_i
-    use_a[bad_cl] = False
-    rows = use_a[clusters.track_label]
-    beta[rows], beta0[rows] = beta_a[rows], beta0_a[rows]
-    return beta, beta0
-
-
 @dataclass
-class _Tracks:
+class _Tracks(TrackTable):
     """The tracker's live tracks as aligned arrays (T rows)."""
 
-    x: FloatArray  # (T, 9) state
-    P: FloatArray  # (T, 9, 9)
-    ids: np.ndarray  # (T,) int64
-    state: np.ndarray  # (T,) int64 lifecycle state
-    hits: np.ndarray  # (T,) int64
-    misses: np.ndarray  # (T,) int64 consecutive
-    score_sum: FloatArray  # (T,) sum of matched detection scores
-    feat: FloatArray | None  # (T, F) appearance, NaN rows unknown
-    feat2d: FloatArray | None  # (T, F2) 2D appearance (for 2D-only detections), NaN rows unknown
-    box2d: FloatArray  # (T, 4) 2D box of this frame's matched detection, NaN if none
-    box3d: FloatArray  # (T, 7) 3D box of this frame's matched detection, NaN if none
-    matched: np.ndarray  # (T,) bool, matched in the current frame
-
-    @staticmethod
-    def empty(feat_dim: int | None) -> _Tracks:
-        return _Tracks(
-            np.zeros((0, 9)),
-            np.zeros((0, 9, 9)),
-            np.zeros(0, dtype=np.int64),
-            np.zeros(0, dtype=np.int64),
-            np.zeros(0, dtype=np.int64),
-            np.zeros(0, dtype=np.int64),
-            np.zeros(0),
-            None if feat_dim is None else np.zeros((0, feat_dim)),
-            None,
-            np.zeros((0, 4)),
-            np.zeros((0, 7)),
-            np.zeros(0, dtype=bool),
-        )
-
-    def select(self, keep: np.ndarray) -> _Tracks:
-        return _Tracks(
-            self.x[keep],
-            self.P[keep],
-            self.ids[keep],
-            self.state[keep],
-            self.hits[keep],
-            self.misses[keep],
-            self.score_sum[keep],
-            None if self.feat is None else self.feat[keep],
-            None if self.feat2d is None else self.feat2d[keep],
-            self.box2d[keep],
-            self.box3d[keep],
-            self.matched[keep],
-        )
-
-    def append(self, other: _Tracks) -> _Tracks:
-        def cat(a, b):
-            return np.concatenate([a, b])
-
-        def cat_feat(a: FloatArray | None, b: FloatArray | None) -> FloatArray | None:
-            if a is None and b is None:
-                return None
-            some = a if a is not None else b
-            assert some is not None
-            dim = some.shape[1]
-            fa = a if a is not None else np.full((len(self.x), dim), np.nan)
-            fb = b if b is not None else np.full((len(other.x), dim), np.nan)
-            return cat(fa, fb)
-
-        return _Tracks(
-            cat(self.x, other.x),
-            cat(self.P, other.P),
-            cat(self.ids, other.ids),
-            cat(self.state, other.state),
-            cat(self.hits, other.hits),
-            cat(self.misses, other.misses),
-            cat(self.score_sum, other.score_sum),
-            cat_feat(self.feat, other.feat),
-            cat_feat(self.feat2d, other.feat2d),
-            cat(self.box2d, other.box2d),
-            cat(self.box3d, other.box3d),
-            cat(self.matched, other.matched),
-        )
+    x: FloatArray = column(9)  # (T, 9) state
+    P: FloatArray = column(9, 9)  # (T, 9, 9)
+    ids: np.ndarray = column(dtype=np.int64)  # (T,)
+    state: np.ndarray = column(dtype=np.int64)  # (T,) lifecycle state
+    hits: np.ndarray = column(dtype=np.int64)  # (T,)
+    misses: np.ndarray = column(dtype=np.int64)  # (T,) consecutive
+    score_sum: FloatArray = column()  # (T,) sum of matched detection scores
+    feat: FloatArray | None = optional_column()  # (T, F) appearance, NaN rows unknown
+    feat2d: FloatArray | None = optional_column()  # (T, F2) 2D appearance (2D-only detections)
+    box2d: FloatArray = column(4)  # (T, 4) 2D box of this frame's matched detection, NaN if none
+    box3d: FloatArray = column(7)  # (T, 7) 3D box of this frame's matched detection, NaN if none
+    matched: np.ndarray = column(dtype=bool)  # (T,) matched in the current frame
 
 
 @dataclass
@@ -188,17 +95,15 @@ class Tracker:
         self._R3 = np.diag(np.square(kc.meas_std_3d))
         self._R2 = np.eye(4) * kc.meas_std_2d_px**2
         ac = config.association
-        self._gate3 = chi2_gate(ac.gate_probability, 7)
-        self._gate2 = chi2_gate(ac.gate_probability, 4)
-        self._miss = -np.log(1.0 - ac.detection_prob)
-        self._pair = -np.log(ac.detection_prob / ac.clutter_density)
+        self._params3 = AssociationParams.from_config(ac)
+        self._params2 = AssociationParams.from_config(ac, mahalanobis_weight=False)
         self.lifecycle = Lifecycle(
             config.lifecycle.n_init, config.lifecycle.n_term, config.lifecycle.tentative_n_term
         )
         self.reset()
 
     def reset(self) -> None:
-        self._tracks = _Tracks.empty(None)
+        self._tracks = _Tracks.empty()
         self._next_id = 1
         self._last_frame: int | None = None
         self._feat_dim: int | None = None
@@ -340,7 +245,19 @@ class Tracker:
         self._last_frame = f
         self.stats.frames += 1
         self._predict(steps)
+        gate3 = self._associate_and_update(d3, d2)
+        self._advance_lifecycle(gate3, d3)
+        return self._output(f)
 
+    def _predict(self, steps: int) -> None:
+        tr = self._tracks
+        if not len(tr.x):
+            return
+        F = kalman.transition(self.cfg.kalman.frame_period_s * steps)
+        tr.x, tr.P = kalman.predict(tr.x, tr.P, F, kalman.process_noise(self.cfg.kalman, steps))
+
+    def _associate_and_update(self, d3: Detections3D, d2: Detections2D) -> np.ndarray:
+        """Both rounds on the predicted tracks; returns the (T, M) 3D gate (for births)."""
         tr = self._tracks
         T, M = len(tr.x), len(d3)
         tr.matched = np.zeros(T, dtype=bool)
@@ -357,152 +274,113 @@ class Tracker:
             and T
         ):
             self._round_2d(d2)
+        return gate3
 
-        st, hits, misses = self.lifecycle.advance(tr.state, tr.hits, tr.misses, tr.matched)
-        tr.state, tr.hits, tr.misses = st, hits, misses
-        alive = st != DELETED
+    def _advance_lifecycle(self, gate3: np.ndarray, d3: Detections3D) -> None:
+        """State machine, deletions, then births from the 3D detections outside every gate."""
+        tr = self._tracks
+        tr.state, tr.hits, tr.misses = self.lifecycle.advance(
+            tr.state, tr.hits, tr.misses, tr.matched
+        )
+        alive = tr.state != DELETED
         if not alive.all():
             self._tracks = tr.select(alive)
-        if M:
+        if len(d3):
             born = birth_mask(gate3, d3.scores, self.cfg.lifecycle.birth_min_score)
             if born.any():
                 self._birth(d3.select(born))
-        return self._output(f)
 
-    def _predict(self, steps: int) -> None:
-        tr = self._tracks
-        if not len(tr.x):
-            return
-        F = kalman.transition(self.cfg.kalman.frame_period_s * steps)
-        tr.x, tr.P = kalman.predict(tr.x, tr.P, F, kalman.process_noise(self.cfg.kalman, steps))
-
-    # ------------------------------------------------------------------ round 1: 3D
-    def _jpda(
+    def _pda(
         self,
         rows: np.ndarray,
-        cols: np.ndarray,
-        pair_cost: FloatArray,
-        gate: np.ndarray,
-        clusters: Clusters,
-    ) -> tuple[FloatArray, FloatArray]:
-        """JPDA marginals of a (rows x detections) gate whose gated pairs (rows[e], cols[e]) cost
-        ``pair_cost[e]``; shared by the 3D round and the 2D-only round."""
-        ac = self.cfg.association
-        costs = np.zeros(gate.shape)
-        costs[rows, cols] = pair_cost
-        return jpda_marginals(
-            costs,
-            gate,
-            np.full(gate.shape[0], self._miss),
-            ac.m_best,
-            method=ac.method,
-            exact_max_tracks=ac.exact_max_tracks,
-            exact_max_events=ac.exact_max_events,
-            clusters=clusters,
-        )
-
-    def _round_3d(self, d3: Detections3D) -> np.ndarray:
-        tr, ac = self._tracks, self.cfg.association
-        T, M = len(tr.x), len(d3)
-        S = tr.P[:, :7, :7] + self._R3
-        s_inv = np.linalg.inv(S)
-        ti, dj = candidate_pairs(
-            tr.x[:, :3], d3.boxes[:, :3], np.trace(S, axis1=1, axis2=2), self._gate3
-        )
-        nu = kalman.innovation_3d(d3.boxes[dj], tr.x[ti], self.cfg.kalman.heading_flip)
-        maha = mahalanobis_sq(nu, s_inv, ti)
-        ok = maha <= self._gate3
-        ti, dj, nu, maha = ti[ok], dj[ok], nu[ok], maha[ok]
-        gate = np.zeros((T, M), dtype=bool)
-        gate[ti, dj] = True
-        if not len(ti):
-            return gate
-        clusters = gate_clusters(gate)
-        if len(clusters.multi):
-            self.stats.multi_track_clusters += len(clusters.multi)
-            big = int(np.bincount(clusters.track_label).max())
-            self.stats.largest_cluster = max(self.stats.largest_cluster, big)
-        extra = self._pair + 0.5 * ac.mahalanobis_weight * maha
-
-        def marginals(pair_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
-            return self._jpda(ti, dj, pair_cost + extra, gate, clusters)
-
-        app_ok = (
-            ac.use_appearance
-            and ac.cost != "iou"
-            and d3.features is not None
-            and tr.feat is not None
-        )
-        if app_ok:
-            assert tr.feat is not None and d3.features is not None
-            app = appearance_cost(tr.feat[ti], d3.features[dj]) / ac.appearance_temperature
-            beta, beta0 = _choose_cost(
-                ac.cost,
-                app,
-                lambda: iou3d_cost(tr.x[ti, :7], d3.boxes[dj]) / ac.iou_temperature,
-                marginals,
-                clusters,
-                ti,
-            )
-        else:
-            beta, beta0 = marginals(iou3d_cost(tr.x[ti, :7], d3.boxes[dj]) / ac.iou_temperature)
-
-        self._update_3d(ti, dj, nu, beta, beta0, s_inv)
-        if ac.update_2d and self.box_model is not None and d3.boxes2d is not None:
-            self._update_2d(ti, dj, d3.boxes2d, beta)
-        mt, md = hungarian_matches(beta, ac.p_assn, clusters)
-        tr.matched[mt] = True
-        tr.score_sum[mt] += d3.scores[md]
-        tr.box3d[mt] = d3.boxes[md]
-        hit_p = self.cfg.lifecycle.hit_min_prob
-        if hit_p is not None:
-            extra_hit = (1.0 - beta0 >= hit_p) & ~tr.matched
-            if extra_hit.any():
-                w = beta[extra_hit]
-                tr.score_sum[extra_hit] += (w @ d3.scores) / w.sum(axis=1)
-                tr.matched[extra_hit] = True
-        if d3.boxes2d is not None:
-            tr.box2d[mt] = d3.boxes2d[md]
-        if app_ok:
-            assert tr.feat is not None and d3.features is not None
-            m = ac.appearance_momentum
-            old = tr.feat[mt]
-            new = d3.features[md]
-            tr.feat[mt] = np.where(np.isfinite(old), m * old + (1.0 - m) * new, new)
-        elif d3.features is not None and tr.feat is not None:
-            tr.feat[mt] = d3.features[md]
-        if d3.features2d is not None:
-            if tr.feat2d is None:
-                tr.feat2d = np.full((len(tr.x), d3.features2d.shape[1]), np.nan)
-            tr.feat2d[mt] = d3.features2d[md]
-        return gate
-
-    def _update_3d(self, ti, dj, nu, beta, beta0, s_inv) -> None:
+        J: FloatArray | None,
+        R: FloatArray,
+        innovation: FloatArray,
+        local: np.ndarray,
+        beta: FloatArray,
+        beta0: FloatArray,
+        s_inv: FloatArray | None = None,
+    ) -> None:
+        """PDA update of the tracks ``rows`` (their pairs: ``local`` into rows); sizes floored."""
         tr = self._tracks
-        rows, local = _rows_of(ti, len(tr.x))
         x, P = kalman.pda_update(
-            tr.x[rows],
-            tr.P[rows],
-            None,
-            self._R3,
-            nu,
-            local,
-            beta[ti, dj],
-            beta0[rows],
-            s_inv[rows],
+            tr.x[rows], tr.P[rows], J, R, innovation, local, beta, beta0, s_inv
         )
         x[:, 3:6] = np.maximum(x[:, 3:6], MIN_SIZE)
         tr.x[rows], tr.P[rows] = x, P
 
-    def _update_2d(self, ti, dj, boxes2d: FloatArray, beta: FloatArray) -> None:
+    # ------------------------------------------------------------------ round 1: 3D
+    def _prediction_3d(self) -> MeasurementPrediction:
+        tr, kc = self._tracks, self.cfg.kalman
+        S = tr.P[:, :7, :7] + self._R3
+        return MeasurementPrediction(
+            mean=tr.x[:, :7],
+            s_inv=np.linalg.inv(S),
+            residual=lambda z, h: kalman.innovation_3d(z, h, kc.heading_flip),
+            s_trace=np.trace(S, axis1=1, axis2=2),
+            prefilter_dims=3,
+        )
+
+    def _uses_appearance(self, det_feat: FloatArray | None, track_feat: FloatArray | None) -> bool:
+        ac = self.cfg.association
+        return (
+            ac.use_appearance
+            and ac.cost != "iou"
+            and det_feat is not None
+            and track_feat is not None
+        )
+
+    def _cost_3d(self, d3: Detections3D) -> CostChoice:
+        tr, ac = self._tracks, self.cfg.association
+
+        def iou(ti: np.ndarray, dj: np.ndarray) -> FloatArray:
+            return iou3d_cost(tr.x[ti, :7], d3.boxes[dj]) / ac.iou_temperature
+
+        feat, dfeat = tr.feat, d3.features
+        if feat is None or dfeat is None or not self._uses_appearance(dfeat, feat):
+            return CostChoice(iou)
+
+        def app(ti: np.ndarray, dj: np.ndarray) -> FloatArray:
+            return appearance_cost(feat[ti], dfeat[dj]) / ac.appearance_temperature
+
+        return CostChoice(iou, app, ac.cost)
+
+    def _round_3d(self, d3: Detections3D) -> np.ndarray:
+        """Round 1 (3D detections): associate, dual update, record matches; returns the gate."""
+        ac = self.cfg.association
+        assoc = associate(self._prediction_3d(), d3.boxes, self._cost_3d(d3), self._params3)
+        if not assoc.n_pairs:
+            return assoc.gate
+        clusters = assoc.clusters
+        if len(clusters.multi):
+            self.stats.multi_track_clusters += len(clusters.multi)
+            big = int(np.bincount(clusters.track_label).max())
+            self.stats.largest_cluster = max(self.stats.largest_cluster, big)
+        self._pda(
+            assoc.rows,
+            None,
+            self._R3,
+            assoc.innovation,
+            assoc.local,
+            assoc.pair_beta,
+            assoc.beta0[assoc.rows],
+            assoc.s_inv[assoc.rows],
+        )
+        if ac.update_2d and self.box_model is not None and d3.boxes2d is not None:
+            self._update_2d(assoc, d3.boxes2d)
+        self._record_3d(assoc, d3)
+        return assoc.gate
+
+    def _update_2d(self, assoc: Association, boxes2d: FloatArray) -> None:
         """Dual update: PDA EKF with the 2D boxes of the same detections and marginals."""
         tr, model = self._tracks, self.box_model
         assert model is not None
+        ti, dj = assoc.track, assoc.det
         has = ~np.isnan(boxes2d[dj]).any(axis=1)
         ti, dj = ti[has], dj[has]
         if not len(ti):
             return
-        rows, local = _rows_of(ti, len(tr.x))
+        rows, local = distinct_rows(ti, len(tr.x))
         hull, ok, J = model.hull_and_jacobian(tr.x[rows, :7])
         if self.cfg.association.skip_2d_update_if_truncated:
             ok &= model.inside_image(hull)
@@ -511,19 +389,43 @@ class Tracker:
             ti, dj, local = ti[keep], dj[keep], local[keep]
             if not len(ti):
                 return
-            rows, local = _rows_of(ti, len(tr.x))
+            rows, local = distinct_rows(ti, len(tr.x))
             hull, J = hull[ok], J[ok]
-        b = beta[ti, dj]
+        b = assoc.beta[ti, dj]
         b0 = 1.0 - np.bincount(local, b, len(rows))
         nu = model.residual(boxes2d[dj], hull[local])
-        x, P = kalman.pda_update(
-            tr.x[rows], tr.P[rows], J, self._R2, nu, local, b, np.clip(b0, 0, 1)
-        )
-        x[:, 3:6] = np.maximum(x[:, 3:6], MIN_SIZE)
-        tr.x[rows], tr.P[rows] = x, P
+        self._pda(rows, J, self._R2, nu, local, b, np.clip(b0, 0, 1))
+
+    def _record_3d(self, assoc: Association, d3: Detections3D) -> None:
+        """Matches of round 1: hits and scores, this frame's boxes, appearance refresh."""
+        tr, ac = self._tracks, self.cfg.association
+        mt, md = assoc.matches(ac.p_assn)
+        tr.matched[mt] = True
+        tr.score_sum[mt] += d3.scores[md]
+        tr.box3d[mt] = d3.boxes[md]
+        hit_p = self.cfg.lifecycle.hit_min_prob
+        if hit_p is not None:
+            extra_hit = (1.0 - assoc.beta0 >= hit_p) & ~tr.matched
+            if extra_hit.any():
+                w = assoc.beta[extra_hit]
+                tr.score_sum[extra_hit] += (w @ d3.scores) / w.sum(axis=1)
+                tr.matched[extra_hit] = True
+        if d3.boxes2d is not None:
+            tr.box2d[mt] = d3.boxes2d[md]
+        if tr.feat is not None and d3.features is not None:
+            if self._uses_appearance(d3.features, tr.feat):
+                m = ac.appearance_momentum
+                old = tr.feat[mt]
+                new = d3.features[md]
+                tr.feat[mt] = np.where(np.isfinite(old), m * old + (1.0 - m) * new, new)
+            else:
+                tr.feat[mt] = d3.features[md]
+        if d3.features2d is not None:
+            tr.ensure("feat2d", d3.features2d.shape[1])[mt] = d3.features2d[md]
 
     # ------------------------------------------------------------------ round 2: 2D only
     def _round_2d(self, d2: Detections2D) -> None:
+        """Round 2: tracks unmatched in round 1 against the 2D-only detections (PDA EKF)."""
         tr, ac, model = self._tracks, self.cfg.association, self.box_model
         assert model is not None
         cand = np.nonzero(~tr.matched)[0]
@@ -532,53 +434,41 @@ class Tracker:
         if not len(cand):
             return
         S = J @ tr.P[cand] @ J.transpose(0, 2, 1) + self._R2
-        s_inv = np.linalg.inv(S)
-        U, M = len(cand), len(d2)
-        li, dj = np.divmod(np.arange(U * M), M)
-        nu = model.residual(d2.boxes[dj], hull[li])
-        d2m = mahalanobis_sq(nu, s_inv, li)
-        okp = d2m <= self._gate2
-        li, dj, nu = li[okp], dj[okp], nu[okp]
-        if not len(li):
+        pred = MeasurementPrediction(hull, np.linalg.inv(S), model.residual)
+        assoc = associate(pred, d2.boxes, self._cost_2d(d2, cand, hull), self._params2)
+        if not assoc.n_pairs:
             return
-        gate = np.zeros((U, M), dtype=bool)
-        gate[li, dj] = True
-        clusters = gate_clusters(gate)
-
-        def marginals(pair_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
-            return self._jpda(li, dj, pair_cost + self._pair, gate, clusters)
-
-        def iou_cost() -> FloatArray:
-            return iou2d_cost(hull[li], d2.boxes[dj]) / ac.iou2d_temperature
-
-        f2 = tr.feat2d
-        if ac.use_appearance and ac.cost != "iou" and d2.features is not None and f2 is not None:
-            app = appearance_cost(f2[cand[li]], d2.features[dj]) / ac.appearance_temperature
-            beta, beta0 = _choose_cost(ac.cost, app, iou_cost, marginals, clusters, li)
-        else:
-            beta, beta0 = marginals(iou_cost())
-        rows, local = _rows_of(li, U)
-        x, P = kalman.pda_update(
-            tr.x[cand[rows]],
-            tr.P[cand[rows]],
+        rows = assoc.rows
+        self._pda(
+            cand[rows],
             J[rows],
             self._R2,
-            nu,
-            local,
-            beta[li, dj],
-            beta0[rows],
+            assoc.innovation,
+            assoc.local,
+            assoc.pair_beta,
+            assoc.beta0[rows],
         )
-        x[:, 3:6] = np.maximum(x[:, 3:6], MIN_SIZE)
-        tr.x[cand[rows]], tr.P[cand[rows]] = x, P
-        mt, md = hungarian_matches(beta, ac.p_assn, clusters)
+        mt, md = assoc.matches(ac.p_assn)
         if ac.count_2d_only_as_hit:
             tr.matched[cand[mt]] = True
             tr.score_sum[cand[mt]] += d2.scores[md]
         tr.box2d[cand[mt]] = d2.boxes[md]
         if d2.features is not None:
-            if tr.feat2d is None:
-                tr.feat2d = np.full((len(tr.x), d2.features.shape[1]), np.nan)
-            tr.feat2d[cand[mt]] = d2.features[md]
+            tr.ensure("feat2d", d2.features.shape[1])[cand[mt]] = d2.features[md]
+
+    def _cost_2d(self, d2: Detections2D, cand: np.ndarray, hull: FloatArray) -> CostChoice:
+        ac, f2, df2 = self.cfg.association, self._tracks.feat2d, d2.features
+
+        def iou(li: np.ndarray, dj: np.ndarray) -> FloatArray:
+            return iou2d_cost(hull[li], d2.boxes[dj]) / ac.iou2d_temperature
+
+        if f2 is None or df2 is None or not self._uses_appearance(df2, f2):
+            return CostChoice(iou)
+
+        def app(li: np.ndarray, dj: np.ndarray) -> FloatArray:
+            return appearance_cost(f2[cand[li]], df2[dj]) / ac.appearance_temperature
+
+        return CostChoice(iou, app, ac.cost)
 
     # ------------------------------------------------------------------ births and output
     def _birth(self, d: Detections3D) -> None:
@@ -591,18 +481,18 @@ class Tracker:
         b2 = np.full((n, 4), np.nan) if d.boxes2d is None else d.boxes2d.copy()
         f2 = None if d.features2d is None else np.asarray(d.features2d, dtype=np.float64).copy()
         new = _Tracks(
-            x,
-            P,
-            ids,
-            state,
-            hits,
-            misses,
-            d.scores.copy(),
-            feat,
-            f2,
-            b2,
-            d.boxes.copy(),
-            np.ones(n, bool),
+            x=x,
+            P=P,
+            ids=ids,
+            state=state,
+            hits=hits,
+            misses=misses,
+            score_sum=d.scores.copy(),
+            feat=feat,
+            feat2d=f2,
+            box2d=b2,
+            box3d=d.boxes.copy(),
+            matched=np.ones(n, bool),
         )
         self._tracks = self._tracks.append(new)
         self.stats.births += n
@@ -616,23 +506,6 @@ class Tracker:
         mean_score = tr.score_sum / np.maximum(tr.hits, 1)
         keep &= mean_score >= oc.min_mean_score
         x = tr.x[keep]
-        k = len(x)
-        boxes2d = np.full((k, 4), np.nan)
-        if self.box_model is not None and k:
-            need: np.ndarray = np.ones(k, dtype=bool)
-            if oc.box2d == "detection":
-                det2d = tr.box2d[keep]
-                has = ~np.isnan(det2d[:, 0])
-                boxes2d[has] = det2d[has]
-                need = np.logical_not(has)
-            if need.any():
-                hull, ok = self.box_model.project(x[need, :7])
-                inner = getattr(self.box_model, "inner", self.box_model)
-                if not isinstance(inner, CylindricalBoxModel):
-                    hull[:, [0, 2]] = np.clip(hull[:, [0, 2]], 0, self.box_model.width - 1)
-                    hull[:, [1, 3]] = np.clip(hull[:, [1, 3]], 0, self.box_model.height - 1)
-                hull[~ok] = np.nan
-                boxes2d[need] = hull
         boxes = x[:, :7]
         if oc.box3d == "detection":
             det3d = tr.box3d[keep]
@@ -643,12 +516,32 @@ class Tracker:
             ids=tr.ids[keep],
             boxes=boxes,
             velocities=x[:, 7:9],
-            boxes2d=boxes2d,
+            boxes2d=self._output_boxes2d(x, tr.box2d[keep]),
             scores=mean_score[keep],
             confirmed=tr.state[keep] == CONFIRMED,
             hits=tr.hits[keep],
             updated=tr.matched[keep],
         )
+
+    def _output_boxes2d(self, x: FloatArray, det2d: FloatArray) -> FloatArray:
+        """(k, 4) reported image boxes of the reported states x (k, 9): the matched detection's
+        box ('detection') where there is one, else the projected hull as the camera reports
+        boxes; NaN without a box model or where the projection is invalid."""
+        k = len(x)
+        boxes2d = np.full((k, 4), np.nan)
+        if self.box_model is None or not k:
+            return boxes2d
+        need: np.ndarray = np.ones(k, dtype=bool)
+        if self.cfg.output.box2d == "detection":
+            has = ~np.isnan(det2d[:, 0])
+            boxes2d[has] = det2d[has]
+            need = np.logical_not(has)
+        if need.any():
+            hull, ok = self.box_model.project(x[need, :7])
+            hull = self.box_model.to_image(hull)
+            hull[~ok] = np.nan
+            boxes2d[need] = hull
+        return boxes2d
 
     @property
     def num_tracks(self) -> int:
