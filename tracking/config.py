@@ -7,6 +7,7 @@ Each behaviour that deliberately differs from the paper is an option whose comme
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -192,3 +193,31 @@ def load_preset(name_or_path: str | Path) -> TrackerConfig:
     with open(path) as fh:
         data = yaml.safe_load(fh) or {}
     return TrackerConfig.from_dict(data, str(path))
+
+
+def non_default(cfg: TrackerConfig, keys: Iterable[str]) -> dict[str, Any]:
+    """``{dotted key: value}`` of those ``keys`` ('association.update_2d', ...) whose value in
+    ``cfg`` differs from ``TrackerConfig()``'s."""
+    given, default = cfg.to_dict(), TrackerConfig().to_dict()
+    out = {}
+    for key in keys:
+        a, b = given, default
+        for part in key.split("."):
+            if not isinstance(a, dict) or part not in a:
+                raise ConfigError(f"non_default: unknown key '{key}'")
+            a, b = a[part], b[part]
+        if a != b:
+            out[key] = a
+    return out
+
+
+def reject_unhonoured(cfg: TrackerConfig, keys: Iterable[str], who: str) -> None:
+    """ConfigError naming every key of ``keys`` that ``cfg`` sets away from its default: ``who``
+    ignores those keys, and silently ignoring a setting gives results the user did not ask for."""
+    bad = non_default(cfg, keys)
+    if bad:
+        listed = ", ".join(f"{k}={v!r}" for k, v in bad.items())
+        raise ConfigError(
+            f"{who} cannot honour {listed}: it ignores these keys; leave them at their defaults "
+            "(or use the 3D tracker, tracking.tracker.Tracker)"
+        )

@@ -1,27 +1,70 @@
 """The KITTI 2D variant: JPDA tracking of image boxes alone, state (x, y, w, h, vx, vy) in pixels.
 
 (x, y) is the box centre, (w, h) its size, (vx, vy) the centre's velocity in pixels per second;
-constant velocity. The association (2D Mahalanobis gate, clusters, 2D IoU / appearance cost,
-JPDA marginals, Hungarian match with p_assn), the PDA update and the state machine are those of
-the 3D tracker. Input: ``FrameInput.dets2d`` (a frame's ``dets3d`` is ignored).
+constant velocity. The association (``tracking.association``: 2D Mahalanobis gate, clusters,
+2D IoU / appearance cost, JPDA marginals, Hungarian match with p_assn), the PDA update and the
+state machine are those of the 3D tracker. Input: ``FrameInput.dets2d`` (a frame's ``dets3d`` is
+ignored). Config keys only the 3D tracker uses (``UNHONOURED_KEYS``) must stay at their defaults.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 
-from tracking.config import TrackerConfig
+from tracking.association import (
+    Association,
+    AssociationParams,
+    CostChoice,
+    MeasurementPrediction,
+    associate,
+)
+from tracking.config import TrackerConfig, reject_unhonoured
 from tracking.costs import appearance_cost, iou2d_cost
-from tracking.gating import chi2_gate, mahalanobis_sq
+from tracking.geometry.boxes import BOX2D_FIELDS
 from tracking.geometry.transforms import FloatArray
-from tracking.jpda import gate_clusters, hungarian_matches, jpda_marginals
 from tracking.kalman import pda_update
-from tracking.lifecycle import CONFIRMED, DELETED, Lifecycle, birth_mask
-from tracking.types import FrameInput, TrackerInputError, TrackSet
+from tracking.lifecycle import (
+    CONFIRMED,
+    DELETED,
+    Lifecycle,
+    TrackTable,
+    birth_mask,
+    column,
+    optional_column,
+)
+from tracking.tracker import TrackerStats
+from tracking.types import Detections2D, FrameInput, TrackerInputError, TrackSet
+
+log = logging.getLogger(__name__)
 
 H2D = np.eye(4, 6)
+MIN_SIZE_PX = 1.0  # a PDA update must not shrink a box below one pixel
+
+# TrackerConfig keys of the 3D tracker that this variant has no counterpart for (its noise is
+# ``Pixel2DNoise``; there is no 3D box, hull, second round or per-cluster entropy choice).
+# ``association.cost`` 'entropy' (the default) here means the appearance cost where features
+# are given, as 'appearance' does.
+UNHONOURED_KEYS = (
+    "kalman.init_std",
+    "kalman.process_std",
+    "kalman.meas_std_3d",
+    "kalman.meas_std_2d_px",
+    "kalman.hull_scale_2d",
+    "kalman.heading_flip",
+    "association.iou_temperature",
+    "association.appearance_momentum",
+    "association.update_2d",
+    "association.skip_2d_update_if_truncated",
+    "association.second_round_2d",
+    "association.count_2d_only_as_hit",
+    "lifecycle.hit_min_prob",
+    "lifecycle.min_det_score",
+    "output.box2d",
+    "output.box3d",
+)
 
 
 def xyxy_to_cxcywh(b: FloatArray) -> FloatArray:
@@ -52,144 +95,213 @@ class Pixel2DNoise:
     measurement: tuple[float, ...] = (4.0, 4.0, 6.0, 6.0)
 
 
+@dataclass
+class _Tracks2D(TrackTable):
+    """The live pixel tracks as aligned arrays (T rows)."""
+
+    x: FloatArray = column(6)  # (T, 6) [cx, cy, w, h, vx, vy] pixels, pixels/s
+    P: FloatArray = column(6, 6)  # (T, 6, 6)
+    ids: np.ndarray = column(dtype=np.int64)  # (T,)
+    state: np.ndarray = column(dtype=np.int64)  # (T,) lifecycle state
+    hits: np.ndarray = column(dtype=np.int64)  # (T,)
+    misses: np.ndarray = column(dtype=np.int64)  # (T,) consecutive
+    score_sum: FloatArray = column()  # (T,) sum of matched detection scores
+    feat: FloatArray | None = optional_column()  # (T, F) appearance, NaN rows unknown
+
+
 class Tracker2D:
-    """Online 2D JPDA tracker for one sequence (``step(FrameInput) -> TrackSet``, boxes2d only)."""
+    """Online 2D JPDA tracker for one sequence (``step(FrameInput) -> TrackSet``, boxes2d only).
+
+    Raises ``ConfigError`` for a config that sets any of ``UNHONOURED_KEYS``.
+    """
 
     def __init__(self, config: TrackerConfig, noise: Pixel2DNoise | None = None) -> None:
+        reject_unhonoured(config, UNHONOURED_KEYS, "Tracker2D (the KITTI 2D variant)")
         self.cfg = config
         self.noise = noise or Pixel2DNoise()
         self._R = np.diag(np.square(self.noise.measurement))
-        self._gate = chi2_gate(config.association.gate_probability, 4)
-        ac = config.association
-        self._miss = -np.log(1.0 - ac.detection_prob)
-        self._pair = -np.log(ac.detection_prob / ac.clutter_density)
+        self._params = AssociationParams.from_config(config.association)
         lc = config.lifecycle
         self.lifecycle = Lifecycle(lc.n_init, lc.n_term, lc.tentative_n_term)
         self.reset()
 
     def reset(self) -> None:
-        self.x = np.zeros((0, 6))
-        self.P = np.zeros((0, 6, 6))
-        self.ids = np.zeros(0, dtype=np.int64)
-        self.state = np.zeros(0, dtype=np.int64)
-        self.hits = np.zeros(0, dtype=np.int64)
-        self.misses = np.zeros(0, dtype=np.int64)
-        self.score_sum = np.zeros(0)
-        self.feat: FloatArray | None = None
+        self._tracks = _Tracks2D.empty()
         self._next_id = 1
         self._last: int | None = None
+        self._feat_dim: int | None = None
+        self.stats = TrackerStats()
 
-    def _keep(self, m: np.ndarray) -> None:
-        for name in ("x", "P", "ids", "state", "hits", "misses", "score_sum"):
-            setattr(self, name, getattr(self, name)[m])
-        if self.feat is not None:
-            self.feat = self.feat[m]
+    @property
+    def num_tracks(self) -> int:
+        return len(self._tracks)
 
     def step(self, frame: FrameInput) -> TrackSet:
+        """Advance to ``frame`` (strictly after the previous one) and return its reported tracks."""
         f = int(frame.frame)
         if self._last is not None and f <= self._last:
             raise TrackerInputError(
                 f"frame {f} given after frame {self._last}: frames must increase"
             )
+        d = self._clean(frame.dets2d, f)
         steps = 1 if self._last is None else f - self._last
         self._last = f
-        d = frame.dets2d
-        boxes = np.asarray(d.boxes, dtype=np.float64).reshape(-1, 4)
+        self.stats.frames += 1
+        z = xyxy_to_cxcywh(d.boxes)
+        self._predict(steps)
+        tr = self._tracks
+        matched = np.zeros(len(tr), dtype=bool)
+        gate = np.zeros((len(tr), len(d)), dtype=bool)
+        if len(tr) and len(d):
+            assoc = associate(self._prediction(), z, self._cost(d), self._params)
+            gate = assoc.gate
+            if assoc.n_pairs:
+                self._update(assoc)
+                self._record(assoc, d, matched)
+        tr.state, tr.hits, tr.misses = self.lifecycle.advance(tr.state, tr.hits, tr.misses, matched)
+        self._tracks = tr.select(tr.state != DELETED)
+        if len(d):
+            born = birth_mask(gate, d.scores, self.cfg.lifecycle.birth_min_score)
+            if born.any():
+                self._birth(z[born], d.select(born))
+        return self._output(f)
+
+    # ------------------------------------------------------------------ input
+    def _clean(self, d: Detections2D, frame: int) -> Detections2D:
+        """Finite boxes with x1 < x2, y1 < y2; other rows skipped (counted, logged) or raised
+        per ``on_bad_detection``."""
+        boxes = np.asarray(d.boxes, dtype=np.float64)
+        if boxes.size == 0:
+            boxes = boxes.reshape(0, 4)
+        if boxes.ndim != 2 or boxes.shape[1] != 4:
+            raise TrackerInputError(
+                f"frame {frame}: dets2d.boxes must be (M, 4) [x1, y1, x2, y2], got {boxes.shape}"
+            )
+        m = len(boxes)
         scores = np.asarray(d.scores, dtype=np.float64).reshape(-1)
+        if len(scores) != m:
+            raise TrackerInputError(
+                f"frame {frame}: dets2d.scores has {len(scores)} rows, boxes {m}"
+            )
+        feats = None if d.features is None else np.asarray(d.features, dtype=np.float64)
+        if feats is not None:
+            if feats.ndim != 2 or len(feats) != m:
+                raise TrackerInputError(
+                    f"frame {frame}: dets2d.features must be (M={m}, F), got {feats.shape}"
+                )
+            if m and self._feat_dim is None:
+                self._feat_dim = feats.shape[1]
+            if m and feats.shape[1] != self._feat_dim:
+                raise TrackerInputError(
+                    f"frame {frame}: dets2d.features has length {feats.shape[1]}, earlier "
+                    f"frames had {self._feat_dim}"
+                )
         ok = np.isfinite(boxes).all(1) & (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
-        boxes, scores = boxes[ok], scores[ok]
-        feats = None if d.features is None else np.asarray(d.features, dtype=np.float64)[ok]
-        z = xyxy_to_cxcywh(boxes)
+        for row in np.nonzero(~ok)[0]:
+            msg = (
+                f"frame {frame}: 2D detection row {row} box {boxes[row].tolist()} "
+                f"({', '.join(BOX2D_FIELDS)} finite, x1 < x2, y1 < y2)"
+            )
+            if self.cfg.on_bad_detection == "raise":
+                raise TrackerInputError(msg)
+            self.stats.skipped_rows_2d += 1
+            log.warning("skipped: %s", msg)
+        out = Detections2D(boxes, scores, feats)
+        return out if ok.all() else out.select(ok)
+
+    # ------------------------------------------------------------------ predict, associate, update
+    def _predict(self, steps: int) -> None:
+        tr = self._tracks
         dt = self.cfg.kalman.frame_period_s * steps
         F = np.eye(6)
         F[0, 4] = F[1, 5] = dt
         Q = np.diag(np.square(self.noise.process)) * steps
-        self.x = self.x @ F.T
-        self.P = F @ self.P @ F.T + Q
-        T, M = len(self.x), len(z)
-        matched = np.zeros(T, dtype=bool)
-        gate = np.zeros((T, M), dtype=bool)
-        if T and M:
-            S = self.P[:, :4, :4] + self._R
-            s_inv = np.linalg.inv(S)
-            ti, dj = np.divmod(np.arange(T * M), M)
-            nu = z[dj] - self.x[ti, :4]
-            d2 = mahalanobis_sq(nu, s_inv, ti)
-            okp = d2 <= self._gate
-            ti, dj, nu = ti[okp], dj[okp], nu[okp]
-            gate[ti, dj] = True
-            if len(ti):
-                ac = self.cfg.association
-                C = np.zeros((T, M))
-                raw = iou2d_cost(cxcywh_to_xyxy(self.x[ti, :4]), boxes[dj]) / ac.iou2d_temperature
-                if (
-                    ac.use_appearance
-                    and ac.cost != "iou"
-                    and feats is not None
-                    and self.feat is not None
-                ):
-                    raw = appearance_cost(self.feat[ti], feats[dj]) / ac.appearance_temperature
-                C[ti, dj] = raw + self._pair
-                cl = gate_clusters(gate)
-                beta, beta0 = jpda_marginals(
-                    C, gate, np.full(T, self._miss), ac.m_best, method=ac.method,
-                    exact_max_tracks=ac.exact_max_tracks, exact_max_events=ac.exact_max_events,
-                    clusters=cl,
-                )  # fmt: skip
-                present = np.bincount(ti, minlength=T) > 0
-                rows = np.flatnonzero(present)
-                local = (np.cumsum(present) - 1)[ti]
-                H = np.broadcast_to(H2D, (len(rows), 4, 6))
-                self.x[rows], self.P[rows] = pda_update(
-                    self.x[rows], self.P[rows], H, self._R, nu, local, beta[ti, dj], beta0[rows]
-                )
-                self.x[:, 2:4] = np.maximum(self.x[:, 2:4], 1.0)
-                mt, md = hungarian_matches(beta, ac.p_assn, cl)
-                matched[mt] = True
-                self.score_sum[mt] += scores[md]
-                if self.feat is not None and feats is not None:
-                    self.feat[mt] = feats[md]
-        self.state, self.hits, self.misses = self.lifecycle.advance(
-            self.state, self.hits, self.misses, matched
+        tr.x = tr.x @ F.T
+        tr.P = F @ tr.P @ F.T + Q
+
+    def _prediction(self) -> MeasurementPrediction:
+        tr = self._tracks
+        return MeasurementPrediction(
+            mean=tr.x[:, :4],
+            s_inv=np.linalg.inv(tr.P[:, :4, :4] + self._R),
+            residual=lambda z, h: z - h,
         )
-        self._keep(self.state != DELETED)
-        if M:
-            born = birth_mask(gate, scores, self.cfg.lifecycle.birth_min_score)
-            n = int(born.sum())
-            if n:
-                x = np.zeros((n, 6))
-                x[:, :4] = z[born]
-                P = np.broadcast_to(np.diag(np.square(self.noise.init)), (n, 6, 6)).copy()
-                st, h, m = self.lifecycle.born(n)
-                self.x, self.P = np.concatenate([self.x, x]), np.concatenate([self.P, P])
-                self.ids = np.concatenate([self.ids, np.arange(self._next_id, self._next_id + n)])
-                self._next_id += n
-                self.state = np.concatenate([self.state, st])
-                self.hits = np.concatenate([self.hits, h])
-                self.misses = np.concatenate([self.misses, m])
-                self.score_sum = np.concatenate([self.score_sum, scores[born]])
-                if feats is not None:
-                    old = (
-                        self.feat
-                        if self.feat is not None
-                        else np.full((len(self.x) - n, feats.shape[1]), np.nan)
-                    )
-                    self.feat = np.concatenate([old, feats[born]])
-        oc = self.cfg.output
-        keep = self.misses <= oc.max_misses
+
+    def _cost(self, d: Detections2D) -> CostChoice:
+        ac, tr = self.cfg.association, self._tracks
+        boxes, feats, feat = d.boxes, d.features, tr.feat
+
+        def iou(ti: np.ndarray, dj: np.ndarray) -> FloatArray:
+            return iou2d_cost(cxcywh_to_xyxy(tr.x[ti, :4]), boxes[dj]) / ac.iou2d_temperature
+
+        if not ac.use_appearance or ac.cost == "iou" or feats is None or feat is None:
+            return CostChoice(iou)
+
+        def app(ti: np.ndarray, dj: np.ndarray) -> FloatArray:
+            return appearance_cost(feat[ti], feats[dj]) / ac.appearance_temperature
+
+        return CostChoice(iou, app, "appearance")
+
+    def _update(self, assoc: Association) -> None:
+        tr, rows = self._tracks, assoc.rows
+        H = np.broadcast_to(H2D, (len(rows), 4, 6))
+        tr.x[rows], tr.P[rows] = pda_update(
+            tr.x[rows],
+            tr.P[rows],
+            H,
+            self._R,
+            assoc.innovation,
+            assoc.local,
+            assoc.pair_beta,
+            assoc.beta0[rows],
+        )
+        tr.x[:, 2:4] = np.maximum(tr.x[:, 2:4], MIN_SIZE_PX)
+
+    def _record(self, assoc: Association, d: Detections2D, matched: np.ndarray) -> None:
+        """Hungarian matches: hits, scores, appearance replaced by the matched detection's."""
+        tr = self._tracks
+        mt, md = assoc.matches(self.cfg.association.p_assn)
+        matched[mt] = True
+        tr.score_sum[mt] += d.scores[md]
+        if tr.feat is not None and d.features is not None:
+            tr.feat[mt] = d.features[md]
+
+    # ------------------------------------------------------------------ births and output
+    def _birth(self, z: FloatArray, d: Detections2D) -> None:
+        """New tentative tracks at the (n, 4) [cx, cy, w, h] boxes ``z`` of detections ``d``."""
+        n = len(z)
+        x = np.zeros((n, 6))
+        x[:, :4] = z
+        state, hits, misses = self.lifecycle.born(n)
+        new = _Tracks2D(
+            x=x,
+            P=np.broadcast_to(np.diag(np.square(self.noise.init)), (n, 6, 6)).copy(),
+            ids=np.arange(self._next_id, self._next_id + n, dtype=np.int64),
+            state=state,
+            hits=hits,
+            misses=misses,
+            score_sum=d.scores.copy(),
+            feat=None if d.features is None else d.features.copy(),
+        )
+        self._next_id += n
+        self._tracks = self._tracks.append(new)
+
+    def _output(self, frame: int) -> TrackSet:
+        tr, oc = self._tracks, self.cfg.output
+        keep = tr.misses <= oc.max_misses
         if oc.confirmed_only:
-            keep &= self.state == CONFIRMED
-        mean = self.score_sum / np.maximum(self.hits, 1)
+            keep &= tr.state == CONFIRMED
+        mean = tr.score_sum / np.maximum(tr.hits, 1)
         keep &= mean >= oc.min_mean_score
-        k = len(self.x[keep])
+        k = int(keep.sum())
         return TrackSet(
-            frame=f,
-            ids=self.ids[keep].copy(),
+            frame=frame,
+            ids=tr.ids[keep].copy(),
             boxes=np.full((k, 7), np.nan),
-            velocities=self.x[keep, 4:6].copy(),
-            boxes2d=cxcywh_to_xyxy(self.x[keep, :4]),
+            velocities=tr.x[keep, 4:6].copy(),
+            boxes2d=cxcywh_to_xyxy(tr.x[keep, :4]),
             scores=mean[keep],
-            confirmed=self.state[keep] == CONFIRMED,
-            hits=self.hits[keep].copy(),
-            updated=self.misses[keep] == 0,
+            confirmed=tr.state[keep] == CONFIRMED,
+            hits=tr.hits[keep].copy(),
+            updated=tr.misses[keep] == 0,
         )
