@@ -46,7 +46,12 @@ def test_every_ignored_key_is_named_and_a_3d_preset_is_refused():
     # keys it uses are not in the list, and every listed key exists
     assert "association.p_assn" not in UNHONOURED_KEYS
     assert non_default(TrackerConfig(), UNHONOURED_KEYS) == {}
-    Tracker2D(load_preset("kitti_2d").override({"association.p_assn": 0.5, "lifecycle.n_term": 3}))
+    honoured = {
+        "association.p_assn": 0.5,
+        "lifecycle.n_term": 3,
+        "association.mahalanobis_weight": 1.0,
+    }
+    Tracker2D(load_preset("kitti_2d").override(honoured))
 
 
 def test_bad_boxes_are_counted_or_raised():

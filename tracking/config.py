@@ -60,7 +60,8 @@ class AssociationConfig:
     iou_temperature: float = 0.25  # cost (1 - IoU) / T is a negative log-likelihood
     appearance_temperature: float = 0.5  # squared L2 feature distance / T
     # not in the paper: adds 0.5 * w * Mahalanobis^2 to the pair cost, so overlapping clusters
-    # still prefer kinematically closer detections (0 = paper)
+    # still prefer kinematically closer detections (0 = paper); the 3D round and Tracker2D (the
+    # 3D tracker's 2D-only round ignores it)
     mahalanobis_weight: float = 0.0
     method: str = (
         "auto"  # 'auto': exact enumeration for small clusters, m-best above; 'exact'; 'mbest'

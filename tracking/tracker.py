@@ -5,7 +5,9 @@ Per frame: predict every track (constant velocity); round 1 associates tracks wi
 marginals) and runs the dual PDA update (3D box, then the 2D box through the camera model);
 round 2 associates the tracks left unmatched with 2D-only detections (2D IoU, PDA EKF update);
 then the state machine in ``tracking.lifecycle`` runs, detections outside every gate start
-tentative tracks, and the output rule picks the tracks to report.
+tentative tracks, and the output rule picks the tracks to report. Each round builds one
+``tracking.association.Association`` (gate, clusters, pairs, innovations, marginals) and the PDA
+updates and match bookkeeping read from it. ``association.mahalanobis_weight`` acts on round 1.
 
 One instance tracks one sequence; track ids come from its own counter.
 """
@@ -118,6 +120,20 @@ class Tracker:
         log.warning("skipped: %s", msg)
 
     def _clean3d(self, d: Detections3D, frame: int) -> Detections3D:
+        """Checked (N, ...) float64 arrays; bad rows skipped (or raised), broken 2D boxes NaN,
+        rows below ``min_det_score`` dropped."""
+        boxes, scores = self._check_boxes3d(d, frame)
+        n = len(boxes)
+        keep = self._valid_rows3d(boxes, scores, frame)
+        feats = self._check_feat3d(d.features, n, frame, keep)
+        b2 = self._check_boxes2d_of_3d(d.boxes2d, n, frame)
+        f2 = self._check_feat2d(d.features2d, n, frame, "dets3d.features2d")
+        out = Detections3D(boxes, scores, b2, feats, f2)
+        keep &= scores >= self.cfg.lifecycle.min_det_score
+        return out if keep.all() else out.select(keep)
+
+    def _check_boxes3d(self, d: Detections3D, frame: int) -> tuple[FloatArray, FloatArray]:
+        """(N, 7) boxes and (N,) scores as float64, else TrackerInputError."""
         boxes = np.asarray(d.boxes, dtype=np.float64)
         if boxes.size == 0:
             boxes = boxes.reshape(0, 7)
@@ -131,7 +147,11 @@ class Tracker:
             raise TrackerInputError(
                 f"frame {frame}: dets3d.scores has {len(scores)} rows, boxes {n}"
             )
-        keep = np.ones(n, dtype=bool)
+        return boxes, scores
+
+    def _valid_rows3d(self, boxes: FloatArray, scores: FloatArray, frame: int) -> np.ndarray:
+        """(N,) rows with finite boxes (sizes > 0) and scores; the others reported."""
+        keep = np.ones(len(boxes), dtype=bool)
         bad = ~np.isfinite(boxes)
         bad[:, 3:6] |= ~(boxes[:, 3:6] > 0)
         for row in np.nonzero(bad.any(axis=1) | ~np.isfinite(scores))[0]:
@@ -143,47 +163,56 @@ class Tracker:
             )
             self._bad(f"frame {frame}: 3D detection row {row} {what}", "skipped_rows_3d")
             keep[row] = False
-        feats = d.features
-        if feats is not None:
-            feats = np.asarray(feats, dtype=np.float64)
-            if feats.ndim != 2 or len(feats) != n:
-                raise TrackerInputError(
-                    f"frame {frame}: dets3d.features must be (N={n}, F), got {feats.shape}"
-                )
-            if self._feat_dim is None and n:
-                self._feat_dim = feats.shape[1]
-            if n and feats.shape[1] != self._feat_dim:
-                raise TrackerInputError(
-                    f"frame {frame}: dets3d.features has length {feats.shape[1]}, "
-                    f"earlier frames had {self._feat_dim}"
-                )
-            for row in np.nonzero(keep & ~np.isfinite(feats).all(axis=1))[0]:
-                self._bad(
-                    f"frame {frame}: 3D detection row {row} feature not finite", "skipped_rows_3d"
-                )
-                keep[row] = False
-        b2 = d.boxes2d
-        if b2 is not None:
-            b2 = np.asarray(b2, dtype=np.float64).copy()
-            if b2.shape != (n, 4):
-                raise TrackerInputError(
-                    f"frame {frame}: dets3d.boxes2d must be ({n}, 4), got {b2.shape}"
-                )
-            given = ~np.isnan(b2).all(axis=1)
-            broken = given & (
-                ~np.isfinite(b2).all(axis=1) | (b2[:, 2] <= b2[:, 0]) | (b2[:, 3] <= b2[:, 1])
+        return keep
+
+    def _check_feat3d(
+        self, feats: np.ndarray | None, n: int, frame: int, keep: np.ndarray
+    ) -> FloatArray | None:
+        """(n, F) float64 features of the length of earlier frames; rows with a non-finite
+        feature are reported and cleared in ``keep`` (in place)."""
+        if feats is None:
+            return None
+        arr = np.asarray(feats, dtype=np.float64)
+        if arr.ndim != 2 or len(arr) != n:
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.features must be (N={n}, F), got {arr.shape}"
             )
-            for row in np.nonzero(broken)[0]:
-                self._bad(
-                    f"frame {frame}: 3D detection row {row} boxes2d {b2[row].tolist()} "
-                    "(need finite x1 < x2, y1 < y2); its 2D box is ignored",
-                    "dropped_boxes2d",
-                )
-                b2[row] = np.nan
-        f2 = self._check_feat2d(d.features2d, n, frame, "dets3d.features2d")
-        out = Detections3D(boxes, scores, b2, feats, f2)
-        keep &= scores >= self.cfg.lifecycle.min_det_score
-        return out if keep.all() else out.select(keep)
+        if self._feat_dim is None and n:
+            self._feat_dim = arr.shape[1]
+        if n and arr.shape[1] != self._feat_dim:
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.features has length {arr.shape[1]}, "
+                f"earlier frames had {self._feat_dim}"
+            )
+        for row in np.nonzero(keep & ~np.isfinite(arr).all(axis=1))[0]:
+            self._bad(
+                f"frame {frame}: 3D detection row {row} feature not finite", "skipped_rows_3d"
+            )
+            keep[row] = False
+        return arr
+
+    def _check_boxes2d_of_3d(self, b2: np.ndarray | None, n: int, frame: int) -> FloatArray | None:
+        """(n, 4) float64 copy of the 3D detections' 2D boxes; a broken box is reported and NaN
+        (the 3D detection stays)."""
+        if b2 is None:
+            return None
+        out = np.asarray(b2, dtype=np.float64).copy()
+        if out.shape != (n, 4):
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.boxes2d must be ({n}, 4), got {out.shape}"
+            )
+        given = ~np.isnan(out).all(axis=1)
+        broken = given & (
+            ~np.isfinite(out).all(axis=1) | (out[:, 2] <= out[:, 0]) | (out[:, 3] <= out[:, 1])
+        )
+        for row in np.nonzero(broken)[0]:
+            self._bad(
+                f"frame {frame}: 3D detection row {row} boxes2d {out[row].tolist()} "
+                "(need finite x1 < x2, y1 < y2); its 2D box is ignored",
+                "dropped_boxes2d",
+            )
+            out[row] = np.nan
+        return out
 
     def _check_feat2d(
         self, f: np.ndarray | None, n: int, frame: int, what: str
