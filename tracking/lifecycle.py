@@ -86,14 +86,14 @@ class TrackTable:
         return cls(**kw)
 
     def __len__(self) -> int:
-        return len(getattr(self, fields(self)[0].name))
+        return len(getattr(self, next(iter(self.__dataclass_fields__))))
 
     def select(self: Table, keep: np.ndarray) -> Table:
         """The tracks where ``keep`` (a (T,) bool mask or index array)."""
         kw: dict[str, Any] = {}
-        for f in fields(self):
-            v = getattr(self, f.name)
-            kw[f.name] = None if v is None else v[keep]
+        for name in self.__dataclass_fields__:  # the declared fields, in order
+            v = getattr(self, name)
+            kw[name] = None if v is None else v[keep]
         return type(self)(**kw)
 
     def append(self: Table, other: Table) -> Table:
@@ -101,16 +101,16 @@ class TrackTable:
         the other side's rows."""
         n_self, n_other = len(self), len(other)
         kw: dict[str, Any] = {}
-        for f in fields(self):
-            a, b = getattr(self, f.name), getattr(other, f.name)
+        for name in self.__dataclass_fields__:  # the declared fields, in order
+            a, b = getattr(self, name), getattr(other, name)
             if a is None and b is None:
-                kw[f.name] = None
+                kw[name] = None
                 continue
             if a is None:
                 a = np.full((n_self, b.shape[1]), np.nan)
             if b is None:
                 b = np.full((n_other, a.shape[1]), np.nan)
-            kw[f.name] = np.concatenate([a, b])
+            kw[name] = np.concatenate([a, b])
         return type(self)(**kw)
 
     def ensure(self, name: str, dim: int) -> FloatArray:
