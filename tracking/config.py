@@ -60,7 +60,8 @@ class AssociationConfig:
     iou_temperature: float = 0.25  # cost (1 - IoU) / T is a negative log-likelihood
     appearance_temperature: float = 0.5  # squared L2 feature distance / T
     # not in the paper: adds 0.5 * w * Mahalanobis^2 to the pair cost, so overlapping clusters
-    # still prefer kinematically closer detections (0 = paper)
+    # still prefer kinematically closer detections (0 = paper); the 3D round and Tracker2D (the
+    # 3D tracker's 2D-only round ignores it)
     mahalanobis_weight: float = 0.0
     method: str = (
         "auto"  # 'auto': exact enumeration for small clusters, m-best above; 'exact'; 'mbest'
@@ -209,3 +210,31 @@ def load_preset(name_or_path: str | Path) -> TrackerConfig:
     with open(path) as fh:
         data = yaml.safe_load(fh) or {}
     return TrackerConfig.from_dict(data, str(path))
+
+
+def non_default(cfg: TrackerConfig, keys: Iterable[str]) -> dict[str, Any]:
+    """``{dotted key: value}`` of those ``keys`` ('association.update_2d', ...) whose value in
+    ``cfg`` differs from ``TrackerConfig()``'s."""
+    given, default = cfg.to_dict(), TrackerConfig().to_dict()
+    out = {}
+    for key in keys:
+        a, b = given, default
+        for part in key.split("."):
+            if not isinstance(a, dict) or part not in a:
+                raise ConfigError(f"non_default: unknown key '{key}'")
+            a, b = a[part], b[part]
+        if a != b:
+            out[key] = a
+    return out
+
+
+def reject_unhonoured(cfg: TrackerConfig, keys: Iterable[str], who: str) -> None:
+    """ConfigError naming every key of ``keys`` that ``cfg`` sets away from its default: ``who``
+    ignores those keys, and silently ignoring a setting gives results the user did not ask for."""
+    bad = non_default(cfg, keys)
+    if bad:
+        listed = ", ".join(f"{k}={v!r}" for k, v in bad.items())
+        raise ConfigError(
+            f"{who} cannot honour {listed}: it ignores these keys; leave them at their defaults "
+            "(or use the 3D tracker, tracking.tracker.Tracker)"
+        )
