@@ -1,0 +1,470 @@
+"""A benchmark of the learned pipeline: N training seeds x the benchmark test split x every variant.
+
+    python scripts/bench_pipeline.py generate --out data/bench_jrdb                 # once (fixed by seed)
+    python scripts/bench_pipeline.py run --data data/bench_jrdb --out outputs/bench  # 3 seeds, demo budget
+    python scripts/bench_pipeline.py run --budget tiny --out /tmp/bench_tiny         # smoke test
+    python scripts/bench_pipeline.py pictures --run outputs/bench                    # redraw pictures
+
+``run`` trains the four models per training seed with the real recipes through the demo's stage
+engine (``jrmot_train.demo``: ``jrmot-train experiment=sample_*``, export, ``jrmot-track raw`` /
+``npz`` per variant), adds the ground-truth-3D-with-noise reference, scores every variant per test
+sequence in JRDB 3D mode and prints mean and 95% interval (bootstrap over sequences, seeded) over
+seeds x sequences of HOTA, DetA, AssA, MOTA, IDF1, IDSW. Writes ``OUT/bench.json`` (or ``--out-json``)
+and TensorBoard scalars under ``OUT/tb``. Budgets: ``demo`` = the demo's training overrides
+(conf/demo/default.yaml); ``tiny`` = a few steps per model on the ``tiny`` preset (2 test sequences).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+METRICS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW")
+GT3D = "gt3d_noisy"
+
+# tracker overrides (tracking/config.py) and pipeline switches (jrmot-track raw flags) per variant;
+# the first is the full pipeline, whose saved detections the tracker-only variants re-track
+VARIANTS: dict[str, dict] = {
+    "jrmot": {},
+    "ab3dmot_style": {
+        "tracker": {
+            "association.cost": "iou",
+            "association.use_appearance": False,
+            "association.update_2d": False,
+            "association.second_round_2d": False,
+        }
+    },
+    "no_2d_update": {"tracker": {"association.update_2d": False}},
+    "no_appearance": {"tracker": {"association.use_appearance": False}},
+    "no_second_round": {"tracker": {"association.second_round_2d": False}},
+    "reid_feature_only": {"pipeline": {"appearance": "reid"}},
+    "f3d_feature_only": {"pipeline": {"appearance": "f3d"}},
+    "oracle_2d": {"pipeline": {"detector": "labels"}},
+}
+# the ground-truth 3D boxes with noise carry no appearance feature (see gt3d_detections)
+GT3D_SPEC = {"tracker": {"association.use_appearance": False}}
+GT3D_NOISE = {"xy_m": 0.10, "z_m": 0.05, "size_frac": 0.05, "yaw_rad": 0.15, "drop": 0.05}
+
+TINY_TRAIN = {
+    "detector": [
+        "trainer.max_epochs=1",
+        "+trainer.limit_train_batches=2",
+        "+trainer.limit_val_batches=2",
+    ],
+    "reid": ["trainer.max_epochs=1", "data.batches_per_epoch=2"],
+    "fpointnet": [
+        "trainer.max_epochs=1",
+        "+trainer.limit_train_batches=2",
+        "+trainer.limit_val_batches=2",
+    ],
+    "fusion": ["trainer.max_epochs=2", "data.frame_stride=4"],
+}
+TRAIN_STAGES = ("weights", "train_reid", "train_fpointnet", "export_3d", "train_fusion")
+TRAIN_STAGES += ("train_detector", "export", "track")
+
+
+# ------------------------------------------------------------------------ reproducibility
+
+
+def fix_threads_and_seeds(threads: int, seed: int) -> dict:
+    """One thread count for OpenMP/MKL/torch/OpenCV, deterministic torch; returns what was set."""
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[var] = str(threads)  # inherited by the training subprocesses
+    import cv2
+    import torch
+
+    torch.set_num_threads(threads)
+    torch.use_deterministic_algorithms(True, warn_only=True)
+    torch.manual_seed(seed)
+    cv2.setNumThreads(threads)
+    return {
+        "threads": threads,
+        "env": {v: os.environ[v] for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")},
+        "torch_num_threads": torch.get_num_threads(),
+        "torch_deterministic": torch.are_deterministic_algorithms_enabled(),
+        "trainer_deterministic": "warn (torch.use_deterministic_algorithms(True, warn_only=True))",
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "processor": platform.processor(),
+        "cpu_count": os.cpu_count(),
+    }
+
+
+# ------------------------------------------------------------------------ the demo's engine
+
+
+def demo_config(budget: str, train_seed: int) -> dict:
+    """The demo's config with the benchmark's variants, training seed and budget."""
+    from jrmot_train.demo import DEFAULT_CONFIG
+
+    cfg = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    cfg = copy.deepcopy(cfg)
+    for model, c in cfg["train"].items():
+        overrides = list(c.get("overrides", []))
+        if budget == "tiny":
+            overrides = TINY_TRAIN[model] + ["+trainer.max_time=00:00:01:30"]
+            c["budget_s"] = 90
+        c["overrides"] = overrides + [f"seed={train_seed}", "trainer.deterministic=warn"]
+    cfg["track"]["variants"] = copy.deepcopy(VARIANTS)
+    cfg["track"].pop("ablations", None)
+    return cfg
+
+
+def seed_run(out: Path, data: Path, budget: str, train_seed: int, resume: bool, console):
+    """Train, export and track every variant for one training seed (the demo's stages)."""
+    from jrmot_train.demo import Demo, run_stages
+
+    out.mkdir(parents=True, exist_ok=True)
+    link = out / "data" / "sample_jrdb"  # the demo reads <out>/data/sample_jrdb
+    link.parent.mkdir(parents=True, exist_ok=True)
+    if not link.exists():
+        link.symlink_to(data.resolve(), target_is_directory=True)
+    elif link.resolve() != data.resolve():
+        raise SystemExit(f"{link} points to {link.resolve()}, not {data.resolve()}")
+    d = Demo(out.resolve(), demo_config(budget, train_seed), resume=resume)
+    run_stages(d, set(TRAIN_STAGES), resume, console)
+    return d
+
+
+def gt3d_detections(data: Path, sequences: list[str], out_dir: Path, seed: int) -> Path:
+    """Detection NPZs (``jrmot-track npz`` format) of the 3D labels with Gaussian noise.
+
+    Base frame. Per box: centre x, y += N(0, xy_m), z += N(0, z_m), each size *= 1 + N(0,
+    size_frac), yaw += N(0, yaw_rad); a box is dropped with probability ``drop``. The 2D box is
+    the person's 2D label (NaN without one). Noise is drawn from SeedSequence([seed, sequence
+    index]): the same for every training seed, so this row has no training spread.
+    """
+    from tracking.io.jrdb import JRDBDataset
+
+    n = GT3D_NOISE
+    ds = JRDBDataset(data)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for k, name in enumerate(sequences):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
+        seq = ds.sequence(name)
+        l3, l2 = seq.labels_3d(), seq.labels_2d()
+        rows: dict[str, list] = {"frame": [], "boxes3d": [], "boxes2d": []}
+        for f in seq.frame_ids:
+            b = np.asarray(l3[f].boxes, np.float64).reshape(-1, 7).copy()
+            keep = rng.random(len(b)) >= n["drop"]
+            b[:, :2] += rng.normal(0.0, n["xy_m"], (len(b), 2))
+            b[:, 2] += rng.normal(0.0, n["z_m"], len(b))
+            b[:, 3:6] *= 1.0 + rng.normal(0.0, n["size_frac"], (len(b), 3))
+            b[:, 6] += rng.normal(0.0, n["yaw_rad"], len(b))
+            box2d = {int(t): bx for t, bx in zip(l2[f].track_id, l2[f].boxes, strict=True)}
+            b2 = np.array([box2d.get(int(t), np.full(4, np.nan)) for t in l3[f].track_id])
+            rows["frame"].append(np.full(int(keep.sum()), f, np.int64))
+            rows["boxes3d"].append(b[keep])
+            rows["boxes2d"].append(b2.reshape(-1, 4)[keep])
+        cat = {k: np.concatenate(v) if v else np.zeros(0) for k, v in rows.items()}
+        with open(out_dir / f"{name}.npz", "wb") as fh:
+            np.savez(
+                fh,
+                sequence=name,
+                frame=cat["frame"],
+                boxes3d=cat["boxes3d"].reshape(-1, 7),
+                boxes2d=cat["boxes2d"].reshape(-1, 4),
+                scores=np.ones(len(cat["frame"])),
+                has3d=np.ones(len(cat["frame"]), bool),
+            )
+    return out_dir
+
+
+def track_gt3d(d, data: Path, sequences: list[str], seed: int) -> None:
+    from jrmot_train.demo import _track_variant_from_detections
+
+    dets = gt3d_detections(data, sequences, d.out / "tracks" / f"{GT3D}_detections", seed)
+    _track_variant_from_detections(d, GT3D, GT3D_SPEC, dets)
+
+
+# ------------------------------------------------------------------------ scoring
+
+
+def per_sequence_metrics(data: Path, tracks_dir: Path, sequences: list[str]) -> dict[str, dict]:
+    from tracking.pipeline.evaluate import evaluate_run
+
+    out = {}
+    for s in sequences:
+        m = evaluate_run(data, tracks_dir, sequences=[s])
+        out[s] = {c: float(m[c]) for c in METRICS}
+    return out
+
+
+def bootstrap_summary(values: np.ndarray, n_boot: int, seed: int) -> dict:
+    """values (S seeds, Q sequences): mean over all, and the 2.5/97.5 percentiles of that mean
+    when the Q sequences are resampled with replacement (seeds kept whole)."""
+    values = np.asarray(values, np.float64)
+    rng = np.random.default_rng(seed)
+    q = values.shape[1]
+    idx = rng.integers(0, q, size=(n_boot, q))
+    boots = values[:, idx].mean(axis=(0, 2))  # (n_boot,)
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    per_seed = values.mean(axis=1)
+    return {
+        "mean": float(values.mean()),
+        "ci95": [float(lo), float(hi)],
+        "seed_std": float(per_seed.std(ddof=1)) if len(per_seed) > 1 else 0.0,
+        "per_seed_mean": [float(v) for v in per_seed],
+    }
+
+
+def summarise(per_seed: dict[int, dict], n_boot: int, seed: int) -> dict:
+    """{variant: {metric: bootstrap_summary}} over the seeds x sequences each variant has."""
+    variants = list(dict.fromkeys(v for s in per_seed.values() for v in s))
+    table = {}
+    for v in variants:
+        seeds = [s for s in per_seed if v in per_seed[s]]
+        seqs = sorted(per_seed[seeds[0]][v])
+        table[v] = {
+            c: bootstrap_summary(
+                np.array([[per_seed[s][v][q][c] for q in seqs] for s in seeds]), n_boot, seed
+            )
+            for c in METRICS
+        }
+        table[v]["n"] = {"seeds": len(seeds), "sequences": len(seqs)}
+    return table
+
+
+def log_tensorboard(tb_dir: Path, per_seed: dict[int, dict], table: dict) -> None:
+    """bench/<variant>/<metric>: per sequence (step = training seed) and the summary mean."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    with SummaryWriter(str(tb_dir)) as w:
+        for s, variants in per_seed.items():
+            for v, seqs in variants.items():
+                for q, m in seqs.items():
+                    for c in METRICS:
+                        w.add_scalar(f"bench_seq/{v}/{q}/{c}", m[c], s)
+        for v, m in table.items():
+            for c in METRICS:
+                w.add_scalar(f"bench/{v}/{c}_mean", m[c]["mean"], 0)
+                w.add_scalar(f"bench/{v}/{c}_ci_lo", m[c]["ci95"][0], 0)
+                w.add_scalar(f"bench/{v}/{c}_ci_hi", m[c]["ci95"][1], 0)
+
+
+def format_table(table: dict) -> str:
+    head = "| variant | " + " | ".join(METRICS) + " |"
+    lines = [head, "|---" * (len(METRICS) + 1) + "|"]
+    for v, m in table.items():
+        cells = [
+            f"{m[c]['mean']:.2f} [{m[c]['ci95'][0]:.2f}, {m[c]['ci95'][1]:.2f}]" for c in METRICS
+        ]
+        lines.append(f"| {v} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------ pictures
+
+
+def draw_pictures(run: Path, data: Path, frame_variants: list[str], mp4: bool) -> list[str]:
+    """Seed 0's pictures per variant: trajectory plot and id timeline per test sequence, and
+    per-frame BEV + panorama (ground truth and raw detections overlaid) of the first sequence
+    for ``frame_variants``."""
+    from tracking.io.jrdb import JRDBDataset
+    from tracking.pipeline.run import SequenceTracks
+    from tracking.visualize import review_sequence
+
+    seed_dirs = sorted(p for p in run.glob("seed_*") if (p / "tracks").is_dir())
+    if not seed_dirs:
+        return []
+    tracks_root = seed_dirs[0] / "tracks"
+    ds = JRDBDataset(data)
+    test = json.loads((data / "splits.json").read_text())["test"]
+    written = []
+    for variant_dir in sorted(p for p in tracks_root.iterdir() if (p / "tracks").is_dir()):
+        v = variant_dir.name
+        for k, name in enumerate(test):
+            tpath = variant_dir / "tracks" / f"{name}.npz"
+            if not tpath.exists():
+                continue
+            dets = _raw_detections(tracks_root, v, name)
+            paths = review_sequence(
+                ds.sequence(name),
+                SequenceTracks.load_npz(tpath),
+                run / "pictures" / v / name,
+                detections=dets,
+                frames=k == 0 and v in frame_variants,
+                mp4=mp4,
+                title=f"{v} {name}",
+            )
+            written += [str(p) for p in paths]
+    return written
+
+
+def _raw_detections(tracks_root: Path, variant: str, name: str) -> dict | None:
+    """frame (R,), boxes3d (R, 7) base frame (NaN rows: 2D-only), boxes2d (R, 4) panorama xyxy
+    of the detections ``variant`` tracked, where they were saved (else None)."""
+    if variant == GT3D:
+        folder = tracks_root / f"{GT3D}_detections"
+    elif VARIANTS.get(variant, {}).get("pipeline"):
+        folder = tracks_root / variant / "detections"  # its own detection block's output
+    else:
+        folder = tracks_root / "jrmot" / "detections"  # tracker-only: the full pipeline's
+    p = folder / f"{name}.npz"
+    if not p.exists():
+        return None
+    with np.load(p) as z:
+        b3 = z["boxes3d"].reshape(-1, 7)
+        has3d = z["has3d"].astype(bool) if "has3d" in z.files else np.ones(len(b3), bool)
+        b2 = z["boxes2d"].reshape(-1, 4) if "boxes2d" in z.files else np.full((len(b3), 4), np.nan)
+        return {
+            "frame": z["frame"].astype(np.int64),
+            "boxes3d": np.where(has3d[:, None], b3, np.nan),
+            "boxes2d": b2,
+        }
+
+
+# ------------------------------------------------------------------------ commands
+
+
+def cmd_generate(args) -> int:
+    from datamodules.sample.bench import generate_bench_set
+
+    summary = generate_bench_set(args.out, args.preset, args.seed, overwrite=args.overwrite)
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+def cmd_run(args) -> int:
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    t_start = time.perf_counter()
+    env = fix_threads_and_seeds(args.threads, args.seed)
+    out: Path = args.out.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    data = args.data
+    if data is None:
+        if args.budget != "tiny":
+            raise SystemExit("give --data (python scripts/bench_pipeline.py generate --out DIR)")
+        from datamodules.sample.bench import generate_bench_set
+
+        data = out / "data_tiny"
+        if not (data / "splits.json").exists():
+            generate_bench_set(data, "tiny", args.data_seed, overwrite=True)
+    data = data.resolve()
+    if not (data / "splits.json").exists():
+        raise SystemExit(f"{data}/splits.json: not found (generate the benchmark set first)")
+    test = json.loads((data / "splits.json").read_text())["test"]
+    seeds = list(range(args.seeds)) if args.seed_list is None else args.seed_list
+    per_seed: dict[int, dict] = {}
+    status: dict[int, dict] = {}
+    seconds: dict[int, dict] = {}
+    for s in seeds:
+        console.print(f"[bold]training seed {s}[/bold]")
+        d = seed_run(out / f"seed_{s}", data, args.budget, s, args.resume, console)
+        status[s], seconds[s] = dict(d.status), {k: round(v, 1) for k, v in d.seconds.items()}
+        if d.status.get("track", "").startswith("ok") or any(
+            (d.out / "tracks" / v / "jrdb").is_dir() for v in VARIANTS
+        ):
+            t0 = time.perf_counter()
+            track_gt3d(d, data, test, args.seed)
+            seconds[s][GT3D] = round(time.perf_counter() - t0, 1)
+        per_seed[s] = {
+            v: per_sequence_metrics(data, d.out / "tracks" / v, test)
+            for v in [*VARIANTS, GT3D]
+            if (d.out / "tracks" / v / "jrdb").is_dir()
+        }
+    table = summarise(per_seed, args.bootstrap, args.seed)
+    log_tensorboard(out / "tb", per_seed, table)
+    pictures = [] if args.no_pictures else draw_pictures(out, data, args.frame_pictures, args.mp4)
+    result = {
+        "command": " ".join(sys.argv),
+        "budget": args.budget,
+        "data": str(data),
+        "generator": json.loads((data / "generator.json").read_text()).get("extra", {}),
+        "test_sequences": test,
+        "training_seeds": seeds,
+        "bootstrap": {"resamples": args.bootstrap, "seed": args.seed, "over": "sequences"},
+        "reproducibility": env,
+        "variants": {**VARIANTS, GT3D: {**GT3D_SPEC, "noise": GT3D_NOISE}},
+        "summary": table,
+        "per_seed": per_seed,
+        "stage_status": status,
+        "stage_seconds": seconds,
+        "pictures": len(pictures),
+        "seconds_total": round(time.perf_counter() - t_start, 1),
+    }
+    out_json = args.out_json or out / "bench.json"
+    out_json.write_text(json.dumps(result, indent=1))
+    print(format_table(table))
+    print(f"wrote {out_json}; TensorBoard: tensorboard --logdir {out / 'tb'}")
+    failed = {
+        s: {k: v for k, v in st.items() if not v.startswith("ok")} for s, st in status.items()
+    }
+    failed = {s: f for s, f in failed.items() if f}
+    if failed:
+        print(f"stages not ok: {json.dumps(failed)}", file=sys.stderr)
+    return 0 if not failed and table else 1
+
+
+def cmd_pictures(args) -> int:
+    data = args.data or Path(json.loads((args.run / "bench.json").read_text())["data"])
+    paths = draw_pictures(args.run, data, args.frame_pictures, args.mp4)
+    print(json.dumps({"pictures": len(paths), "under": str(args.run / "pictures")}))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from datamodules.sample.bench import DEFAULT_SEED, PRESETS
+
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = p.add_subparsers(dest="cmd", required=True)
+    g = sub.add_parser("generate", help="write the benchmark split (fixed by seed)")
+    g.add_argument("--out", type=Path, required=True)
+    g.add_argument("--preset", default="bench", choices=sorted(PRESETS))
+    g.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    g.add_argument("--overwrite", action="store_true")
+    r = sub.add_parser("run", help="train, track and score (N training seeds)")
+    r.add_argument("--data", type=Path, default=None, help="benchmark set (tiny: generated)")
+    r.add_argument("--out", type=Path, required=True, help="run folder")
+    r.add_argument("--out-json", type=Path, default=None, help="default OUT/bench.json")
+    r.add_argument("--budget", choices=("demo", "tiny"), default="demo")
+    r.add_argument("--seeds", type=int, default=3, help="training seeds 0..N-1")
+    r.add_argument("--seed-list", type=int, nargs="+", default=None, help="explicit seeds")
+    r.add_argument("--seed", type=int, default=0, help="bootstrap / noise / torch seed")
+    r.add_argument("--data-seed", type=int, default=DEFAULT_SEED, help="tiny set's seed")
+    r.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples")
+    r.add_argument("--threads", type=int, default=2)
+    r.add_argument("--resume", action="store_true", help="keep stages whose outputs exist")
+    r.add_argument("--no-pictures", action="store_true")
+    r.add_argument(
+        "--frame-pictures",
+        type=lambda s: [v for v in s.split(",") if v],
+        default=["jrmot", "ab3dmot_style"],
+        help="variants that get per-frame BEV/panorama pictures (first test sequence)",
+    )
+    r.add_argument("--mp4", action="store_true", help="videos of the per-frame pictures")
+    q = sub.add_parser("pictures", help="redraw the pictures of a finished run")
+    q.add_argument("--run", type=Path, required=True)
+    q.add_argument("--data", type=Path, default=None)
+    q.add_argument(
+        "--frame-pictures", type=lambda s: s.split(","), default=["jrmot", "ab3dmot_style"]
+    )
+    q.add_argument("--mp4", action="store_true")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return {"generate": cmd_generate, "run": cmd_run, "pictures": cmd_pictures}[args.cmd](args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

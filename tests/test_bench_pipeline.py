@@ -1,0 +1,159 @@
+"""The benchmark split (datamodules/sample/bench.py) and scripts/bench_pipeline.py's parts."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from datamodules.sample.bench import PRESETS, bench_splits, generate_bench_set
+from tracking.io.jrdb import JRDBDataset
+from tracking.runners.npz import read_detections_npz
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "bench_pipeline.py"
+
+
+@pytest.fixture(scope="module")
+def bp():
+    spec = importlib.util.spec_from_file_location("bench_pipeline", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def short_set(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("bench") / "set"
+    generate_bench_set(root, "tiny", seed=5, frames=2)
+    return root
+
+
+def _digest(root: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
+
+
+def test_bench_preset_is_the_split_the_issue_asks_for():
+    base, profiles = PRESETS["bench"]
+    splits = bench_splits("bench")
+    assert (len(splits["test"]), len(splits["val"]), len(splits["train"])) == (8, 4, 6)
+    configs = [p.config(base) for p in profiles]
+    for c in configs:
+        c.validate()
+        assert c.frames >= 200 and (c.width, c.height) == (3760, 480)
+        assert c.lidar_rings == 16 and c.lidar_azimuth_step_deg == 0.2
+    for split in ("test", "val"):
+        cs = [c for c, p in zip(configs, profiles, strict=True) if p.split == split]
+        # people at frame 0: walkers + groups x group size + standing
+        lo = min(c.walkers[0] + c.groups[0] * c.group_size[0] + c.standing[0] for c in cs)
+        hi = max(c.walkers[1] + c.groups[1] * c.group_size[1] + c.standing[1] for c in cs)
+        assert lo <= 4 and hi >= 40, (split, lo, hi)
+        assert any(c.ego_motion for c in cs) and not all(c.ego_motion for c in cs)
+        assert sum(c.groups[1] > 0 for c in cs) >= len(cs) - 1
+
+
+def test_short_set_has_its_fixed_splits_and_profiles(short_set):
+    splits = json.loads((short_set / "splits.json").read_text())
+    assert splits == bench_splits("tiny")
+    assert splits["test"] == ["tiny-000_0", "tiny-001_0"]
+    ds = JRDBDataset(short_set)
+    assert ds.sequences() == sorted(sum(splits.values(), []))
+    assert len(ds.sequence("tiny-001_0").frame_ids) == 2
+    meta = json.loads((short_set / "generator.json").read_text())
+    assert meta["extra"]["bench_preset"] == "tiny"
+    assert meta["extra"]["profiles"]["tiny-001_0"]["ego_motion"] is True
+    # the crowded test sequence holds more people than the sparse one
+    n = [len(ds.sequence(s).labels_3d()[0]) for s in splits["test"]]
+    assert n[1] > 3 * n[0]
+
+
+def test_same_seed_same_bytes(short_set, tmp_path):
+    again = tmp_path / "again"
+    generate_bench_set(again, "tiny", seed=5, frames=2)
+    assert _digest(again) == _digest(short_set)
+
+
+def test_gt3d_detections_are_the_labels_plus_the_stated_noise(bp, short_set, tmp_path, monkeypatch):
+    test = bench_splits("tiny")["test"]
+    zero = dict.fromkeys(bp.GT3D_NOISE, 0.0)
+    monkeypatch.setattr(bp, "GT3D_NOISE", zero)
+    out = bp.gt3d_detections(short_set, test, tmp_path / "clean", seed=0)
+    seq = JRDBDataset(short_set).sequence(test[1])
+    name, frames = read_detections_npz(out / f"{test[1]}.npz")
+    assert name == test[1] and len(frames) == 2
+    lab = seq.labels_3d()[1]
+    np.testing.assert_allclose(frames[1].dets3d.boxes, lab.boxes)
+    monkeypatch.setattr(bp, "GT3D_NOISE", {**zero, "xy_m": 0.1})
+    noisy = bp.gt3d_detections(short_set, test, tmp_path / "noisy", seed=0)
+    _, nf = read_detections_npz(noisy / f"{test[1]}.npz")
+    d = nf[1].dets3d.boxes - lab.boxes
+    assert np.abs(d[:, 2:]).max() == 0 and 0.02 < np.abs(d[:, :2]).mean() < 0.2
+
+
+def test_bootstrap_matches_a_plain_loop_and_pins_a_hand_case(bp):
+    rng = np.random.default_rng(1)
+    values = rng.normal(size=(3, 5))
+    got = bp.bootstrap_summary(values, 500, seed=7)
+    idx = np.random.default_rng(7).integers(0, 5, size=(500, 5))
+    slow = sorted(np.mean([values[s, j] for s in range(3) for j in row]) for row in idx)
+    np.testing.assert_allclose(got["ci95"], np.percentile(slow, [2.5, 97.5]))
+    assert got["mean"] == pytest.approx(values.mean())
+    same = bp.bootstrap_summary(np.array([[2.0, 2.0], [4.0, 4.0]]), 50, seed=0)
+    assert same["mean"] == 3.0 and same["ci95"] == [3.0, 3.0]  # identical sequences: no spread
+    assert same["per_seed_mean"] == [2.0, 4.0] and same["seed_std"] == pytest.approx(np.sqrt(2))
+
+
+def test_summarise_keeps_variants_and_counts(bp):
+    per_seed = {
+        s: {"a": {q: dict.fromkeys(bp.METRICS, float(s + k)) for k, q in enumerate("xy")}}
+        for s in (0, 1)
+    }
+    table = bp.summarise(per_seed, 100, 0)
+    assert table["a"]["n"] == {"seeds": 2, "sequences": 2}
+    assert table["a"]["HOTA"]["mean"] == 1.0
+
+
+def test_demo_config_sets_seed_budget_and_variants(bp):
+    cfg = bp.demo_config("tiny", 4)
+    for c in cfg["train"].values():
+        assert "seed=4" in c["overrides"] and "trainer.deterministic=warn" in c["overrides"]
+    assert "+trainer.limit_train_batches=2" in cfg["train"]["detector"]["overrides"]
+    assert list(cfg["track"]["variants"]) == list(bp.VARIANTS)
+    demo = bp.demo_config("demo", 0)
+    assert "data.batches_per_epoch=10" in demo["train"]["reid"]["overrides"]
+
+
+@pytest.mark.slow
+def test_tiny_budget_end_to_end(tmp_path):
+    """Trains the four models for a few steps, tracks 2 short sequences with every variant."""
+    out = tmp_path / "run"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPT), "run", "--budget", "tiny", "--seeds", "1", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=1800,
+    )
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+    body = json.loads((out / "bench.json").read_text())
+    assert set(body["summary"]) == {*body["variants"]}
+    for m in body["summary"].values():
+        assert m["n"] == {"seeds": 1, "sequences": 2}
+        assert m["HOTA"]["ci95"][0] <= m["HOTA"]["mean"] <= m["HOTA"]["ci95"][1]
+    assert body["reproducibility"]["torch_num_threads"] == 2
+    assert any((out / "tb").iterdir())
+    assert (out / "pictures" / "jrmot" / "tiny-000_0" / "id_timeline.png").exists()
