@@ -79,9 +79,9 @@ def test_short_set_has_its_fixed_splits_and_profiles(short_set):
     assert n[1] > 3 * n[0]
 
 
-def test_same_seed_same_bytes(short_set, tmp_path):
+def test_same_seed_same_bytes_in_parallel_too(short_set, tmp_path):
     again = tmp_path / "again"
-    generate_bench_set(again, "tiny", seed=5, frames=2)
+    generate_bench_set(again, "tiny", seed=5, frames=2, workers=2)
     assert _digest(again) == _digest(short_set)
 
 

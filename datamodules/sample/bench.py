@@ -60,7 +60,9 @@ class Profile:
     overrides: dict[str, Any]
 
     def config(self, base: SampleSetConfig) -> SampleSetConfig:
-        kw = {k: tuple(v) if isinstance(v, list) else v for k, v in self.overrides.items()}
+        kw: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in self.overrides.items()
+        }
         return dataclasses.replace(base, **kw)
 
 
@@ -139,6 +141,37 @@ def _preset(name: str) -> tuple[SampleSetConfig, list[Profile]]:
     return PRESETS[name]
 
 
+def _write_sequence(out_dir: Path, i: int, seq: str, cfg: SampleSetConfig, split: str) -> dict:
+    """Simulate, render and write sequence ``i`` (its images, scans, labels, timestamps)."""
+    t_seq = time.perf_counter()
+    ds = JRDBDataset(out_dir)
+    rng = sequence_rng(cfg.seed, i)
+    sim = simulate_sequence(rng, cfg)
+    labels3d, labels2d, stamps = {}, {}, {}
+    n3 = people_max = 0
+    for frame in render_frames(rng, cfg, sim, t0=FIRST_TIMESTAMP + 3600.0 * i):
+        write_frame(ds, seq, frame, cfg.jpeg_quality)
+        labels3d[frame.index] = _boxes3d(frame)
+        labels2d[frame.index] = _boxes2d(frame)
+        stamps[frame.index] = frame.timestamp
+        n3 += len(frame.labels_3d.ids)
+        people_max = max(people_max, len(frame.labels_3d.ids))
+    write_labels_3d(ds.labels_3d_path(seq), labels3d)
+    write_labels_2d(ds.labels_2d_path(seq), labels2d)
+    write_image_timestamps(ds.timestamps_path(seq), seq, stamps)
+    info = {
+        "split": split,
+        "frames": cfg.frames,
+        "people": len(sim.crowd.looks),
+        "labels_3d_per_frame": round(n3 / cfg.frames, 2),
+        "labels_3d_max": people_max,
+        "ego_motion": cfg.ego_motion,
+        "seconds": round(time.perf_counter() - t_seq, 1),
+    }
+    log.info("%s: %s", seq, info)
+    return info
+
+
 def generate_bench_set(
     out_dir: Path,
     preset: str = "bench",
@@ -146,10 +179,12 @@ def generate_bench_set(
     *,
     frames: int | None = None,
     overwrite: bool = False,
+    workers: int = 1,
 ) -> dict:
     """Write ``preset``'s sequences under ``out_dir`` (JRDB layout + splits.json, generator.json).
 
-    ``frames`` shortens every sequence (for quick looks; the benchmark uses the preset's).
+    ``frames`` shortens every sequence (for quick looks; the benchmark uses the preset's);
+    ``workers`` > 1 writes sequences in that many processes (the same bytes).
     Returns {"root", "preset", "seed", "splits", "sequences": {name: {...}}, "seconds"}.
     """
     base, profiles = _preset(preset)
@@ -167,34 +202,20 @@ def generate_bench_set(
     splits = bench_splits(preset)
     write_jrdb_calibration(ds.calibration_dir, calibration_for(base))
     summary: dict = {"root": str(out_dir), "preset": preset, "seed": int(seed), "splits": splits}
-    summary["sequences"] = {}
     start = time.perf_counter()
-    for i, (seq, cfg, prof) in enumerate(zip(names, configs, profiles, strict=True)):
-        t_seq = time.perf_counter()
-        rng = sequence_rng(cfg.seed, i)
-        sim = simulate_sequence(rng, cfg)
-        labels3d, labels2d, stamps = {}, {}, {}
-        n3 = people_max = 0
-        for frame in render_frames(rng, cfg, sim, t0=FIRST_TIMESTAMP + 3600.0 * i):
-            write_frame(ds, seq, frame, cfg.jpeg_quality)
-            labels3d[frame.index] = _boxes3d(frame)
-            labels2d[frame.index] = _boxes2d(frame)
-            stamps[frame.index] = frame.timestamp
-            n3 += len(frame.labels_3d.ids)
-            people_max = max(people_max, len(frame.labels_3d.ids))
-        write_labels_3d(ds.labels_3d_path(seq), labels3d)
-        write_labels_2d(ds.labels_2d_path(seq), labels2d)
-        write_image_timestamps(ds.timestamps_path(seq), seq, stamps)
-        summary["sequences"][seq] = {
-            "split": prof.split,
-            "frames": cfg.frames,
-            "people": len(sim.crowd.looks),
-            "labels_3d_per_frame": round(n3 / cfg.frames, 2),
-            "labels_3d_max": people_max,
-            "ego_motion": cfg.ego_motion,
-            "seconds": round(time.perf_counter() - t_seq, 1),
-        }
-        log.info("%s (%s): %s", seq, prof.split, summary["sequences"][seq])
+    jobs = [
+        (out_dir, i, seq, cfg, prof.split)
+        for i, (seq, cfg, prof) in enumerate(zip(names, configs, profiles, strict=True))
+    ]
+    if workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        # sequences are independent (own rng, own files): same bytes in any order
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            done = list(pool.map(_write_sequence, *zip(*jobs, strict=True)))
+    else:
+        done = [_write_sequence(*job) for job in jobs]
+    summary["sequences"] = dict(zip(names, done, strict=True))
     (out_dir / "splits.json").write_text(json.dumps(splits, indent=1) + "\n", encoding="utf-8")
     # generator.json: the base config (SampleSetConfig.from_dict reads it) with the per-sequence
     # profiles in ``extra``, so the folder says how it was made
@@ -227,12 +248,18 @@ def main(argv: list[str] | None = None) -> int:
         "--frames", type=int, default=None, help="shorten every sequence (not the benchmark)"
     )
     p.add_argument("--overwrite", action="store_true", help="write into a non-empty foreign folder")
+    p.add_argument("--jobs", type=int, default=1, help="sequences written in parallel processes")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
     try:
         summary = generate_bench_set(
-            args.out, args.preset, args.seed, frames=args.frames, overwrite=args.overwrite
+            args.out,
+            args.preset,
+            args.seed,
+            frames=args.frames,
+            overwrite=args.overwrite,
+            workers=args.jobs,
         )
     except (SampleSetError, ValueError) as exc:
         print(f"bench: {exc}", file=sys.stderr)

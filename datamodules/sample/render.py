@@ -34,21 +34,29 @@ def _primitive_colour(
     ha, hb = prims.half[idx, 0], prims.half[idx, 1]
     theta = np.arctan2(lb / hb, la / ha)  # angle around the solid, 0 = its front
     z = pts[:, 2]
-    z0, z1 = prims.z0[idx], prims.z1[idx]
-    frac = (z - z0) / np.maximum(z1 - z0, 1e-6)
-    pattern, freq = prims.pattern[idx], prims.freq[idx]
+    pattern = prims.pattern[idx]
+    # each pattern's test runs on its own pixels only (same arithmetic, a fraction of the work)
     second = np.zeros(len(idx), dtype=bool)
-    second |= (pattern == PATTERN_HSTRIPES) & (np.sin(2 * np.pi * freq * z) > 0)
-    second |= (pattern == PATTERN_VSTRIPES) & (np.sin(np.round(freq) * theta) > 0)
-    checker = (
-        np.floor(z * freq) + np.floor((theta + np.pi) / (2 * np.pi) * 2 * np.round(freq))
-    ) % 2
-    second |= (pattern == PATTERN_CHECKER) & (checker > 0)
-    second |= (pattern == PATTERN_TWOTONE) & ~cap & (frac < 0.6)
-    second |= (pattern == PATTERN_HEAD) & (cap | (frac > 0.62) | (np.abs(theta) > 1.9))
-    albedo = np.where(second[:, None], prims.colour2[idx], prims.colour[idx])
+    m = pattern == PATTERN_HSTRIPES
+    second[m] = np.sin(2 * np.pi * prims.freq[idx[m]] * z[m]) > 0
+    m = pattern == PATTERN_VSTRIPES
+    second[m] = np.sin(np.round(prims.freq[idx[m]]) * theta[m]) > 0
+    m = pattern == PATTERN_CHECKER
+    zm, fm, tm = z[m], prims.freq[idx[m]], theta[m]
+    checker = (np.floor(zm * fm) + np.floor((tm + np.pi) / (2 * np.pi) * 2 * np.round(fm))) % 2
+    second[m] = checker > 0
+    m = (pattern == PATTERN_TWOTONE) | (pattern == PATTERN_HEAD)
+    im = idx[m]
+    z0, z1 = prims.z0[im], prims.z1[im]
+    frac = (z[m] - z0) / np.maximum(z1 - z0, 1e-6)
+    head = pattern[m] == PATTERN_HEAD
+    second[m] = np.where(
+        head, cap[m] | (frac > 0.62) | (np.abs(theta[m]) > 1.9), ~cap[m] & (frac < 0.6)
+    )
+    albedo = prims.colour[idx]
+    albedo[second] = prims.colour2[idx[second]]
     shoe = (prims.part[idx] == PART_LEG) & (z < SHOE_HEIGHT)
-    albedo = np.where(shoe[:, None], 0.12, albedo)
+    albedo[shoe] = 0.12
 
     # normals: caps are horizontal faces, sides follow the ellipse / the box face
     is_box = prims.kind[idx] == KIND_BOX
@@ -151,11 +159,12 @@ def shade_fan(
     on_prim = index >= 0
     if on_prim.any():
         rows, cols = np.nonzero(on_prim)
-        pts = np.stack([x[rows, cols], y[rows, cols], z[rows, cols]], axis=1).astype(np.float64)
+        # a boolean mask visits pixels in the same (row-major) order as nonzero, much faster
+        pts = np.stack([x[on_prim], y[on_prim], z[on_prim]], axis=1).astype(np.float64)
         fan_dir = np.stack([ca[cols], sa[cols], slope[rows]], axis=1)
-        a, n = _primitive_colour(prims, index[rows, cols], hits.cap[rows, cols], pts, fan_dir)
-        albedo[rows, cols] = a
-        lambert[rows, cols] = np.clip(n @ lighting.light_dir, 0.0, 1.0)
+        a, n = _primitive_colour(prims, index[on_prim], hits.cap[on_prim], pts, fan_dir)
+        albedo[on_prim] = a
+        lambert[on_prim] = np.clip(n @ lighting.light_dir, 0.0, 1.0)
     light = lighting.ambient + (1.0 - lighting.ambient) * lambert
     light = np.where(index == BG_SKY, np.float32(1.0), light)
     # gentle fall-off with distance keeps depth cues in the image
