@@ -33,6 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 METRICS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW")
 GT3D = "gt3d_noisy"
+GT3D_JRDB = "gt3d_noisy_jrdb_preset"  # the same boxes through the untuned `jrdb` preset
 
 # tracker overrides (tracking/config.py) and pipeline switches (jrmot-track raw flags) per variant;
 # the first is the full pipeline, whose saved detections the tracker-only variants re-track
@@ -55,7 +56,9 @@ VARIANTS: dict[str, dict] = {
 }
 # the ground-truth 3D boxes with noise carry no appearance feature (see gt3d_detections)
 GT3D_SPEC = {"tracker": {"association.use_appearance": False}}
-GT3D_NOISE = {"xy_m": 0.10, "z_m": 0.05, "size_frac": 0.05, "yaw_rad": 0.15, "drop": 0.05}
+# i.i.d. per box and frame. Note: with 0.10 m in x/y the val-tuned `jrdb_sample` preset (sharp
+# IoU likelihood, high clutter) starts almost no tracks (2 of 9 on a tiny sequence), `jrdb` all
+GT3D_NOISE = {"xy_m": 0.05, "z_m": 0.05, "size_frac": 0.05, "yaw_rad": 0.15, "drop": 0.05}
 
 TINY_TRAIN = {
     "detector": [
@@ -107,24 +110,31 @@ def fix_threads_and_seeds(threads: int, seed: int) -> dict:
 # ------------------------------------------------------------------------ the demo's engine
 
 
-def demo_config(budget: str, train_seed: int) -> dict:
-    """The demo's config with the benchmark's variants, training seed and budget."""
+def demo_config(budget: str, train_seed: int, time_caps: bool = False) -> dict:
+    """The demo's config with the benchmark's variants, training seed and budget.
+
+    The demo caps each training run by wall-clock (``+trainer.max_time``): on a busy machine
+    that means fewer steps, i.e. other models, so its results depend on the machine. The
+    benchmark drops those caps (``time_caps=False``): its budget is the recipes' step limits
+    (max_epochs x limit_train_batches / batches_per_epoch), the same work everywhere.
+    """
     from jrmot_train.demo import DEFAULT_CONFIG
 
-    cfg = yaml.safe_load(DEFAULT_CONFIG.read_text())
-    cfg = copy.deepcopy(cfg)
+    cfg = copy.deepcopy(yaml.safe_load(DEFAULT_CONFIG.read_text()))
     for model, c in cfg["train"].items():
-        overrides = list(c.get("overrides", []))
-        if budget == "tiny":
-            overrides = TINY_TRAIN[model] + ["+trainer.max_time=00:00:01:30"]
-            c["budget_s"] = 90
+        overrides = TINY_TRAIN[model] if budget == "tiny" else list(c.get("overrides", []))
+        if not time_caps:
+            overrides = [o for o in overrides if "trainer.max_time" not in o]
+            c["budget_s"] = max(float(c.get("budget_s", 60)), 600.0)  # only the demo's kill limit
         c["overrides"] = overrides + [f"seed={train_seed}", "trainer.deterministic=warn"]
     cfg["track"]["variants"] = copy.deepcopy(VARIANTS)
     cfg["track"].pop("ablations", None)
     return cfg
 
 
-def seed_run(out: Path, data: Path, budget: str, train_seed: int, resume: bool, console):
+def seed_run(
+    out: Path, data: Path, budget: str, train_seed: int, resume: bool, console, time_caps: bool
+):
     """Train, export and track every variant for one training seed (the demo's stages)."""
     from jrmot_train.demo import Demo, run_stages
 
@@ -135,7 +145,7 @@ def seed_run(out: Path, data: Path, budget: str, train_seed: int, resume: bool, 
         link.symlink_to(data.resolve(), target_is_directory=True)
     elif link.resolve() != data.resolve():
         raise SystemExit(f"{link} points to {link.resolve()}, not {data.resolve()}")
-    d = Demo(out.resolve(), demo_config(budget, train_seed), resume=resume)
+    d = Demo(out.resolve(), demo_config(budget, train_seed, time_caps), resume=resume)
     run_stages(d, set(TRAIN_STAGES), resume, console)
     return d
 
@@ -185,10 +195,15 @@ def gt3d_detections(data: Path, sequences: list[str], out_dir: Path, seed: int) 
 
 
 def track_gt3d(d, data: Path, sequences: list[str], seed: int) -> None:
+    """The noisy ground-truth boxes through the benchmark's preset and through ``jrdb``."""
+    import dataclasses
+
     from jrmot_train.demo import _track_variant_from_detections
 
     dets = gt3d_detections(data, sequences, d.out / "tracks" / f"{GT3D}_detections", seed)
     _track_variant_from_detections(d, GT3D, GT3D_SPEC, dets)
+    other = dataclasses.replace(d, cfg={**d.cfg, "track": {**d.cfg["track"], "preset": "jrdb"}})
+    _track_variant_from_detections(other, GT3D_JRDB, GT3D_SPEC, dets)
 
 
 # ------------------------------------------------------------------------ scoring
@@ -274,15 +289,14 @@ def draw_pictures(run: Path, data: Path, frame_variants: list[str], mp4: bool) -
     """Seed 0's pictures per variant: trajectory plot and id timeline per test sequence, and
     per-frame BEV + panorama (ground truth and raw detections overlaid) of the first sequence
     for ``frame_variants``."""
-    from tracking.io.jrdb import JRDBDataset
     from tracking.pipeline.run import SequenceTracks
+    from tracking.sources.jrdb_folder import JrdbFolderSource
     from tracking.visualize import review_sequence
 
     seed_dirs = sorted(p for p in run.glob("seed_*") if (p / "tracks").is_dir())
     if not seed_dirs:
         return []
     tracks_root = seed_dirs[0] / "tracks"
-    ds = JRDBDataset(data)
     test = json.loads((data / "splits.json").read_text())["test"]
     written = []
     for variant_dir in sorted(p for p in tracks_root.iterdir() if (p / "tracks").is_dir()):
@@ -293,7 +307,7 @@ def draw_pictures(run: Path, data: Path, frame_variants: list[str], mp4: bool) -
                 continue
             dets = _raw_detections(tracks_root, v, name)
             paths = review_sequence(
-                ds.sequence(name),
+                JrdbFolderSource(data, name),
                 SequenceTracks.load_npz(tpath),
                 run / "pictures" / v / name,
                 detections=dets,
@@ -308,7 +322,7 @@ def draw_pictures(run: Path, data: Path, frame_variants: list[str], mp4: bool) -
 def _raw_detections(tracks_root: Path, variant: str, name: str) -> dict | None:
     """frame (R,), boxes3d (R, 7) base frame (NaN rows: 2D-only), boxes2d (R, 4) panorama xyxy
     of the detections ``variant`` tracked, where they were saved (else None)."""
-    if variant == GT3D:
+    if variant in (GT3D, GT3D_JRDB):
         folder = tracks_root / f"{GT3D}_detections"
     elif VARIANTS.get(variant, {}).get("pipeline"):
         folder = tracks_root / variant / "detections"  # its own detection block's output
@@ -366,7 +380,7 @@ def cmd_run(args) -> int:
     seconds: dict[int, dict] = {}
     for s in seeds:
         console.print(f"[bold]training seed {s}[/bold]")
-        d = seed_run(out / f"seed_{s}", data, args.budget, s, args.resume, console)
+        d = seed_run(out / f"seed_{s}", data, args.budget, s, args.resume, console, args.time_caps)
         status[s], seconds[s] = dict(d.status), {k: round(v, 1) for k, v in d.seconds.items()}
         if d.status.get("track", "").startswith("ok") or any(
             (d.out / "tracks" / v / "jrdb").is_dir() for v in VARIANTS
@@ -376,7 +390,7 @@ def cmd_run(args) -> int:
             seconds[s][GT3D] = round(time.perf_counter() - t0, 1)
         per_seed[s] = {
             v: per_sequence_metrics(data, d.out / "tracks" / v, test)
-            for v in [*VARIANTS, GT3D]
+            for v in [*VARIANTS, GT3D, GT3D_JRDB]
             if (d.out / "tracks" / v / "jrdb").is_dir()
         }
     table = summarise(per_seed, args.bootstrap, args.seed)
@@ -385,13 +399,23 @@ def cmd_run(args) -> int:
     result = {
         "command": " ".join(sys.argv),
         "budget": args.budget,
+        "time_caps": args.time_caps,
+        "train_overrides": {
+            m: c["overrides"]
+            for m, c in demo_config(args.budget, seeds[0], args.time_caps)["train"].items()
+        },
         "data": str(data),
         "generator": json.loads((data / "generator.json").read_text()).get("extra", {}),
         "test_sequences": test,
         "training_seeds": seeds,
         "bootstrap": {"resamples": args.bootstrap, "seed": args.seed, "over": "sequences"},
         "reproducibility": env,
-        "variants": {**VARIANTS, GT3D: {**GT3D_SPEC, "noise": GT3D_NOISE}},
+        "preset": "jrdb_sample (conf/demo/default.yaml track.preset)",
+        "variants": {
+            **VARIANTS,
+            GT3D: {**GT3D_SPEC, "noise": GT3D_NOISE},
+            GT3D_JRDB: {**GT3D_SPEC, "noise": GT3D_NOISE, "preset": "jrdb"},
+        },
         "summary": table,
         "per_seed": per_seed,
         "stage_status": status,
@@ -443,6 +467,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples")
     r.add_argument("--threads", type=int, default=2)
     r.add_argument("--resume", action="store_true", help="keep stages whose outputs exist")
+    r.add_argument(
+        "--time-caps",
+        action="store_true",
+        help="keep the demo's wall-clock training caps (machine-dependent; to reproduce the demo)",
+    )
     r.add_argument("--no-pictures", action="store_true")
     r.add_argument(
         "--frame-pictures",

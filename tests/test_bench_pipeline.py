@@ -133,6 +133,10 @@ def test_demo_config_sets_seed_budget_and_variants(bp):
     assert list(cfg["track"]["variants"]) == list(bp.VARIANTS)
     demo = bp.demo_config("demo", 0)
     assert "data.batches_per_epoch=10" in demo["train"]["reid"]["overrides"]
+    # the budget is steps, not wall-clock: no trainer.max_time unless asked for
+    assert not any("max_time" in o for c in demo["train"].values() for o in c["overrides"])
+    capped = bp.demo_config("demo", 0, time_caps=True)
+    assert any("max_time" in o for o in capped["train"]["reid"]["overrides"])
 
 
 @pytest.mark.slow
