@@ -428,7 +428,8 @@ def cmd_run(args) -> int:
     print(format_table(table))
     print(f"wrote {out_json}; TensorBoard: tensorboard --logdir {out / 'tb'}")
     failed = {
-        s: {k: v for k, v in st.items() if not v.startswith("ok")} for s, st in status.items()
+        s: {k: v for k, v in st.items() if k in TRAIN_STAGES and not v.startswith("ok")}
+        for s, st in status.items()
     }
     failed = {s: f for s, f in failed.items() if f}
     if failed:
