@@ -12,6 +12,7 @@ import numpy as np
 
 from datamodules.sample.config import SampleSetConfig
 from datamodules.sample.scene import KIND_BOX, PersonLook, Scene, sample_look
+from tracking.geometry.transforms import wrap_angle
 
 WALK, STAND, GROUP = 0, 1, 2
 BODY_RADIUS = 0.3  # metres, each person's personal-space radius in the force model
@@ -226,7 +227,7 @@ def _drive_robot(rng, cfg, scene: Scene, agents: _Agents, robot, robot_goal, dt)
     dist = np.hypot(*to_goal)
     if dist > 1e-6:
         want = np.arctan2(to_goal[1], to_goal[0])
-        turn = (want - robot[2] + np.pi) % (2 * np.pi) - np.pi
+        turn = float(wrap_angle(want - robot[2]))
         robot[2] += np.clip(turn, -0.6 * dt, 0.6 * dt)
         blocked = any(np.hypot(*(robot[:2] - o)) < ROBOT_RADIUS + 0.6 for o in agents.xy)
         v = 0.0 if blocked else cfg.ego_speed * max(0.0, np.cos(turn))
@@ -367,8 +368,8 @@ def _update_poses(rng, agents: _Agents, kind, new, vel, dt: float) -> None:
             want = agents.heading[i] + rng.normal(0, 0.02)
         else:
             want = agents.heading[i] + rng.normal(0, 0.03)
-        turn = (want - agents.heading[i] + np.pi) % (2 * np.pi) - np.pi
-        agents.heading[i] = float((agents.heading[i] + 0.25 * turn + np.pi) % (2 * np.pi) - np.pi)
+        turn = float(wrap_angle(want - agents.heading[i]))
+        agents.heading[i] = float(wrap_angle(agents.heading[i] + 0.25 * turn))
 
 
 def agents_exiting_near_door(agents: _Agents, walking: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from datamodules.sample.scene import KIND_BOX, Primitives, Room
+from tracking.geometry.transforms import wrap_angle
 
 BG_FLOOR, BG_WALL, BG_CEILING, BG_SKY = -1, -2, -3, -4
 _TINY = 1e-12
@@ -73,7 +74,7 @@ def horizontal_intervals(
         dist > radius, np.arcsin(np.minimum(radius / np.maximum(dist, 1e-12), 1.0)), np.pi
     )
     centre_az = np.arctan2(rel[:, 1], rel[:, 0])
-    diff = np.abs((az[:, None] - centre_az[None] + np.pi) % (2.0 * np.pi) - np.pi)
+    diff = np.abs(wrap_angle(az[:, None] - centre_az[None]))
     rows, cols = np.nonzero(diff <= half_angle[None] + 1e-9)
     if len(rows) == 0:
         return t_in, t_out
