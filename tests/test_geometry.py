@@ -90,3 +90,11 @@ def test_cylindrical_box_across_the_seam_is_contiguous():
     behind = np.array([[-5.0, 0.0, 0.0, 0.6, 0.6, 1.7, 0.0]])
     x1, _, x2, _ = project_boxes3d_cylindrical(cam, behind)[0]
     assert 0 <= x1 < 3760 < x2 and x2 - x1 < 200
+
+
+def test_observation_angle_is_ry_minus_the_ray_angle_wrapped():
+    from tracking.geometry.boxes import observation_angle
+
+    # [h, w, l, x, y, z, ry]: straight ahead alpha = ry; 45 degrees to the right, alpha = ry - pi/4
+    k = np.array([[1.5, 1.6, 4.0, 0.0, 1.0, 10.0, 0.3], [1.5, 1.6, 4.0, 5.0, 1.0, 5.0, -3.0]])
+    np.testing.assert_allclose(observation_angle(k), [0.3, -3.0 - np.pi / 4 + 2 * np.pi])

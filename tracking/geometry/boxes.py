@@ -109,6 +109,13 @@ def ground_to_kitti_camera(boxes: NDArray) -> FloatArray:
     return np.stack([h, w, l, -b[:, 1], h / 2.0 - b[:, 2], b[:, 0], ry], axis=1)
 
 
+def observation_angle(kitti_boxes: NDArray) -> FloatArray:
+    """KITTI's observation angle alpha = ry - atan2(x, z), wrapped to [-pi, pi), of (N, 7)
+    camera-frame boxes [h, w, l, x, y, z, ry] (as ``ground_to_kitti_camera`` gives)."""
+    k = np.asarray(kitti_boxes, dtype=np.float64).reshape(-1, 7)
+    return np.asarray(wrap_angle(k[:, 6] - np.arctan2(k[:, 3], k[:, 5])), dtype=np.float64)
+
+
 def xywh_to_xyxy(boxes: NDArray) -> FloatArray:
     """(N, 4) [x, y, w, h] (top-left corner) -> (N, 4) [x1, y1, x2, y2]."""
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from tracking.geometry.boxes import ground_to_kitti_camera
+from tracking.geometry.boxes import ground_to_kitti_camera, observation_angle
 from tracking.geometry.projection import CylindricalCamera
 from tracking.pipeline.run import SequenceTracks, atomic_write, atomic_write_text
 
@@ -38,11 +38,7 @@ def kitti_objects(tracks: SequenceTracks, jrdb_columns: bool = False):
         hwl = boxes_to_jrdb_kitti_like(tracks.boxes) if n else np.zeros((0, 7))
     else:
         hwl = ground_to_kitti_camera(tracks.boxes)
-    # observation angle alpha = ry - atan2(x, z) in the camera frame (KITTI's definition)
-    alpha = np.arctan2(
-        np.sin(hwl[:, 6] - np.arctan2(hwl[:, 3], hwl[:, 5])),
-        np.cos(hwl[:, 6] - np.arctan2(hwl[:, 3], hwl[:, 5])),
-    )
+    alpha = observation_angle(hwl)
     b2 = np.where(np.isfinite(tracks.boxes2d), tracks.boxes2d, -1.0)
     return KittiObjects(
         frame=tracks.frames.astype(np.int64),

@@ -14,7 +14,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from tracking.geometry.boxes import ground_to_kitti_camera, kitti_camera_to_ground
+from tracking.geometry.boxes import (
+    ground_to_kitti_camera,
+    kitti_camera_to_ground,
+    observation_angle,
+)
 from tracking.geometry.transforms import FloatArray
 from tracking.io.errors import DataFormatError
 from tracking.io.grouping import group_by_frame
@@ -201,7 +205,7 @@ def detections3d_from_boxes(
 ) -> Detections3DTable:
     """Build a table from canonical ground-frame boxes (N, 7); alpha from the camera-frame box."""
     k = ground_to_kitti_camera(boxes3d)
-    alpha = (k[:, 6] - np.arctan2(k[:, 3], k[:, 5]) + np.pi) % (2 * np.pi) - np.pi
+    alpha = observation_angle(k)
     n = len(k)
     for name, arr in (("frame", frame), ("class_id", class_id), ("score", score)):
         if len(arr) != n:
