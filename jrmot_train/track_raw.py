@@ -141,6 +141,7 @@ def _add_output_args(out) -> None:
     out.add_argument("--bev", action="store_true", help="bird's-eye-view PNGs with ids and trails")
     out.add_argument("--panorama", action="store_true", help="panorama PNGs with 2D boxes and ids")
     out.add_argument("--mp4", action="store_true", help="also mp4 videos of the pictures")
+    out.add_argument("--no-progress", action="store_true", help="no per-frame progress bar")
 
 
 def _sequences(args) -> list[str]:
@@ -302,6 +303,7 @@ def track_source(
         pictures=pictures,
         timer=timer,
         keep_detections=args.save_detections,
+        progress=not getattr(args, "no_progress", False),
     )
     if pictures is not None:
         pictures.close()

@@ -132,12 +132,11 @@ def test_cli_jrdb_writes_json_and_plot(tmp_path: Path, capsys):
 
 def test_cli_reports_bad_input_without_a_traceback(tmp_path: Path, capsys):
     write_jrdb_tracking_file(tmp_path / "gt" / "0000.txt", _people([2.0]), with_score=False)
-    (tmp_path / "res").mkdir()
     code = main(
         ["--mode", "jrdb3d", "--gt-dir", str(tmp_path / "gt"), "--results", str(tmp_path / "res")]
     )
     assert code == 2
-    assert "result file for sequence 0000 not found" in capsys.readouterr().err
+    assert "results folder not found: " in capsys.readouterr().err
 
 
 def test_jrdb_json_labels_as_ground_truth(tmp_path: Path):

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 MODES = ("kitti2d", "kitti3d", "jrdb3d")
+SIZE_ORDERS = ("true", "converter")  # tracking.evaluation.jrdb.SIZE_ORDERS (kept import-free)
 TABLE_FIELDS = ("HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDSW", "Frag", "MT", "ML", "IDF1")
 # kitti3d prints what AB3DMOT's evaluator prints (all of it goes to --out)
 KITTI3D_FIELDS = (
@@ -28,10 +29,21 @@ _SEQMAP_GUESSES = ("seqmaps/train.seqmap", "evaluate_tracking.seqmap.train", "se
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="jrmot-eval", description=__doc__.split("\n")[0])
     p.add_argument("--mode", choices=MODES, default="kitti2d", help="benchmark protocol")
-    p.add_argument(
-        "--gt-dir", required=True, type=Path, help="folder with label_02/ (or the labels)"
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--gt-dir", type=Path, help="folder with label_02/ (or the labels)")
+    src.add_argument(
+        "--root",
+        type=Path,
+        help="jrdb3d: a JRDB-layout root; ground truth from its labels/labels_3d/ (needs --split)",
     )
+    p.add_argument("--split", help="jrdb3d with --root: the split's sequences (splits.json)")
     p.add_argument("--results", required=True, type=Path, help="folder of SSSS.txt result files")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="jrdb3d: a missing result file is an error (default: scored as an empty output)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--seqmap", type=Path, help="sequence list 'SSSS empty 000000 END'")
     p.add_argument("--classes", nargs="+", default=["car", "pedestrian"], help="KITTI classes")
     p.add_argument(
@@ -60,7 +72,19 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="reproduce the JRDB toolkit's vertical-union IoU bug (leaderboard comparability)",
     )
-    p.add_argument("--max-distance", type=float, default=25.0, help="JRDB range limit (m)")
+    p.add_argument(
+        "--jrdb-size-order",
+        choices=SIZE_ORDERS,
+        default="true",
+        help="jrdb3d: 'converter' scores boxes as the toolkit's IoU reads its converter's rows "
+        "(footprint h x w, vertical extent l); see docs/evaluation.md",
+    )
+    p.add_argument(
+        "--max-distance",
+        type=float,
+        default=25.0,
+        help="JRDB range limit (m; 'inf' for none, as the toolkit's main branch)",
+    )
     return p
 
 
@@ -80,23 +104,61 @@ def run(args: argparse.Namespace):
 
 def _run_jrdb(args: argparse.Namespace):
     from tracking.evaluation.distance import distance_breakdown
-    from tracking.evaluation.jrdb import JrdbRules, jrdb_sequences, read_jrdb_layout
-    from tracking.evaluation.summary import evaluate_sequences
+    from tracking.evaluation.jrdb import (
+        JRDB_CLASS,
+        JrdbRules,
+        evaluate_jrdb_per_sequence,
+        jrdb_sequences,
+        read_jrdb_run,
+    )
 
     rules = JrdbRules(
         max_distance=args.max_distance,
         vertical_union=args.jrdb_vertical_union,
+        size_order=args.jrdb_size_order,
         **({"clear_threshold": args.threshold} if args.threshold is not None else {}),
     )
-    gt, res, n_frames = read_jrdb_layout(args.gt_dir, args.results, args.seqmap)
-    seqs = jrdb_sequences(gt, res, n_frames, rules)
-    metrics = {
-        "pedestrian": evaluate_sequences(seqs, rules.clear_threshold, rules.identity_threshold)
-    }
+    gt_dir, sequences = args.gt_dir, None
+    if args.root is not None:
+        from tracking.io.jrdb.splits import read_split
+
+        if args.split is None:
+            raise ValueError("--root needs --split (a split of the root's splits.json)")
+        gt_dir, sequences = args.root, read_split(args.root, args.split)
+    gt, res, n_frames, missing = read_jrdb_run(
+        gt_dir, args.results, args.seqmap, sequences, strict=args.strict
+    )
+    if missing:
+        _warn_missing(missing, len(gt), args.results)
+    with _progress(len(gt), "jrmot-eval", not args.no_progress) as advance:
+        per_seq = evaluate_jrdb_per_sequence(gt, res, n_frames, rules, on_sequence=advance)
+    metrics = {JRDB_CLASS: dict(per_seq["COMBINED"])}
+    metrics["per_sequence"] = per_seq  # type: ignore[assignment]
+    metrics["missing_sequences"] = missing  # type: ignore[assignment]
     distance = None
     if args.by_distance or args.distance_plot is not None:
-        distance = {"pedestrian": distance_breakdown(seqs, rules.clear_threshold)}
+        seqs = jrdb_sequences(gt, res, n_frames, rules)
+        distance = {JRDB_CLASS: distance_breakdown(seqs, rules.clear_threshold)}
     return metrics, distance
+
+
+def _warn_missing(missing: list[str], n: int, results: Path) -> None:
+    """Loud, on stderr: a partial run is scored as if the tracker output nothing there."""
+    bar = "!" * 72
+    print(
+        f"{bar}\njrmot-eval: WARNING: {len(missing)} of {n} sequences have no result file in "
+        f"{results}; they are scored as empty output (every ground-truth box missed), as the "
+        f"JRDB leaderboard scores a missing file (--strict makes this an error):\n  "
+        + "\n  ".join(missing)
+        + f"\n{bar}",
+        file=sys.stderr,
+    )
+
+
+def _progress(total: int, what: str, enabled: bool):
+    from tracking.progress import progress_bar
+
+    return progress_bar(total, what, "sequences", enabled=enabled)
 
 
 def _run_kitti(args: argparse.Namespace):
@@ -134,18 +196,20 @@ def _run_kitti(args: argparse.Namespace):
     return metrics, distance
 
 
-def print_table(metrics: dict[str, dict[str, float]], mode: str) -> None:
+def print_table(metrics: dict, mode: str) -> None:
+    """One row per class; in jrdb3d one row per sequence and the COMBINED row (TrackEval's)."""
     from rich.console import Console
     from rich.table import Table
 
     fields = KITTI3D_FIELDS if mode == "kitti3d" else TABLE_FIELDS
+    rows = metrics.get("per_sequence") or {c: m for c, m in metrics.items() if isinstance(m, dict)}
     table = Table(title=f"jrmot-eval ({mode})")
-    table.add_column("class")
+    table.add_column("sequence" if "per_sequence" in metrics else "class")
     for f in fields:
         table.add_column(f, justify="right")
-    for cls, m in metrics.items():
+    for i, (name, m) in enumerate(rows.items()):
         cells = [f"{m[f]:.2f}" if isinstance(m[f], float) else str(m[f]) for f in fields if f in m]
-        table.add_row(cls, *cells)
+        table.add_row(name, *cells, end_section="per_sequence" in metrics and i == len(rows) - 2)
     console = Console()
     if console.width < 150:  # keep every column readable when piped or in a narrow terminal
         console = Console(width=150)
@@ -153,7 +217,10 @@ def print_table(metrics: dict[str, dict[str, float]], mode: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.root is not None and args.mode != "jrdb3d":
+        parser.error("--root is for --mode jrdb3d (KITTI modes take --gt-dir)")
     try:
         metrics, distance = run(args)
     except (ValueError, FileNotFoundError) as err:

@@ -42,6 +42,35 @@ class JrdbRules:
     identity_threshold: float = 0.5
     # The toolkit's vertical-union "IoU"; off: it is a bug kept only for leaderboard comparability.
     vertical_union: bool = False
+    # "true": each box's own footprint l x w and height h. "converter": what the toolkit's IoU sees
+    # in the rows its converter writes (``converter_view``): footprint h x w, vertical extent l.
+    size_order: str = "true"
+
+    def __post_init__(self) -> None:
+        if self.size_order not in SIZE_ORDERS:
+            raise ValueError(f"size_order {self.size_order!r}: expected one of {SIZE_ORDERS}")
+
+
+SIZE_ORDERS = ("true", "converter")
+
+
+def converter_view(boxes) -> np.ndarray:
+    """Base-frame boxes (N, 7) ``[x, y, z, l, w, h, yaw]`` as the toolkit's 3D IoU sees them after
+    its converter (``convert_3d``) wrote them, again as base-frame boxes.
+
+    The converter writes ``c10..c16 = -y, -z + h/2, x, h, l, w, -yaw``; the IoU
+    (``_calculate_box_ious_3d``) reads them as ``X Y Z L H W ry``: a footprint centred at
+    ``(X, Z)`` (the base plane turned by 90 degrees) with ``L = h`` along the heading and
+    ``W = w`` across it, and a vertical extent ``H = l`` hanging down from ``Y`` (camera y points
+    down). Both boxes of a pair are turned alike, so the overlap is that of base-frame boxes with
+    the same ground centre and yaw, length ``w`` along the heading (``L`` lies across it once the
+    90 degree turn is undone), width ``h``, height ``l`` standing on the true bottom ``z - h/2``.
+    The volume ``l w h`` is kept, so ``iou3d`` of these boxes is the toolkit's value (with
+    ``vertical_union=True``: its union of the vertical extents).
+    """
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    x, y, z, l, w, h, yaw = b.T
+    return np.stack([x, y, z - h / 2 + l / 2, w, h, l, yaw], axis=1)
 
 
 def jrdb_sequence(
@@ -63,7 +92,11 @@ def jrdb_sequence(
         gb, tb = gt.boxes[gi], tracker.boxes[ti]
         gts.append(gt.track_id[gi])
         trks.append(tracker.track_id[ti])
-        sims.append(iou3d(gb, tb, vertical_union=rules.vertical_union))
+        if rules.size_order == "converter":
+            gb_iou, tb_iou = converter_view(gb), converter_view(tb)
+        else:
+            gb_iou, tb_iou = gb, tb
+        sims.append(iou3d(gb_iou, tb_iou, vertical_union=rules.vertical_union))
         gdist.append(np.hypot(gb[:, 0], gb[:, 1]))
         tdist.append(np.hypot(tb[:, 0], tb[:, 1]))
         tscore.append(tracker.score[ti])
@@ -191,6 +224,7 @@ def read_jrdb_layout(
     results_dir: str | Path,
     seqmap: str | Path | None = None,
     sequences: Sequence[str] | None = None,
+    strict: bool = True,
 ) -> tuple[dict[str, JRDBTracks], dict[str, JRDBTracks], dict[str, int]]:
     """Ground truth, results and frame counts per sequence from a JRDB layout.
 
@@ -198,25 +232,82 @@ def read_jrdb_layout(
     labels ``gt_dir/labels/labels_3d/NAME.json`` (a JRDB dataset root) / ``gt_dir/NAME.json``.
     Results: ``results_dir/NAME.txt``. Sequences from ``seqmap``, ``sequences`` or the gt files.
     Frame counts from ``seqmap``, else from the ground truth (``_read_gt``): a result frame
-    outside them is a ``ResultFileError``.
+    outside them is a ``ResultFileError``. A missing result file is a ``FileNotFoundError`` when
+    ``strict``, else an empty output (``read_jrdb_run`` says which are missing).
+    """
+    gt, res, n_frames, _ = read_jrdb_run(gt_dir, results_dir, seqmap, sequences, strict)
+    return gt, res, n_frames
+
+
+def read_jrdb_run(
+    gt_dir: str | Path,
+    results_dir: str | Path,
+    seqmap: str | Path | None = None,
+    sequences: Sequence[str] | None = None,
+    strict: bool = False,
+) -> tuple[dict[str, JRDBTracks], dict[str, JRDBTracks], dict[str, int], list[str]]:
+    """``read_jrdb_layout`` plus the sequences that have no result file, in sequence order.
+
+    A missing result counts as a tracker that output nothing for that sequence (every ground
+    truth box a miss), as the JRDB leaderboard scores a submission without a sequence's file
+    (``tracking.io.jrdb.leaderboard.complete_submission`` writes empty files for them); with
+    ``strict`` it is a ``FileNotFoundError`` naming every missing file.
     """
     res_dir = Path(results_dir)
+    if not res_dir.is_dir():
+        raise FileNotFoundError(f"results folder not found: {res_dir}")
     if seqmap is not None:
         infos: dict[str, int | None] = {s.name: s.n_frames for s in read_sequences(seqmap)}
     else:
         infos = dict.fromkeys(sequences or jrdb_gt_sequences(gt_dir))
+    missing = [n for n in infos if not (res_dir / f"{n}.txt").is_file()]
+    if missing and strict:
+        raise FileNotFoundError(
+            f"{len(missing)} of {len(infos)} result files missing in {res_dir}: "
+            + ", ".join(f"{n}.txt" for n in missing)
+        )
     gt, res, n_frames = {}, {}, {}
     for name, count in infos.items():
         gt[name], gt_count, how = _read_gt(gt_dir, name)
-        path = res_dir / f"{name}.txt"
-        if not path.is_file():
-            raise FileNotFoundError(f"result file for sequence {name} not found: {path}")
-        res[name] = read_jrdb_tracking_file(path)
+        if name in missing:
+            res[name] = JRDBTracks.from_arrays([], [], np.zeros((0, 7)))
+        else:
+            res[name] = read_jrdb_tracking_file(res_dir / f"{name}.txt")
         if count is None:
             count = gt_count
             _check_result_frames(res[name], count, how)
         n_frames[name] = count
-    return gt, res, n_frames
+    return gt, res, n_frames, missing
+
+
+def evaluate_jrdb_per_sequence(
+    gt: Mapping[str, JRDBTracks],
+    results: Mapping[str, JRDBTracks],
+    n_frames: Mapping[str, int] | None = None,
+    rules: JrdbRules = JrdbRules(),
+    on_sequence=None,
+) -> dict[str, dict[str, float]]:
+    """Metrics per sequence and over all of them, as TrackEval prints them:
+    ``{sequence: {metric: value}, ..., "COMBINED": {metric: value}}``.
+
+    COMBINED is scored from the pooled counts of every sequence (not a mean of the rows).
+    ``on_sequence(name)`` is called after each sequence is read and scored (progress).
+    """
+    seqs = []
+    out: dict[str, dict[str, float]] = {}
+    for name in gt:
+        (seq,) = jrdb_sequences({name: gt[name]}, results, n_frames, rules)
+        seqs.append(seq)
+        out[name] = evaluate_sequences([seq], rules.clear_threshold, rules.identity_threshold)
+        if on_sequence is not None:
+            on_sequence(name)
+    if COMBINED in gt:
+        raise ValueError(f"a sequence may not be named {COMBINED}")
+    out[COMBINED] = evaluate_sequences(seqs, rules.clear_threshold, rules.identity_threshold)
+    return out
+
+
+COMBINED = "COMBINED"
 
 
 def evaluate_jrdb(

@@ -21,6 +21,7 @@ from tracking.geometry.transforms import FloatArray
 from tracking.pipeline.detection_block import DetectionBlock
 from tracking.pipeline.panorama_check import check_panorama_size, frame_image_name
 from tracking.pipeline.stages import StageTimer
+from tracking.progress import progress_bar
 from tracking.sources.frame import FrameSource
 
 log = logging.getLogger(__name__)
@@ -153,8 +154,12 @@ def run_sequence(
     pictures: Callable | None = None,
     timer: StageTimer | None = None,
     keep_detections: bool = False,
+    progress: bool = False,
 ) -> tuple[SequenceTracks, SequenceReport, list | None]:
     """Detect and track every frame of ``source``; ``pictures(frame, image, points, trackset)`` per frame.
+
+    ``progress``: a per-frame bar with the frame rate on stderr (``tracking.progress``; drawn only
+    when stderr is a terminal).
 
     A panorama of another size than ``source.camera`` is a ``PanoramaCalibrationError`` naming
     the image (whatever ``on_bad_frame`` says: it is the calibration that does not fit).
@@ -167,25 +172,27 @@ def run_sequence(
     tracksets, frame_ids, kept = [], [], []
     n_det = n_det3 = 0
     t0 = time.perf_counter()
-    for sf in source:
-        where = f"{source.name}: frame {sf.frame}"
-        # frames of another size than calibrated would put every 3D box off: refuse them
-        check_panorama_size(
-            sf.image, source.camera, frame_image_name(source, sf.sequence, sf.frame)
-        )
-        with timer.time("frame"):
-            points = sf.points_base(source.lidar_to_base)
-            dets = block(sf.image, points, source.camera, timer, where, sf.frame)
-            with timer.time("track"):
-                ts = tracker.step(dets.to_frame_input(sf.frame))
-        n_det += len(dets)
-        n_det3 += int(dets.has3d.sum())
-        tracksets.append(ts)
-        frame_ids.append(sf.frame)
-        if keep_detections:
-            kept.append(dets)
-        if pictures is not None:
-            pictures(sf.frame, sf.image, points, ts)
+    with progress_bar(_frame_count(source), source.name, "frames", enabled=progress) as advance:
+        for sf in source:
+            where = f"{source.name}: frame {sf.frame}"
+            # frames of another size than calibrated would put every 3D box off: refuse them
+            check_panorama_size(
+                sf.image, source.camera, frame_image_name(source, sf.sequence, sf.frame)
+            )
+            with timer.time("frame"):
+                points = sf.points_base(source.lidar_to_base)
+                dets = block(sf.image, points, source.camera, timer, where, sf.frame)
+                with timer.time("track"):
+                    ts = tracker.step(dets.to_frame_input(sf.frame))
+            n_det += len(dets)
+            n_det3 += int(dets.has3d.sum())
+            tracksets.append(ts)
+            frame_ids.append(sf.frame)
+            if keep_detections:
+                kept.append(dets)
+            if pictures is not None:
+                pictures(sf.frame, sf.image, points, ts)
+            advance()
     seconds = time.perf_counter() - t0
     tracks = SequenceTracks.from_tracksets(source.name, tracksets, frame_ids)
     report = SequenceReport(
@@ -207,6 +214,13 @@ def run_sequence(
         report.frames / max(seconds, 1e-9),
     )
     return tracks, report, (kept if keep_detections else None)
+
+
+def _frame_count(source) -> int | None:
+    """The source's frame count when it knows it (a JRDB folder lists its ``frame_ids``; a bag
+    does not: the bar then counts without a total)."""
+    frame_ids = getattr(source, "frame_ids", None)
+    return len(frame_ids) if frame_ids is not None else None
 
 
 def write_report(path: Path, reports: list[SequenceReport], extra: dict | None = None) -> None:
