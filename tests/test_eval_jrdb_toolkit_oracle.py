@@ -98,6 +98,10 @@ def test_jrdb3d_reproduces_the_toolkit(ours, sequence):
     assert set(want) - NOT_COMPUTED <= set(got)
 
 
+def test_the_jrdb_toolkit_flag_is_the_oracle_flags(inputs, ours, tmp_path):
+    assert _jrmot_eval(inputs, tmp_path / "m.json", ["--jrdb-toolkit"]) == ours
+
+
 @pytest.mark.parametrize(
     "flags",
     [

@@ -73,6 +73,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="reproduce the JRDB toolkit's vertical-union IoU bug (leaderboard comparability)",
     )
     p.add_argument(
+        "--jrdb-toolkit",
+        action="store_true",
+        help="jrdb3d: every convention of the JRDB toolkit's own evaluation (= --jrdb-vertical-union "
+        "--jrdb-size-order converter --max-distance inf); its numbers, MOTP as mean IoU",
+    )
+    p.add_argument(
         "--jrdb-size-order",
         choices=SIZE_ORDERS,
         default="true",
@@ -221,6 +227,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.root is not None and args.mode != "jrdb3d":
         parser.error("--root is for --mode jrdb3d (KITTI modes take --gt-dir)")
+    if args.jrdb_toolkit:
+        args.jrdb_vertical_union, args.jrdb_size_order = True, "converter"
+        args.max_distance = float("inf")
     try:
         metrics, distance = run(args)
     except (ValueError, FileNotFoundError) as err:
