@@ -147,3 +147,26 @@ def test_progress_bar_draws_on_a_terminal(monkeypatch, capsys):
         advance()
     err = capsys.readouterr().err
     assert "seq-x" in err and "2/2" in err and "frames/s" in err
+
+
+def test_a_log_line_during_the_bar_goes_through_the_bar_and_the_handler_comes_back(
+    monkeypatch, capsys
+):
+    import logging
+    import sys
+
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    before = sys.stderr
+    handler = logging.StreamHandler(before)
+    log = logging.getLogger("jrmot.test.progress")
+    log.addHandler(handler)
+    try:
+        with progress_bar(2, "seq-y", "frames") as advance:
+            # rich's proxy, which prints above the bar, and the handler writes to it
+            assert sys.stderr is not before and handler.stream is sys.stderr
+            log.warning("frame 1 skipped")
+            advance()
+        assert sys.stderr is before and handler.stream is before
+    finally:
+        log.removeHandler(handler)
+    assert "frame 1 skipped" in capsys.readouterr().err

@@ -12,6 +12,7 @@ total, the rate (``unit`` per second: frames per second for a tracker run) and t
 
 from __future__ import annotations
 
+import logging
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -64,13 +65,40 @@ def progress_bar(
         TimeElapsedColumn(),
         TimeRemainingColumn(),
     )
-    with Progress(*columns, console=Console(stderr=True)) as bar:
+    original = sys.stderr
+    with Progress(*columns, console=Console(stderr=True)) as bar, _logs_above_the_bar(original):
         task = bar.add_task(description, total=total)
 
         def advance(*_ignored) -> None:
             bar.advance(task)
 
         yield advance
+
+
+@contextmanager
+def _logs_above_the_bar(stderr) -> Iterator[None]:
+    """While the bar is live, rich replaces ``sys.stderr`` by a proxy that prints above it; the
+    logging handlers opened on the real stderr are pointed at that proxy too (and back after),
+    so a log line never tears the bar."""
+    handlers = [
+        h
+        for lg in (logging.getLogger(), *_named_loggers())
+        for h in lg.handlers
+        if isinstance(h, logging.StreamHandler) and h.stream is stderr
+    ]
+    for h in handlers:
+        h.setStream(sys.stderr)
+    try:
+        yield
+    finally:
+        for h in handlers:
+            h.setStream(stderr)
+
+
+def _named_loggers() -> list[logging.Logger]:
+    return [
+        lg for lg in logging.Logger.manager.loggerDict.values() if isinstance(lg, logging.Logger)
+    ]
 
 
 def _nothing(*_ignored) -> None:

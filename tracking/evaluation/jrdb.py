@@ -1,14 +1,18 @@
-"""JRDB 3D tracking protocol, as the JRDB toolkit's TrackEval (``JRDB3DBox``) applies it.
+"""JRDB 3D tracking protocol, after the JRDB toolkit's TrackEval (``JRDB3DBox``, ``run_jrdb_3d.py``).
 
 * Pedestrians only; ground truth and tracker boxes farther than ``max_distance`` (25 m) on the
-  ground plane from the robot's base origin are dropped before anything else.
+  ground plane from the robot's base origin are dropped before anything else (the toolkit's
+  ``main`` has no such filter: ``max_distance=inf``).
 * No distractor classes, DontCare regions or minimum box height.
 * Similarity: rotated 3D IoU. CLEAR-MOT counts a match at IoU >= 0.3 (the toolkit's
   ``run_jrdb_3d.py``); identity at 0.5 and HOTA over its alphas as usual.
-* ``vertical_union=True`` reproduces the toolkit's IoU, which multiplies the footprint overlap
-  by the union of the vertical extents instead of their intersection; off by default because it
-  is not an IoU (use it only to compare with the leaderboard).
+* ``vertical_union=True`` and ``size_order="converter"`` reproduce the toolkit's IoU on the rows
+  its converter writes (the union of the vertical extents; footprint ``h x w``, extent ``l``:
+  ``converter_view``); off by default because the value is not an IoU. With both and no range
+  limit the metrics equal the toolkit's own (tests/test_eval_jrdb_toolkit_oracle.py).
 * MOTP is reported as mean IoU of the matches (the toolkit prints 1 - IoU, a distance).
+* Scored per sequence and COMBINED (``evaluate_jrdb_per_sequence``); a sequence without a result
+  file is an empty output (``read_jrdb_run``), as the leaderboard scores it.
 
 Boxes are canonical base-frame ``(N, 7) [x, y, z, l, w, h, yaw]`` (``tracking.io.jrdb.results``).
 """
