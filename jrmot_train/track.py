@@ -69,6 +69,16 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument(
         "--mode", choices=["fusion", "2d"], default="fusion", help="2d: RRC-only pixel tracker"
     )
+    k.add_argument(
+        "--fit-scores", metavar="DETECTOR", default=None,
+        help="fit a score calibration (quantiles, no labels) on the 3D detection files of "
+        "--split for each class, write OUT/scores.yaml naming DETECTOR, and exit",
+    )  # fmt: skip
+    k.add_argument(
+        "--scores", type=Path, default=None,
+        help="score calibration YAML ({class: {detector, quantiles}}, from --fit-scores): "
+        "replaces the preset's scores section for the detector these files come from",
+    )  # fmt: skip
     _tracker_args(k, None)
 
     n = sub.add_parser(
@@ -98,10 +108,47 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def fit_scores_cmd(args) -> int:
+    """``--fit-scores``: quantiles of each class's 3D detection scores over the split."""
+    from tracking.io.kitti.detections import read_pointrcnn_detections
+    from tracking.io.kitti.layout import KittiTrackingLayout
+    from tracking.scores import calibrations_to_yaml, fit_calibrations
+
+    layout = KittiTrackingLayout(args.root)
+    names = [e.name for e in layout.sequences(args.split)]
+    names = [n for n in names if args.sequences is None or n in args.sequences]
+    scores = {
+        c: [read_pointrcnn_detections(layout.detections_3d(c, n)).score for n in names]
+        for c in args.classes
+    }
+    cals = fit_calibrations(scores, args.fit_scores)
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "scores.yaml"
+    path.write_text(calibrations_to_yaml(cals))
+    for c, cal in cals.items():
+        lo, hi = cal.raw_range
+        n = sum(len(s) for s in scores[c])
+        print(f"{c}: {n} detections in {len(names)} sequences, scores [{lo:.6g}, {hi:.6g}]")
+    print(f"wrote {path} (use: jrmot-track kitti ... --scores {path})")
+    return 0
+
+
+def _scores_from_file(path: Path, classes: list[str]) -> dict:
+    from tracking.config import TrackerConfig
+
+    data = yaml.safe_load(path.read_text()) or {}
+    missing = [c for c in classes if c not in data]
+    if missing:
+        raise SystemExit(f"{path}: no score calibration for class(es) {missing}")
+    return {c: TrackerConfig.from_dict({"scores": data[c]}, f"{path}:{c}").scores for c in classes}
+
+
 def run_kitti_cmd(args) -> int:
     from tracking.config import load_preset
-    from tracking.runners.kitti import KittiRunnerConfig, run_kitti
+    from tracking.runners.kitti import KittiRunnerConfig, run_kitti_summary
 
+    if args.fit_scores:
+        return fit_scores_cmd(args)
     overrides = parse_overrides(args.set)
     suffix = "_3d" if args.protocol == "3d" else ""
 
@@ -111,10 +158,20 @@ def run_kitti_cmd(args) -> int:
         return "kitti_2d" if args.mode == "2d" else f"kitti_{c.lower()}{suffix}"
 
     configs = {c: load_preset(preset(c)).override(overrides) for c in args.classes}
+    if args.scores is not None:
+        for c, sc in _scores_from_file(args.scores, args.classes).items():
+            configs[c].scores = sc
     rc = KittiRunnerConfig(use_rrc=not args.no_rrc, mode=args.mode)
-    paths = run_kitti(args.root, args.out, args.classes, configs, rc, args.split, args.sequences)
+    paths, summary = run_kitti_summary(
+        args.root, args.out, args.classes, configs, rc, args.split, args.sequences
+    )
     log.info("wrote %d sequence files to %s", len(paths), args.out)
-    print(f"wrote {len(paths)} files to {args.out}")
+    print(summary.table())
+    print(f"wrote {len(paths)} files and summary.json to {args.out}")
+    empty = summary.empty_classes()
+    if empty:
+        print(f"error: no tracks written for {empty} although they had detections (see log)")
+        return 3
     return 0
 
 

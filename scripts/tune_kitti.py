@@ -1,9 +1,17 @@
-"""Run the tracker on the KITTI train split and score it with trackeval 1.3.0 (KITTI 2D rules).
+"""Run the tracker on the KITTI train split and score it: trackeval 1.3.0 (KITTI 2D rules, HOTA)
+and/or AB3DMOT's 3D protocol (``tracking.evaluation`` kitti3d = AB3DMOT's evaluate.py, 3D IoU 0.25).
 
     python scripts/tune_kitti.py --cls Car --preset kitti_car [--set association.p_assn=0.6 ...]
     python scripts/tune_kitti.py --cls Car --preset kitti_car --ablation
+    python scripts/tune_kitti.py --cls Pedestrian --preset kitti_pedestrian_3d --protocol 3d \
+        --grid lifecycle.n_term=4,8,12
+    python scripts/tune_kitti.py --cls Car --preset kitti_car --protocol both --per-sequence
 
-Prints one JSON line per run: the overrides and HOTA / DetA / AssA / MOTA / IDSW / IDF1.
+Prints one JSON line per run: the overrides and HOTA / DetA / AssA / MOTA / IDSW / IDF1 (2d),
+sAMOTA / AMOTA / MOTA@best / IDSW / FRAG / FP / FN (3d), with ``--per-sequence`` also the 3D
+protocol's per-sequence sAMOTA / MOTA. Score rules in the presets are calibrated ranks
+(``tracking/scores.py``), so grid values such as ``lifecycle.birth_min_score=0.3,0.5`` are
+quantiles of the detector's own scores.
 """
 
 from __future__ import annotations
@@ -69,12 +77,12 @@ def trackeval_kitti_2d(data_root: Path, tracker_data: Path, cls: str, split: str
             GT_FOLDER=str(gt), TRACKERS_FOLDER=str(Path(tmp) / "trackers"), SPLIT_TO_EVAL=split,
             CLASSES_TO_EVAL=[cls.lower()], PRINT_CONFIG=False, OUTPUT_FOLDER=str(Path(tmp) / "out"),
         )  # fmt: skip
-        metrics = [
-            trackeval.metrics.HOTA(),
-            trackeval.metrics.CLEAR(),
-            trackeval.metrics.Identity(),
-        ]
         with contextlib.redirect_stdout(io.StringIO()):
+            metrics = [
+                trackeval.metrics.HOTA(),
+                trackeval.metrics.CLEAR(),
+                trackeval.metrics.Identity(),
+            ]
             res, _ = trackeval.Evaluator(ev_cfg).evaluate(
                 [trackeval.datasets.Kitti2DBox(ds_cfg)], metrics
             )
@@ -91,16 +99,37 @@ def trackeval_kitti_2d(data_root: Path, tracker_data: Path, cls: str, split: str
     }
 
 
-def ab3dmot_3d(data_root: Path, tracker_data: Path, cls: str) -> dict:
-    """AB3DMOT's 3D protocol (3D IoU 0.25, sAMOTA over 40 recall points) by tracking.evaluation."""
+KEYS_3D = ("sAMOTA", "AMOTA", "AMOTP", "MOTA@best", "MOTP@best", "IDSW@best", "Frag@best")
+KEYS_3D += ("CLR_FP@best", "CLR_FN@best")
+
+
+def ab3dmot_3d(data_root: Path, tracker_data: Path, cls: str, per_sequence: bool = False) -> dict:
+    """AB3DMOT's 3D protocol (3D IoU 0.25, sAMOTA over 40 recall points) by tracking.evaluation;
+    ``per_sequence``: also each sequence scored alone (its own threshold sweep)."""
     from tracking.evaluation.benchmark import evaluate_kitti
 
     kt = data_root / "kitti_tracking"
-    m = evaluate_kitti(kt, tracker_data, kt / "seqmaps" / "train.seqmap", [cls], mode="kitti3d")
-    m = m[cls.lower()]
-    keys = ("sAMOTA", "AMOTA", "AMOTP", "MOTA@best", "MOTP@best", "IDSW@best", "Frag@best")
-    keys += ("CLR_FP@best", "CLR_FN@best")
-    return {k: round(float(m[k]), 2) if isinstance(m[k], float) else m[k] for k in keys}
+    seqmap = kt / "seqmaps" / "train.seqmap"
+    m = evaluate_kitti(kt, tracker_data, seqmap, [cls], mode="kitti3d")[cls.lower()]
+    out = {k: _r(m[k]) for k in KEYS_3D}
+    if per_sequence:
+        with tempfile.TemporaryDirectory() as tmp:
+            seqs = {}
+            for line in seqmap.read_text().splitlines():
+                if not line.strip():
+                    continue
+                one = Path(tmp) / f"{line.split()[0]}.seqmap"
+                one.write_text(line + "\n")
+                s = evaluate_kitti(kt, tracker_data, one, [cls], mode="kitti3d")[cls.lower()]
+                seqs[line.split()[0]] = {
+                    k: _r(s[k]) for k in ("sAMOTA", "MOTA@best", "CLR_FP@best", "CLR_FN@best")
+                }
+        out["per_sequence"] = seqs
+    return out
+
+
+def _r(v):
+    return round(float(v), 2) if isinstance(v, float) else v
 
 
 def run_and_score(
@@ -110,14 +139,18 @@ def run_and_score(
     overrides: dict,
     no_rrc: bool = False,
     protocol: str = "2d",
+    per_sequence: bool = False,
 ) -> dict:
     cfg = load_preset(preset).override(overrides)
     rc = KittiRunnerConfig(use_rrc=not no_rrc)
     with tempfile.TemporaryDirectory() as tmp:
         run_kitti(data_root / "kitti_tracking", tmp, cls, cfg, rc)
-        if protocol == "3d":
-            return ab3dmot_3d(data_root, Path(tmp), cls)
-        return trackeval_kitti_2d(data_root, Path(tmp), cls)
+        out = {}
+        if protocol in ("2d", "both"):
+            out.update(trackeval_kitti_2d(data_root, Path(tmp), cls))
+        if protocol in ("3d", "both"):
+            out.update(ab3dmot_3d(data_root, Path(tmp), cls, per_sequence))
+        return out
 
 
 def parse_set(items: list[str]) -> dict:
@@ -139,10 +172,25 @@ def main() -> None:
     ap.add_argument("--grid", nargs="*", default=[], help="key=v1,v2,... one run per value")
     ap.add_argument("--ablation", action="store_true", help="each switch off in turn")
     ap.add_argument(
-        "--protocol", default="2d", choices=["2d", "3d"],
-        help="2d: trackeval 1.3.0 KITTI 2D (HOTA/MOTA); 3d: AB3DMOT's 3D protocol (sAMOTA)",
+        "--protocol", default="2d", choices=["2d", "3d", "both"],
+        help="2d: trackeval 1.3.0 KITTI 2D (HOTA/MOTA); 3d: AB3DMOT's 3D protocol (sAMOTA); both",
+    )  # fmt: skip
+    ap.add_argument(
+        "--per-sequence", action="store_true", help="3d: also score each sequence alone"
+    )
+    ap.add_argument(
+        "--results", type=Path, default=None,
+        help="score this folder of result files (e.g. another tracker's) instead of running",
     )  # fmt: skip
     args = ap.parse_args()
+    if args.results is not None:
+        scores = {}
+        if args.protocol in ("2d", "both"):
+            scores.update(trackeval_kitti_2d(args.data, args.results, args.cls))
+        if args.protocol in ("3d", "both"):
+            scores.update(ab3dmot_3d(args.data, args.results, args.cls, args.per_sequence))
+        print(json.dumps({"name": str(args.results), "cls": args.cls, **scores}))
+        return
     base = parse_set(args.set)
     runs: list[tuple[str, dict, bool]] = []
     if args.ablation:
@@ -160,7 +208,9 @@ def main() -> None:
     else:
         runs.append(("run", base, False))
     for name, ov, no_rrc in runs:
-        scores = run_and_score(args.data, args.cls, args.preset, ov, no_rrc, args.protocol)
+        scores = run_and_score(
+            args.data, args.cls, args.preset, ov, no_rrc, args.protocol, args.per_sequence
+        )
         print(
             json.dumps(
                 {"name": name, "cls": args.cls, "preset": args.preset, "overrides": ov, **scores}

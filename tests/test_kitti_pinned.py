@@ -10,10 +10,12 @@ import pytest
 from jrmot_train.track import main as track_main
 from tracking.evaluation.cli import main as eval_main
 
-# README "Tracking on KITTI", KITTI 2D mode (= trackeval 1.3.0), PointRCNN 3D + RRC 2D
+# README "Tracking on KITTI", KITTI 2D mode (= trackeval 1.3.0), PointRCNN 3D + RRC 2D.
+# Score rules are calibrated ranks of PointRCNN's scores (tracking/scores.py, the presets'
+# `scores:` tables): birth and mean-score rules on ranks, track scores means of ranks.
 PINNED_2D = {
-    "car": {"HOTA": 77.03, "MOTA": 80.08, "IDSW": 28},
-    "pedestrian": {"HOTA": 47.82, "MOTA": 49.17, "IDSW": 7},
+    "car": {"HOTA": 77.60, "MOTA": 81.56, "IDSW": 30},
+    "pedestrian": {"HOTA": 47.97, "MOTA": 50.53, "IDSW": 9},
 }
 
 

@@ -113,11 +113,29 @@ class OutputConfig:
 
 
 @dataclass
+class ScoresConfig:
+    """Detector score calibration (``tracking.scores``): which detector the preset's score rules
+    were fitted for, and that detector's raw scores at the quantile levels 0, 1/K, ..., 1.
+
+    With ``quantiles`` set, the runners map every 3D detection score to its rank in [0, 1] on
+    input (``ScoreCalibration``), so ``lifecycle.birth_min_score``, ``lifecycle.min_det_score`` and
+    ``output.min_mean_score`` are calibrated units (0.3 = "above 30% of this detector's boxes")
+    and the reported track scores are means of calibrated scores. Empty: raw scores (the rules
+    are in the detector's own units). Fit one with ``jrmot-track kitti --fit-scores`` (no labels).
+    2D detector scores (RRC, already in [0, 1]) are not calibrated.
+    """
+
+    detector: str = ""  # the detector the quantiles describe ('pointrcnn', ...)
+    quantiles: list[float] = field(default_factory=list)  # K + 1 raw scores, non-decreasing
+
+
+@dataclass
 class TrackerConfig:
     kalman: KalmanConfig = field(default_factory=KalmanConfig)
     association: AssociationConfig = field(default_factory=AssociationConfig)
     lifecycle: LifecycleConfig = field(default_factory=LifecycleConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    scores: ScoresConfig = field(default_factory=ScoresConfig)
     on_bad_detection: str = "skip"  # 'skip': drop the row, count and log it; 'raise'
 
     @staticmethod

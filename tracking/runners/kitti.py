@@ -8,8 +8,9 @@ rectified camera frame to the KITTI ground frame on input and back on output.
 
 from __future__ import annotations
 
+import json
 import logging
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,7 @@ from tracking.io.kitti.detections import (
 )
 from tracking.io.kitti.labels import KittiObjects, write_tracking_file
 from tracking.io.kitti.layout import KittiTrackingLayout
+from tracking.scores import ScoreCalibration
 from tracking.tracker import Tracker
 from tracking.tracker2d import Tracker2D
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackSet
@@ -142,12 +144,21 @@ def tracksets_to_kitti(tracksets: list[TrackSet], cls: str, source: str = "") ->
 
 
 def load_kitti_sequence(
-    root: Path, seq: str, cls: str, n_frames: int, rc: KittiRunnerConfig
+    root: Path,
+    seq: str,
+    cls: str,
+    n_frames: int,
+    rc: KittiRunnerConfig,
+    calibration: ScoreCalibration | None = None,
 ) -> tuple[PinholeBoxModel, list[FrameInput]]:
-    """Read calib + detections of one sequence and class into tracker frames."""
+    """Read calib + detections of one sequence and class into tracker frames; with a
+    ``calibration`` the 3D scores enter as calibrated ranks (``tracking.scores``)."""
     layout = KittiTrackingLayout(root)
     calib = read_kitti_calib(layout.calib(seq))
     d3 = read_pointrcnn_detections(layout.detections_3d(cls, seq))
+    if calibration is not None:
+        calibration.check(d3.score, f"{cls} {seq} ({d3.source})")
+        d3 = replace(d3, score=calibration(d3.score))
     d2 = None
     if rc.use_rrc:
         p2 = layout.detections_2d(cls, seq)
@@ -171,6 +182,60 @@ def concat_objects(parts: list[KittiObjects], source: str = "") -> KittiObjects:
     )
 
 
+@dataclass
+class KittiRunSummary:
+    """What a run wrote: per class and sequence, detections read and tracks / boxes written."""
+
+    rows: list[dict] = field(default_factory=list)  # {class, sequence, detections, tracks, boxes}
+
+    def add(self, cls: str, seq: str, detections: int, objs: KittiObjects) -> None:
+        tracks = len(np.unique(objs.track_id)) if len(objs.track_id) else 0
+        self.rows.append(
+            {"class": cls, "sequence": seq, "detections": detections, "tracks": tracks,
+             "boxes": len(objs.track_id)}
+        )  # fmt: skip
+
+    def totals(self) -> dict[str, dict[str, int]]:
+        out: dict[str, dict[str, int]] = {}
+        for r in self.rows:
+            t = out.setdefault(r["class"], {"detections": 0, "tracks": 0, "boxes": 0})
+            for k in t:
+                t[k] += r[k]
+        return out
+
+    def empty_classes(self) -> list[str]:
+        """Classes that had detections and got no track written at all."""
+        return [c for c, t in self.totals().items() if t["detections"] and not t["boxes"]]
+
+    def to_dict(self) -> dict:
+        return {"totals": self.totals(), "empty_classes": self.empty_classes(), "rows": self.rows}
+
+    def table(self) -> str:
+        lines = [f"{'class':<11}{'seq':<6}{'detections':>11}{'tracks':>8}{'boxes':>8}"]
+        for r in self.rows:
+            lines.append(
+                f"{r['class']:<11}{r['sequence']:<6}{r['detections']:>11}{r['tracks']:>8}"
+                f"{r['boxes']:>8}"
+            )
+        for c, t in self.totals().items():
+            lines.append(f"{c:<11}{'all':<6}{t['detections']:>11}{t['tracks']:>8}{t['boxes']:>8}")
+        return "\n".join(lines)
+
+
+def _why_empty(cls: str, cfg: TrackerConfig, cal: ScoreCalibration | None) -> str:
+    rules = (
+        f"lifecycle.birth_min_score={cfg.lifecycle.birth_min_score}, "
+        f"lifecycle.min_det_score={cfg.lifecycle.min_det_score}, "
+        f"output.min_mean_score={cfg.output.min_mean_score}"
+    )
+    if cal is None:
+        return f"{cls}: raw-score rules ({rules}) may not fit this detector's score scale"
+    return (
+        f"{cls}: rules in calibrated units of detector {cal.detector!r} ({rules}); check the "
+        "score-scale warning above"
+    )
+
+
 def run_kitti(
     root: str | Path,
     out_dir: str | Path,
@@ -185,17 +250,34 @@ def run_kitti(
 
     config: one config for all classes or ``{class: config}``.
     """
+    return run_kitti_summary(root, out_dir, classes, config, rc, split, sequences)[0]
+
+
+def run_kitti_summary(
+    root: str | Path,
+    out_dir: str | Path,
+    classes: str | list[str],
+    config: TrackerConfig | dict[str, TrackerConfig],
+    rc: KittiRunnerConfig | None = None,
+    split: str = "train",
+    sequences: list[str] | None = None,
+) -> tuple[list[Path], KittiRunSummary]:
+    """``run_kitti`` plus its ``KittiRunSummary`` (also written to ``out_dir/summary.json``); a
+    class that had detections but got no track written is logged as an error with the reason."""
     rc = rc or KittiRunnerConfig()
     root, out = Path(root), Path(out_dir)
     classes = [classes] if isinstance(classes, str) else list(classes)
     configs = config if isinstance(config, dict) else {c: config for c in classes}
+    cals = {c: ScoreCalibration.from_config(configs[c].scores, f"{c} preset") for c in classes}
+    summary = KittiRunSummary()
     written = []
     for entry in KittiTrackingLayout(root).sequences(split):
         if sequences is not None and entry.name not in sequences:
             continue
         parts = []
         for k, cls in enumerate(classes):
-            model, frames = load_kitti_sequence(root, entry.name, cls, entry.n_frames, rc)
+            cal = cals[cls] if rc.mode != "2d" else None
+            model, frames = load_kitti_sequence(root, entry.name, cls, entry.n_frames, rc, cal)
             if rc.mode == "2d":
                 tracker2d = Tracker2D(configs[cls])
                 sets = [tracker2d.step(fr) for fr in frames]
@@ -203,6 +285,10 @@ def run_kitti(
             else:
                 tracker = Tracker(configs[cls], model)
                 objs = tracksets_to_kitti(track_sequence(frames, tracker), cls, entry.name)
+            n_dets = sum(
+                len(fr.dets2d.scores) if rc.mode == "2d" else len(fr.dets3d.scores) for fr in frames
+            )
+            summary.add(cls, entry.name, n_dets, objs)
             if len(classes) > 1:
                 objs = KittiObjects(
                     **{
@@ -217,4 +303,11 @@ def run_kitti(
         path = out / f"{entry.name}.txt"
         write_tracking_file(path, concat_objects(parts, entry.name))
         written.append(path)
-    return written
+    for cls in summary.empty_classes():
+        log.error(
+            "EMPTY RESULT: %s had %d detections and no track was written: %s",
+            cls, summary.totals()[cls]["detections"], _why_empty(cls, configs[cls], cals[cls]),
+        )  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary.to_dict(), indent=1) + "\n")
+    return written, summary
