@@ -20,7 +20,7 @@ Frames: scores only. Types: float64 arrays.
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -141,7 +141,7 @@ class ScoreCalibration:
 
 
 def fit_calibrations(
-    scores_by_class: dict[str, Iterable[np.ndarray]], detector: str, levels: int = DEFAULT_LEVELS
+    scores_by_class: Mapping[str, Iterable[np.ndarray]], detector: str, levels: int = DEFAULT_LEVELS
 ) -> dict[str, ScoreCalibration]:
     """One calibration per class from the score arrays of its detection files."""
     out = {}
