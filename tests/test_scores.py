@@ -110,3 +110,39 @@ def test_kitti_presets_name_their_detector_and_keep_rules_in_calibrated_units(na
     assert cal is not None and cal.detector == "pointrcnn" and cal.levels == 100
     for rule in (cfg.lifecycle.birth_min_score, cfg.output.min_mean_score):
         assert rule == float("-inf") or 0.0 <= rule <= 1.0
+
+
+def _objs(frame, ids, score):
+    from tracking.io.kitti.labels import KittiObjects
+
+    n = len(frame)
+    return KittiObjects(
+        frame=np.asarray(frame, np.int64),
+        track_id=np.asarray(ids, np.int64),
+        type=np.full(n, "Car", dtype="<U16"),
+        truncated=np.zeros(n),
+        occluded=np.zeros(n, dtype=np.int64),
+        alpha=np.zeros(n),
+        boxes2d=np.tile([0.0, 0.0, 10.0, 10.0], (n, 1)),
+        hwl_xyz_ry=np.tile([1.5, 1.6, 4.0, 0.0, 1.0, 10.0, 0.0], (n, 1)),
+        score=np.asarray(score, np.float64),
+    )
+
+
+def test_track_level_filter_uses_each_tracks_latest_running_score():
+    from tracking.config import OutputConfig
+    from tracking.runners.kitti import track_level_filter
+
+    # rows out of frame order; track 7's latest box (frame 3) carries 0.2, track 9's 0.8
+    objs = _objs([2, 0, 3, 1, 0, 1], [7, 7, 7, 9, 9, 7], [0.5, 0.9, 0.2, 0.8, 0.6, 0.7])
+    same = track_level_filter(objs, OutputConfig())
+    assert same is objs  # defaults: nothing to do
+    final = track_level_filter(objs, OutputConfig(track_score="final"))
+    assert final.score.tolist() == [0.2, 0.2, 0.2, 0.8, 0.8, 0.2]
+    assert final.frame.tolist() == objs.frame.tolist()
+    kept = track_level_filter(objs, OutputConfig(min_track_score=0.5))
+    assert kept.track_id.tolist() == [9, 9] and kept.score.tolist() == [0.8, 0.6]
+    short = track_level_filter(objs, OutputConfig(min_track_boxes=3))
+    assert set(short.track_id.tolist()) == {7} and len(short.frame) == 4
+    with pytest.raises(ConfigError, match="track_score"):
+        TrackerConfig.from_dict({"output": {"track_score": "max"}})

@@ -110,6 +110,13 @@ class OutputConfig:
     # 'filtered': the Kalman state's box; 'detection': the matched 3D detection's box where the
     # track has one this frame (the state lags a moving pedestrian's detections)
     box3d: str = "filtered"
+    # offline, over whole tracks (applied by the batch runners after a sequence, like AB3DMOT's
+    # submission filter; not in the paper). 'running': each box carries the track's mean detection
+    # score so far (online); 'final': every box of a track carries its mean over the whole track,
+    # so a score threshold (AB3DMOT's evaluator sweeps one) keeps or drops whole tracks
+    track_score: str = "running"
+    min_track_score: float = float("-inf")  # whole tracks with a final mean score below: dropped
+    min_track_boxes: int = 0  # whole tracks with fewer reported boxes than this: dropped
 
 
 @dataclass
@@ -166,6 +173,7 @@ _CHOICES = {
     "method": ("auto", "exact", "mbest"),
     "box2d": ("projected", "detection"),
     "box3d": ("filtered", "detection"),
+    "track_score": ("running", "final"),
     "on_bad_detection": ("skip", "raise"),
 }
 

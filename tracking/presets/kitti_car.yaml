@@ -14,6 +14,9 @@ lifecycle:
   birth_min_score: 0.25  # calibrated (raw ~1.0): the lowest-scored PointRCNN boxes are mostly false positives
 output:
   min_mean_score: 0.25  # calibrated: AB3DMOT-style score rule on the reported tracks
+  # offline, whole tracks (like AB3DMOT's submission filter, tuned on train): a track whose final
+  # mean calibrated score is below 0.4 is dropped (HOTA 77.60 -> 78.64, MOTA 81.56 -> 83.97)
+  min_track_score: 0.4
   box2d: detection  # the RRC box localises better than the projected 3D hull (KITTI 2D metric)
 # the score rules above are calibrated ranks (tracking/scores.py): the fraction of PointRCNN's
 # Car boxes on the train split a score reaches; fitted with `jrmot-track kitti --fit-scores

@@ -3,16 +3,21 @@
 kalman:
   frame_period_s: 0.1
 association:
-  gate_probability: 0.95
+  # a detection inside any track's gate starts no track (see kitti_pedestrian.yaml): sAMOTA
+  # 88.89 -> 91.29, MOTA 82.89 -> 85.28 (with track_score final)
+  gate_probability: 0.8
   p_assn: 0.65
   # unlike kitti_car.yaml the 2D update of truncated hulls stays off: it pulls the 3D box toward
-  # a clipped image box (sAMOTA 87.37 with it, 88.22 without)
+  # a clipped image box (sAMOTA 87.37 with it, 88.22 without, measured with an older evaluator)
   skip_2d_update_if_truncated: true
 lifecycle:
   n_init: 2
   n_term: 8
 output:
   box2d: detection
+  # offline: every box carries its track's final mean calibrated score, so the evaluator's score
+  # sweep keeps or drops whole tracks (fewer fragments at the best threshold)
+  track_score: final
 # the score rules above are calibrated ranks (tracking/scores.py): the fraction of PointRCNN's
 # Car boxes on the train split a score reaches; fitted with `jrmot-track kitti --fit-scores
 # pointrcnn` (raw range [-0.8471, 16.334]). Another detector: fit its own and pass --scores.

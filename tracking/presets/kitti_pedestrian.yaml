@@ -7,14 +7,18 @@ kalman:
   process_std: [0.1, 0.1, 0.05, 0.05, 0.05, 0.05, 0.1, 0.5, 0.5]
   meas_std_3d: [0.15, 0.15, 0.15, 0.1, 0.1, 0.1, 0.3]
 association:
-  gate_probability: 0.95
+  # a detection inside any track's gate starts no track: 0.95 gates swallow the births of people
+  # walking side by side (sequence 0017); 0.8: HOTA 47.97 -> 51.68, MOTA 50.53 -> 54.46
+  gate_probability: 0.8
   p_assn: 0.65
 lifecycle:
   n_init: 2
   n_term: 8  # paper 2: see kitti_car.yaml
   birth_min_score: 0.78  # calibrated (raw ~2.0)
 output:
-  min_mean_score: 0.78  # calibrated
+  # offline, whole tracks (like AB3DMOT's submission filter, tuned on train) instead of the online
+  # mean-score rule: HOTA 54.33, MOTA 63.09 (online rule 0.78 kept too: 53.41 / 61.72)
+  min_track_score: 0.8
   box2d: detection
 # the score rules above are calibrated ranks (tracking/scores.py): the fraction of PointRCNN's
 # Pedestrian boxes on the train split a score reaches; fitted with `jrmot-track kitti --fit-scores

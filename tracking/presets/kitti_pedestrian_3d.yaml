@@ -6,13 +6,19 @@ kalman:
   process_std: [0.1, 0.1, 0.05, 0.05, 0.05, 0.05, 0.1, 0.5, 0.5]
   meas_std_3d: [0.15, 0.15, 0.15, 0.1, 0.1, 0.1, 0.3]
 association:
-  gate_probability: 0.95
+  # a detection inside any track's gate starts no track: 0.95 gates swallow the births of people
+  # walking side by side (0017: FN 162 -> 72); sAMOTA 64.14 -> 70.02, MOTA 60.44 -> 65.05
+  gate_probability: 0.8
   p_assn: 0.65
 lifecycle:
   n_init: 2
   n_term: 8
 output:
   box2d: detection
+  box3d: detection  # the state lags a walker's detections (MOTA 59.98 -> 60.44 at gate 0.95)
+  # offline: every box carries its track's final mean calibrated score (see kitti_car_3d.yaml);
+  # running means: sAMOTA 60.56, MOTA 59.46 at gate 0.95
+  track_score: final
 # the score rules above are calibrated ranks (tracking/scores.py): the fraction of PointRCNN's
 # Pedestrian boxes on the train split a score reaches; fitted with `jrmot-track kitti --fit-scores
 # pointrcnn` (raw range [-0.8467, 7.0921]). Another detector: fit its own and pass --scores.

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from tracking.box_models import PinholeBoxModel
-from tracking.config import TrackerConfig
+from tracking.config import OutputConfig, TrackerConfig
 from tracking.geometry.boxes import ground_to_kitti_camera
 from tracking.geometry.iou import iou2d
 from tracking.io.kitti.calib import KittiCalib, read_kitti_calib
@@ -140,6 +140,28 @@ def tracksets_to_kitti(tracksets: list[TrackSet], cls: str, source: str = "") ->
         hwl_xyz_ry=k,
         score=scores[keep],
         source=source,
+    )
+
+
+def track_level_filter(objs: KittiObjects, oc: OutputConfig) -> KittiObjects:
+    """Offline post-processing over whole tracks (``output.track_score``, ``min_track_score``,
+    ``min_track_boxes``): a track's final score is the running mean score of its last box."""
+    if not len(objs.track_id) or (
+        oc.track_score == "running"
+        and oc.min_track_score == float("-inf")
+        and oc.min_track_boxes <= 0
+    ):
+        return objs
+    ids, inv, counts = np.unique(objs.track_id, return_inverse=True, return_counts=True)
+    order = np.lexsort((np.arange(len(inv)), objs.frame, inv))  # by track, then frame, then row
+    last = order[np.searchsorted(inv[order], np.arange(len(ids)), side="right") - 1]
+    final = objs.score[last]
+    keep_track = (final >= oc.min_track_score) & (counts >= oc.min_track_boxes)
+    keep = keep_track[inv]
+    score = final[inv] if oc.track_score == "final" else objs.score
+    names = [f.name for f in fields(KittiObjects) if f.name not in ("source", "line", "score")]
+    return KittiObjects(
+        **{n: getattr(objs, n)[keep] for n in names}, score=score[keep], source=objs.source
     )
 
 
@@ -285,6 +307,7 @@ def run_kitti_summary(
             else:
                 tracker = Tracker(configs[cls], model)
                 objs = tracksets_to_kitti(track_sequence(frames, tracker), cls, entry.name)
+            objs = track_level_filter(objs, configs[cls].output)  # offline, whole tracks
             n_dets = sum(
                 len(fr.dets2d.scores) if rc.mode == "2d" else len(fr.dets3d.scores) for fr in frames
             )
