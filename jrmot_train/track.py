@@ -168,9 +168,13 @@ def run_kitti_cmd(args) -> int:
     log.info("wrote %d sequence files to %s", len(paths), args.out)
     print(summary.table())
     print(f"wrote {len(paths)} files and summary.json to {args.out}")
-    empty = summary.empty_classes()
-    if empty:
-        print(f"error: no tracks written for {empty} although they had detections (see log)")
+    if summary.empty_classes():
+        print(f"warning: no track written for {summary.empty_classes()} (see log)")
+    if summary.rejected_classes():
+        print(
+            f"error: no detection of {summary.rejected_classes()} passes the birth score rules "
+            "(score scale of another detector? see the log)"
+        )
         return 3
     return 0
 

@@ -48,6 +48,8 @@ ABLATIONS = {
     "paper_n_term_2": {"lifecycle.n_term": 2},
     "no_birth_score_rule": {"lifecycle.birth_min_score": "-inf"},
     "no_output_score_rule": {"output.min_mean_score": "-inf"},
+    "no_track_score_filter": {"output.min_track_score": "-inf"},  # the offline whole-track rule
+    "paper_gate_0.95": {"association.gate_probability": 0.95},
     "projected_2d_boxes": {"output.box2d": "projected"},
 }
 

@@ -139,7 +139,7 @@ def test_wrong_detector_table_warns_and_an_empty_class_is_an_error(roots, tmp_pa
     assert len(mismatch) == len(CLASSES)  # once per class (one table each), not per sequence
     assert "'pointrcnn'" in mismatch[0] and "[0." in mismatch[0]
     summary = json.loads((tmp_path / "res" / "summary.json").read_text())
-    assert summary["empty_classes"] == list(CLASSES)
+    assert summary["empty_classes"] == summary["rejected_classes"] == list(CLASSES)
     assert code == 3
     errors = [r.getMessage() for r in caplog.records if "EMPTY RESULT" in r.getMessage()]
     assert errors and "birth_min_score" in errors[0]

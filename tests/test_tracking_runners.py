@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -79,7 +81,10 @@ def test_kitti_cli_on_one_real_sequence(shared_data, tmp_path):
     assert code == 0
     lines = (tmp_path / "0017.txt").read_text().splitlines()
     types = {ln.split()[2] for ln in lines}
-    assert types == {"Car", "Pedestrian"}
+    # 0017 has no labelled car: kitti_car's whole-track score rule drops its 296 car boxes
+    assert "Pedestrian" in types and types <= {"Car", "Pedestrian"}
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["totals"]["Car"]["detections"] == 296 and summary["rejected_classes"] == []
     ped = [ln.split() for ln in lines if ln.split()[2] == "Pedestrian"]
     assert min(int(r[1]) for r in ped) > 1_000_000  # class offset keeps ids distinct
     assert len(ped) > 200  # 0017 is the crowded pedestrian sequence

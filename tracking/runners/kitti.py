@@ -17,7 +17,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from tracking.box_models import PinholeBoxModel
-from tracking.config import OutputConfig, TrackerConfig
+from tracking.config import LifecycleConfig, OutputConfig, TrackerConfig
 from tracking.geometry.boxes import ground_to_kitti_camera
 from tracking.geometry.iou import iou2d
 from tracking.io.kitti.calib import KittiCalib, read_kitti_calib
@@ -208,19 +208,22 @@ def concat_objects(parts: list[KittiObjects], source: str = "") -> KittiObjects:
 class KittiRunSummary:
     """What a run wrote: per class and sequence, detections read and tracks / boxes written."""
 
-    rows: list[dict] = field(default_factory=list)  # {class, sequence, detections, tracks, boxes}
+    # {class, sequence, detections, eligible (pass the birth score rules), tracks, boxes}
+    rows: list[dict] = field(default_factory=list)
 
-    def add(self, cls: str, seq: str, detections: int, objs: KittiObjects) -> None:
+    def add(self, cls: str, seq: str, detections: int, eligible: int, objs: KittiObjects) -> None:
         tracks = len(np.unique(objs.track_id)) if len(objs.track_id) else 0
         self.rows.append(
-            {"class": cls, "sequence": seq, "detections": detections, "tracks": tracks,
-             "boxes": len(objs.track_id)}
+            {"class": cls, "sequence": seq, "detections": detections, "eligible": eligible,
+             "tracks": tracks, "boxes": len(objs.track_id)}
         )  # fmt: skip
 
     def totals(self) -> dict[str, dict[str, int]]:
         out: dict[str, dict[str, int]] = {}
         for r in self.rows:
-            t = out.setdefault(r["class"], {"detections": 0, "tracks": 0, "boxes": 0})
+            t = out.setdefault(
+                r["class"], {"detections": 0, "eligible": 0, "tracks": 0, "boxes": 0}
+            )
             for k in t:
                 t[k] += r[k]
         return out
@@ -229,19 +232,35 @@ class KittiRunSummary:
         """Classes that had detections and got no track written at all."""
         return [c for c, t in self.totals().items() if t["detections"] and not t["boxes"]]
 
+    def rejected_classes(self) -> list[str]:
+        """Classes that had detections of which none passes the birth score rules (an error: the
+        rules do not fit these detections' score scale), a subset of ``empty_classes``."""
+        return [c for c, t in self.totals().items() if t["detections"] and not t["eligible"]]
+
     def to_dict(self) -> dict:
-        return {"totals": self.totals(), "empty_classes": self.empty_classes(), "rows": self.rows}
+        return {
+            "totals": self.totals(),
+            "empty_classes": self.empty_classes(),
+            "rejected_classes": self.rejected_classes(),
+            "rows": self.rows,
+        }
 
     def table(self) -> str:
-        lines = [f"{'class':<11}{'seq':<6}{'detections':>11}{'tracks':>8}{'boxes':>8}"]
+        cols = ("detections", "eligible", "tracks", "boxes")
+        lines = [f"{'class':<11}{'seq':<6}" + "".join(f"{c:>11}" for c in cols)]
         for r in self.rows:
             lines.append(
-                f"{r['class']:<11}{r['sequence']:<6}{r['detections']:>11}{r['tracks']:>8}"
-                f"{r['boxes']:>8}"
+                f"{r['class']:<11}{r['sequence']:<6}" + "".join(f"{r[c]:>11}" for c in cols)
             )
-        for c, t in self.totals().items():
-            lines.append(f"{c:<11}{'all':<6}{t['detections']:>11}{t['tracks']:>8}{t['boxes']:>8}")
+        for cls, t in self.totals().items():
+            lines.append(f"{cls:<11}{'all':<6}" + "".join(f"{t[c]:>11}" for c in cols))
         return "\n".join(lines)
+
+
+def _eligible(frames: list[FrameInput], lc: LifecycleConfig) -> int:
+    """3D detections (in the tracker's score units) that pass the birth score rules."""
+    low = max(lc.birth_min_score, lc.min_det_score)
+    return int(sum(np.count_nonzero(fr.dets3d.scores >= low) for fr in frames))
 
 
 def _why_empty(cls: str, cfg: TrackerConfig, cal: ScoreCalibration | None) -> str:
@@ -311,7 +330,8 @@ def run_kitti_summary(
             n_dets = sum(
                 len(fr.dets2d.scores) if rc.mode == "2d" else len(fr.dets3d.scores) for fr in frames
             )
-            summary.add(cls, entry.name, n_dets, objs)
+            n_ok = n_dets if rc.mode == "2d" else _eligible(frames, configs[cls].lifecycle)
+            summary.add(cls, entry.name, n_dets, n_ok, objs)
             if len(classes) > 1:
                 objs = KittiObjects(
                     **{
@@ -327,10 +347,20 @@ def run_kitti_summary(
         write_tracking_file(path, concat_objects(parts, entry.name))
         written.append(path)
     for cls in summary.empty_classes():
-        log.error(
-            "EMPTY RESULT: %s had %d detections and no track was written: %s",
-            cls, summary.totals()[cls]["detections"], _why_empty(cls, configs[cls], cals[cls]),
-        )  # fmt: skip
+        t = summary.totals()[cls]
+        if cls in summary.rejected_classes():
+            log.error(
+                "EMPTY RESULT: %s had %d detections, none passes the birth score rules: %s",
+                cls, t["detections"], _why_empty(cls, configs[cls], cals[cls]),
+            )  # fmt: skip
+        else:
+            log.warning(
+                "EMPTY RESULT: %s had %d detections (%d pass the birth rules) and every track was "
+                "removed by the output rules (output.min_mean_score=%s, min_track_score=%s, "
+                "min_track_boxes=%s)",
+                cls, t["detections"], t["eligible"], configs[cls].output.min_mean_score,
+                configs[cls].output.min_track_score, configs[cls].output.min_track_boxes,
+            )  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(summary.to_dict(), indent=1) + "\n")
     return written, summary
