@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from tracking.config import load_preset  # noqa: E402
 from tracking.io.kitti.layout import KittiTrackingLayout  # noqa: E402
 from tracking.runners.kitti import KittiRunnerConfig, load_kitti_sequence  # noqa: E402
+from tracking.scores import ScoreCalibration  # noqa: E402
 from tracking.tracker import Tracker  # noqa: E402
 
 DEFAULT_DATA = Path(
@@ -38,11 +39,12 @@ DEFAULT_DATA = Path(
 
 
 def bench_class(root: Path, cls: str, preset: str, repeats: int, overrides: dict) -> dict:
+    cfg = load_preset(preset).override(overrides)
+    cal = ScoreCalibration.from_config(cfg.scores, preset)  # scores calibrated on input, untimed
     seqs = [
-        load_kitti_sequence(root, e.name, cls, e.n_frames, KittiRunnerConfig())
+        load_kitti_sequence(root, e.name, cls, e.n_frames, KittiRunnerConfig(), cal)
         for e in KittiTrackingLayout(root).sequences("train")
     ]
-    cfg = load_preset(preset).override(overrides)
     n_frames = sum(len(f) for _, f in seqs)
     n_dets = sum(len(fr.dets3d) for _, f in seqs for fr in f)
     rates = []
