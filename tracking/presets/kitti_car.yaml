@@ -5,7 +5,8 @@ association:
   gate_probability: 0.95
   p_assn: 0.65
   # RRC car boxes at the image border still fit the visible part well enough to help (ablation:
-  # HOTA 77.03 with, 76.72 without); for pedestrians skipping them is better
+  # HOTA 77.03 with, 76.72 without, before the score calibration); for pedestrians skipping them is
+  # better
   skip_2d_update_if_truncated: false
 lifecycle:
   n_init: 2
