@@ -342,3 +342,25 @@ def test_mahalanobis_weight_prefers_the_kinematically_closer_detection():
         picks[w] = float(trk._tracks.x[0, 1] - b[0, 1])
     # with the kinematic term the update leans to the nearer detection (-2.3 m)
     assert picks[1.0] < picks[0.0]
+
+
+def test_reported_2d_box_projects_the_filtered_state_also_when_3d_boxes_are_detections():
+    """output.box3d=detection swaps the reported 3D box only; the projected 2D box stays the
+    filtered state's (a regression: the swap once leaked into the projection)."""
+    rng = np.random.default_rng(4)
+    frames = []
+    for f in range(12):
+        b, _ = cars(f)
+        b = b + np.r_[rng.normal(0, 0.3, 3), 0, 0, 0, 0]
+        frames.append(FrameInput(f, Detections3D(b, np.full(len(b), 5.0))))
+    runs = {}
+    for box3d in ("filtered", "detection"):
+        cfg = load_preset("kitti").override({"output.box3d": box3d})
+        trk = Tracker(cfg, model())
+        runs[box3d] = [trk.step(fr) for fr in frames][-1]
+    filt, det = runs["filtered"], runs["detection"]
+    assert len(det) == 3 and not np.allclose(det.boxes, filt.boxes)
+    hull, _ = model().project(filt.boxes)
+    hull = model().to_image(hull)
+    np.testing.assert_allclose(det.boxes2d, hull)
+    np.testing.assert_allclose(filt.boxes2d, hull)

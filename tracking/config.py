@@ -112,6 +112,30 @@ class OutputConfig:
     # 'filtered': the Kalman state's box; 'detection': the matched 3D detection's box where the
     # track has one this frame (the state lags a moving pedestrian's detections)
     box3d: str = "filtered"
+    # offline, over whole tracks (applied by the batch runners after a sequence, like AB3DMOT's
+    # submission filter; not in the paper). 'running': each box carries the track's mean detection
+    # score so far (online); 'final': every box of a track carries its mean over the whole track,
+    # so a score threshold (AB3DMOT's evaluator sweeps one) keeps or drops whole tracks
+    track_score: str = "running"
+    min_track_score: float = float("-inf")  # whole tracks with a final mean score below: dropped
+    min_track_boxes: int = 0  # whole tracks with fewer reported boxes than this: dropped
+
+
+@dataclass
+class ScoresConfig:
+    """Detector score calibration (``tracking.scores``): which detector the preset's score rules
+    were fitted for, and that detector's raw scores at the quantile levels 0, 1/K, ..., 1.
+
+    With ``quantiles`` set, the runners map every 3D detection score to its rank in [0, 1] on
+    input (``ScoreCalibration``), so ``lifecycle.birth_min_score``, ``lifecycle.min_det_score`` and
+    ``output.min_mean_score`` are calibrated units (0.3 = "above 30% of this detector's boxes")
+    and the reported track scores are means of calibrated scores. Empty: raw scores (the rules
+    are in the detector's own units). Fit one with ``jrmot-track kitti --fit-scores`` (no labels).
+    2D detector scores (RRC, already in [0, 1]) are not calibrated.
+    """
+
+    detector: str = ""  # the detector the quantiles describe ('pointrcnn', ...)
+    quantiles: list[float] = field(default_factory=list)  # K + 1 raw scores, non-decreasing
 
 
 @dataclass
@@ -120,6 +144,7 @@ class TrackerConfig:
     association: AssociationConfig = field(default_factory=AssociationConfig)
     lifecycle: LifecycleConfig = field(default_factory=LifecycleConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    scores: ScoresConfig = field(default_factory=ScoresConfig)
     on_bad_detection: str = "skip"  # 'skip': drop the row, count and log it; 'raise'
 
     @staticmethod
@@ -150,6 +175,7 @@ _CHOICES = {
     "method": ("auto", "exact", "mbest"),
     "box2d": ("projected", "detection"),
     "box3d": ("filtered", "detection"),
+    "track_score": ("running", "final"),
     "on_bad_detection": ("skip", "raise"),
 }
 

@@ -535,7 +535,7 @@ class Tracker:
         mean_score = tr.score_sum / np.maximum(tr.hits, 1)
         keep &= mean_score >= oc.min_mean_score
         x = tr.x[keep]
-        boxes = x[:, :7]
+        boxes = x[:, :7].copy()  # a copy: the 2D boxes below project the filtered state
         if oc.box3d == "detection":
             det3d = tr.box3d[keep]
             has3 = ~np.isnan(det3d[:, 0])
