@@ -64,7 +64,8 @@ class Demo:
         return text.format(python=self.python, out=self.out, data=self.data, **extra)
 
     def run_cmd(self, stage: str, argv: list[str], budget_s: float) -> None:
-        """Run ``argv`` with its output in logs/<stage>.log; a hard limit of 3x the budget."""
+        """Run ``argv`` with its output in logs/<stage>.log; a hard limit of 5x the budget (the
+        stages train fixed step counts, so a busy machine takes longer rather than training less)."""
         log = self.log_path(stage)
         log.parent.mkdir(parents=True, exist_ok=True)
         env = dict(os.environ, JRMOT_DATA=str(self.data.parent), JRMOT_LOGS=str(self.out / "tb"))
@@ -74,7 +75,7 @@ class Demo:
             fh.flush()
             try:
                 proc = subprocess.run(
-                    argv, stdout=fh, stderr=subprocess.STDOUT, env=env, timeout=3 * budget_s + 60
+                    argv, stdout=fh, stderr=subprocess.STDOUT, env=env, timeout=5 * budget_s + 120
                 )
             except subprocess.TimeoutExpired as err:
                 raise StageFailed(f"timed out after {err.timeout:.0f} s; log: {log}") from err

@@ -113,18 +113,21 @@ def fix_threads_and_seeds(threads: int, seed: int) -> dict:
 def demo_config(budget: str, train_seed: int, time_caps: bool = False) -> dict:
     """The demo's config with the benchmark's variants, training seed and budget.
 
-    The demo caps each training run by wall-clock (``+trainer.max_time``): on a busy machine
-    that means fewer steps, i.e. other models, so its results depend on the machine. The
-    benchmark drops those caps (``time_caps=False``): its budget is the recipes' step limits
-    (max_epochs x limit_train_batches / batches_per_epoch), the same work everywhere.
+    Training budgets are the recipes' step limits (max_epochs x limit_train_batches /
+    batches_per_epoch), the same work on every machine (the demo itself no longer caps by
+    wall-clock). ``time_caps=True`` adds a ``+trainer.max_time`` of each stage's ``budget_s``,
+    as the demo did until 2026-12-17, to measure what such caps do to the spread.
     """
     from jrmot_train.demo import DEFAULT_CONFIG
 
     cfg = copy.deepcopy(yaml.safe_load(DEFAULT_CONFIG.read_text()))
     for model, c in cfg["train"].items():
         overrides = TINY_TRAIN[model] if budget == "tiny" else list(c.get("overrides", []))
-        if not time_caps:
-            overrides = [o for o in overrides if "trainer.max_time" not in o]
+        overrides = [o for o in overrides if "trainer.max_time" not in o]
+        if time_caps:
+            m, sec = divmod(int(c.get("budget_s", 60)), 60)
+            overrides.append(f"+trainer.max_time=00:00:{m:02d}:{sec:02d}")
+        else:
             c["budget_s"] = max(float(c.get("budget_s", 60)), 600.0)  # only the demo's kill limit
         c["overrides"] = overrides + [f"seed={train_seed}", "trainer.deterministic=warn"]
     cfg["track"]["variants"] = copy.deepcopy(VARIANTS)
