@@ -18,7 +18,14 @@ import numpy as np
 from tracking.config import AssociationConfig
 from tracking.gating import candidate_pairs, chi2_gate, mahalanobis_sq
 from tracking.geometry.transforms import FloatArray
-from tracking.jpda import Clusters, gate_clusters, hungarian_matches, jpda_marginals, row_entropy
+from tracking.jpda import (
+    Clusters,
+    gate_clusters,
+    hungarian_matches,
+    jpda_marginals,
+    mbest_cluster,
+    row_entropy,
+)
 
 PairCost = Callable[[np.ndarray, np.ndarray], FloatArray]
 """(track index (E,), detection index (E,)) -> (E,) cost of each gated pair (already / T)."""
@@ -39,6 +46,8 @@ class AssociationParams:
     method: str
     exact_max_tracks: int
     exact_max_events: int
+    huge_cluster_tracks: int
+    huge_cluster_m_best: int
 
     @staticmethod
     def from_config(ac: AssociationConfig, *, mahalanobis_weight: bool = True) -> AssociationParams:
@@ -53,6 +62,8 @@ class AssociationParams:
             method=ac.method,
             exact_max_tracks=ac.exact_max_tracks,
             exact_max_events=ac.exact_max_events,
+            huge_cluster_tracks=ac.huge_cluster_tracks,
+            huge_cluster_m_best=ac.huge_cluster_m_best,
         )
 
     def gate_threshold(self, dof: int) -> float:
@@ -137,7 +148,8 @@ class Association:
     row-major; innovation: (E, Dz) measured minus predicted; s_inv: (U, Dz, Dz) from the
     prediction; beta: (U, M) JPDA marginals (0 outside the gate); beta0: (U,) miss probability;
     pair_beta: (E,) beta of each pair; rows: the tracks with a pair (sorted); local: (E,) each
-    pair's index into ``rows`` (what ``kalman.pda_update`` takes as ``pair_track``).
+    pair's index into ``rows`` (what ``kalman.pda_update`` takes as ``pair_track``);
+    huge_clusters: clusters whose marginals came from only ``huge_cluster_m_best`` joint events.
     """
 
     gate: np.ndarray
@@ -151,6 +163,7 @@ class Association:
     pair_beta: FloatArray
     rows: np.ndarray
     local: np.ndarray
+    huge_clusters: int = 0
 
     @property
     def n_pairs(self) -> int:
@@ -179,6 +192,51 @@ def gated_pairs(
     return ti[ok], dj[ok], nu[ok], maha[ok]
 
 
+def split_huge(clusters: Clusters, limit: int) -> tuple[Clusters, list[tuple[np.ndarray, np.ndarray]]]:
+    """(the clusters without those of more than ``limit`` tracks, the (tracks, detections) of
+    those). The first is what ``jpda_marginals`` runs on; a huge cluster's tracks read as single
+    there (their closed-form marginals are overwritten by the caller)."""
+    members = clusters.members()
+    big = [i for i, (ti, _) in enumerate(members) if len(ti) > limit]
+    if not big:
+        return clusters, []
+    small = np.ones(len(members), dtype=bool)
+    small[big] = False
+    rest = Clusters(
+        clusters.track_label,
+        clusters.det_label,
+        clusters.multi[small],
+        clusters.n,
+        [m for m, s in zip(members, small, strict=True) if s],
+    )
+    return rest, [members[i] for i in big]
+
+
+def _marginals_bounded(
+    costs: FloatArray, gate: np.ndarray, miss_cost: FloatArray, clusters: Clusters, p: AssociationParams
+) -> tuple[FloatArray, FloatArray, int]:
+    """``jpda_marginals`` with clusters of more than ``p.huge_cluster_tracks`` tracks given only
+    their ``p.huge_cluster_m_best`` best joint events; (beta, beta0, number of huge clusters)."""
+    rest, huge = split_huge(clusters, p.huge_cluster_tracks)
+    beta, beta0 = jpda_marginals(
+        costs,
+        gate,
+        miss_cost,
+        p.m_best,
+        method=p.method,
+        exact_max_tracks=p.exact_max_tracks,
+        exact_max_events=p.exact_max_events,
+        clusters=rest,
+    )
+    for ti, dj in huge:
+        sub = np.ix_(ti, dj)
+        b, b0 = mbest_cluster(costs[sub], gate[sub], miss_cost[ti], p.huge_cluster_m_best)
+        beta[ti] = 0.0
+        beta[sub] = b
+        beta0[ti] = b0
+    return beta, beta0, len(huge)
+
+
 def associate(
     prediction: MeasurementPrediction,
     measured: FloatArray,
@@ -195,6 +253,7 @@ def associate(
     gate = np.zeros((U, M), dtype=bool)
     gate[ti, dj] = True
     clusters = gate_clusters(gate)
+    n_huge = 0
     if not len(ti):
         beta, beta0 = np.zeros((U, M)), np.ones(U)
     else:
@@ -204,18 +263,13 @@ def associate(
             extra = params.pair_cost
 
         def marginals(pair_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
+            nonlocal n_huge
             costs = np.zeros((U, M))
             costs[ti, dj] = pair_cost + extra
-            return jpda_marginals(
-                costs,
-                gate,
-                np.full(U, params.miss_cost),
-                params.m_best,
-                method=params.method,
-                exact_max_tracks=params.exact_max_tracks,
-                exact_max_events=params.exact_max_events,
-                clusters=clusters,
+            beta, beta0, n_huge = _marginals_bounded(
+                costs, gate, np.full(U, params.miss_cost), clusters, params
             )
+            return beta, beta0
 
         beta, beta0 = cost.marginals(ti, dj, clusters, marginals)
     rows, local = distinct_rows(ti, U)
@@ -231,4 +285,5 @@ def associate(
         pair_beta=beta[ti, dj],
         rows=rows,
         local=local,
+        huge_clusters=n_huge,
     )

@@ -25,7 +25,10 @@ class ConfigError(ValueError):
 class KalmanConfig:
     """Constant-velocity Kalman filter over (x, y, z, l, w, h, yaw, vx, vy), ground frame, SI units."""
 
-    frame_period_s: float = 0.1  # KITTI 10 Hz; JRDB 15 fps
+    # seconds between frames when the frames carry no timestamp (``FrameInput.timestamp`` None):
+    # the tracker then predicts over ``frame_period_s * (frame index difference)``; with
+    # timestamps it predicts over the real time between frames. KITTI 10 Hz; JRDB 15 fps
+    frame_period_s: float = 0.1
     # standard deviations of the initial state (a new track: box from the detection, velocity 0)
     init_std: list[float] = field(
         default_factory=lambda: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.3, 10.0, 10.0]
@@ -69,6 +72,16 @@ class AssociationConfig:
     exact_max_tracks: int = 6  # clusters with more tracks use m-best (auto)
     exact_max_events: int = 20000  # or with more joint events than this (bound on the product)
     m_best: int = 20  # number of best joint events (Murty) for large clusters
+    # bound on the worst frame (not in the paper): a cluster of more tracks than this uses only
+    # its ``huge_cluster_m_best`` best joint events. Murty's cost grows as m_best x tracks
+    # assignment problems (a 198-track cluster with m_best 20 took 25 s a frame); one event is a
+    # single assignment problem. 40: far above the clusters of a tracked crowd (bench_crowd: at
+    # most ~10 tracks at 200 people), so only a degenerate frame (a gap just inside
+    # ``lifecycle.max_gap_s``, a pile-up of detections) is affected
+    huge_cluster_tracks: int = 40
+    # 1: the single best joint event (hard 0/1 marginals, global nearest neighbour); more costs
+    # about (huge_cluster_m_best - 1) x tracks assignment problems
+    huge_cluster_m_best: int = 1
     p_assn: float = 0.65  # minimum JPDA probability of a Hungarian match (appearance refresh)
     appearance_momentum: float = 0.0  # 0 = replace the track feature by the matched one (paper)
     update_2d: bool = True  # dual update: PDA EKF with the 2D box after the 3D update (paper)
@@ -94,6 +107,15 @@ class LifecycleConfig:
     # paper: two detections splitting one track's probability no longer count as a miss)
     hit_min_prob: float | None = None
     min_det_score: float = float("-inf")  # 3D detections below this are dropped on input
+    # a gap of more than this many seconds between two frames (timestamps, or frame index
+    # difference x frame_period_s without them) ends every track: the constant-velocity
+    # prediction over a long dropout is meaningless and its covariance opens gates over the whole
+    # scene (one cluster swallows every track; an old id lands on a new person far away). The
+    # next frame starts new tracks with new ids. None: never (the paper's behaviour). 1 s: a
+    # walker at 1.4 m/s moves 1.4 m, about the spacing of a crowd, and it is longer than any
+    # preset's n_term of frames (JRDB 5 at 15 fps = 0.33 s, KITTI up to 8 at 10 Hz = 0.8 s), so
+    # a sequence without gaps never reaches it
+    max_gap_s: float | None = 1.0
 
 
 @dataclass
@@ -174,6 +196,7 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
             value = float(value.replace(".", ""))
         kwargs[name] = value
     out = cls(**kwargs)
+    _check_positive(out, where)
     if isinstance(out, KalmanConfig):
         for key, n in (
             ("init_std", 9), ("process_std", 9), ("meas_std_3d", 7), ("hull_scale_2d", 2),
@@ -181,6 +204,24 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
             if len(getattr(out, key)) != n:
                 raise ConfigError(f"{where}.{key}: expected {n} values")
     return out
+
+
+_POSITIVE = {
+    KalmanConfig: ("frame_period_s",),
+    AssociationConfig: ("huge_cluster_tracks", "huge_cluster_m_best"),
+    LifecycleConfig: ("max_gap_s",),
+}
+
+
+def _check_positive(out: Any, where: str) -> None:
+    """ConfigError naming a key of ``_POSITIVE`` that is not a number > 0 (None allowed where the
+    default is None-able, i.e. ``max_gap_s``)."""
+    for key in _POSITIVE.get(type(out), ()):
+        v = getattr(out, key)
+        if v is None and key == "max_gap_s":
+            continue
+        if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+            raise ConfigError(f"{where}.{key}: {v!r} must be a number > 0")
 
 
 def parse_overrides(items: Iterable[str]) -> dict[str, Any]:

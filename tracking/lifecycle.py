@@ -7,10 +7,13 @@
 ``hits`` counts matched frames; ``misses`` counts consecutive unmatched frames (reset by a match).
 Births (new TENTATIVE tracks) come only from detections outside every track's gate.
 ``TrackTable`` holds the tracks themselves: births append rows, deletions select them.
+``FrameClock`` measures the time between frames; a gap longer than ``max_gap_s`` ends every track.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from typing import Any, TypeVar
 
@@ -46,6 +49,71 @@ class Lifecycle:
         """(state, hits, misses) of n new tracks: their first detection counts as a hit."""
         state = np.full(n, CONFIRMED if self.n_init <= 1 else TENTATIVE, dtype=np.int64)
         return state, np.ones(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class FrameTime:
+    """The time a tracker predicts over between its previous frame and this one.
+
+    dt_s: seconds; periods: dt_s in frame periods (the process noise is per period; exactly the
+    frame index difference when timed by the fixed rate); gap: dt_s exceeds the horizon, every
+    live track ends; timed_by: 'timestamp' or 'frame_rate'.
+    """
+
+    dt_s: float
+    periods: float
+    gap: bool
+    timed_by: str
+
+
+class FrameClock:
+    """Time between consecutive frames: the timestamps' difference where this frame and the
+    previous one both have a usable timestamp, else ``frame_period_s`` x the frame index
+    difference (KITTI, the golden scenes, npz files without timestamps).
+
+    A timestamp that is not finite or not after the previous frame's is reported through
+    ``bad(message)`` (which raises or counts, per ``on_bad_detection``); if ``bad`` returns, the
+    frame is timed by the fixed rate and the clock restarts from the next frame's timestamp (so a
+    clock reset or one glitched stamp costs two fixed-rate steps, never a huge dt).
+    """
+
+    def __init__(self, frame_period_s: float, max_gap_s: float | None) -> None:
+        self.frame_period_s = float(frame_period_s)
+        self.max_gap_s = max_gap_s
+        self.reset()
+
+    def reset(self) -> None:
+        self._frame: int | None = None
+        self._stamp: float | None = None  # the previous frame's usable timestamp
+
+    def advance(
+        self, frame: int, timestamp: float | None, bad: Callable[[str], None]
+    ) -> FrameTime:
+        """FrameTime from the previous frame to ``frame`` (index strictly increasing, checked by
+        the caller); the first frame has dt_s = one period and no gap."""
+        steps = 1 if self._frame is None else frame - self._frame
+        prev, stamp = self._stamp, None
+        if timestamp is not None:
+            t = float(timestamp)
+            if not math.isfinite(t):
+                bad(f"frame {frame}: timestamp {t} is not finite")
+            elif prev is not None and t <= prev:
+                bad(
+                    f"frame {frame}: timestamp {t!r} s is not after the previous frame "
+                    f"{self._frame}'s {prev!r} s (timestamps must increase)"
+                )
+            else:
+                stamp = t
+        first = self._frame is None
+        self._frame, self._stamp = frame, stamp
+        if stamp is not None and prev is not None:
+            dt = stamp - prev
+            out = FrameTime(dt, dt / self.frame_period_s, False, "timestamp")
+        else:
+            out = FrameTime(self.frame_period_s * steps, steps, False, "frame_rate")
+        if not first and self.max_gap_s is not None and out.dt_s > self.max_gap_s:
+            return FrameTime(out.dt_s, out.periods, True, out.timed_by)
+        return out
 
 
 def birth_mask(gate: np.ndarray, scores: np.ndarray, min_score: float) -> np.ndarray:

@@ -36,6 +36,8 @@ from tracking.geometry.transforms import FloatArray
 from tracking.lifecycle import (
     CONFIRMED,
     DELETED,
+    FrameClock,
+    FrameTime,
     Lifecycle,
     TrackTable,
     birth_mask,
@@ -78,6 +80,10 @@ class TrackerStats:
     multi_track_clusters: int = 0  # clusters of two or more tracks (round 1)
     largest_cluster: int = 0  # most tracks in one round-1 cluster
     births: int = 0
+    bad_timestamps: int = 0  # frames whose timestamp was unusable (timed by the fixed rate)
+    gaps: int = 0  # frames after a gap longer than lifecycle.max_gap_s (every track ended)
+    ended_by_gap: int = 0  # tracks those gaps ended
+    huge_clusters: int = 0  # clusters over association.huge_cluster_tracks (few joint events)
 
 
 class Tracker:
@@ -102,6 +108,7 @@ class Tracker:
         self.lifecycle = Lifecycle(
             config.lifecycle.n_init, config.lifecycle.n_term, config.lifecycle.tentative_n_term
         )
+        self.clock = FrameClock(kc.frame_period_s, config.lifecycle.max_gap_s)
         self.reset()
 
     def reset(self) -> None:
@@ -110,6 +117,7 @@ class Tracker:
         self._last_frame: int | None = None
         self._feat_dim: int | None = None
         self._feat2d_dim: int | None = None
+        self.clock.reset()
         self.stats = TrackerStats()
 
     # ------------------------------------------------------------------ input checks
@@ -270,20 +278,36 @@ class Tracker:
             )
         d3 = self._clean3d(frame.dets3d, f)
         d2 = self._clean2d(frame.dets2d, f)
-        steps = 1 if self._last_frame is None else f - self._last_frame
+        when = self.clock.advance(f, frame.timestamp, lambda m: self._bad(m, "bad_timestamps"))
         self._last_frame = f
         self.stats.frames += 1
-        self._predict(steps)
+        if when.gap:
+            self._end_all(f, when)
+        self._predict(when)
         gate3 = self._associate_and_update(d3, d2)
         self._advance_lifecycle(gate3, d3)
         return self._output(f)
 
-    def _predict(self, steps: int) -> None:
+    def _end_all(self, frame: int, when: FrameTime) -> None:
+        """A gap beyond ``lifecycle.max_gap_s``: every track ends (its id is never reused)."""
+        n = len(self._tracks)
+        self.stats.gaps += 1
+        self.stats.ended_by_gap += n
+        if n:
+            log.info(
+                "frame %d: %.3g s since the previous frame (> lifecycle.max_gap_s %.3g s, %s): "
+                "%d tracks ended",
+                frame, when.dt_s, self.cfg.lifecycle.max_gap_s, when.timed_by, n,
+            )  # fmt: skip
+        self._tracks = _Tracks.empty()
+
+    def _predict(self, when: FrameTime) -> None:
         tr = self._tracks
         if not len(tr.x):
             return
-        F = kalman.transition(self.cfg.kalman.frame_period_s * steps)
-        tr.x, tr.P = kalman.predict(tr.x, tr.P, F, kalman.process_noise(self.cfg.kalman, steps))
+        F = kalman.transition(when.dt_s)
+        Q = kalman.process_noise(self.cfg.kalman, when.periods)
+        tr.x, tr.P = kalman.predict(tr.x, tr.P, F, Q)
 
     def _associate_and_update(self, d3: Detections3D, d2: Detections2D) -> np.ndarray:
         """Both rounds on the predicted tracks; returns the (T, M) 3D gate (for births)."""
@@ -381,6 +405,7 @@ class Tracker:
         if not assoc.n_pairs:
             return assoc.gate
         clusters = assoc.clusters
+        self.stats.huge_clusters += assoc.huge_clusters
         if len(clusters.multi):
             self.stats.multi_track_clusters += len(clusters.multi)
             big = int(np.bincount(clusters.track_label).max())

@@ -29,6 +29,8 @@ from tracking.kalman import pda_update
 from tracking.lifecycle import (
     CONFIRMED,
     DELETED,
+    FrameClock,
+    FrameTime,
     Lifecycle,
     TrackTable,
     birth_mask,
@@ -123,6 +125,7 @@ class Tracker2D:
         self._params = AssociationParams.from_config(config.association)
         lc = config.lifecycle
         self.lifecycle = Lifecycle(lc.n_init, lc.n_term, lc.tentative_n_term)
+        self.clock = FrameClock(config.kalman.frame_period_s, lc.max_gap_s)
         self.reset()
 
     def reset(self) -> None:
@@ -130,6 +133,7 @@ class Tracker2D:
         self._next_id = 1
         self._last: int | None = None
         self._feat_dim: int | None = None
+        self.clock.reset()
         self.stats = TrackerStats()
 
     @property
@@ -144,17 +148,22 @@ class Tracker2D:
                 f"frame {f} given after frame {self._last}: frames must increase"
             )
         d = self._clean(frame.dets2d, f)
-        steps = 1 if self._last is None else f - self._last
+        when = self.clock.advance(f, frame.timestamp, self._bad_timestamp)
         self._last = f
         self.stats.frames += 1
         z = xyxy_to_cxcywh(d.boxes)
-        self._predict(steps)
+        if when.gap:
+            self.stats.gaps += 1
+            self.stats.ended_by_gap += len(self._tracks)
+            self._tracks = _Tracks2D.empty()  # see lifecycle.max_gap_s; ids are never reused
+        self._predict(when)
         tr = self._tracks
         matched = np.zeros(len(tr), dtype=bool)
         gate = np.zeros((len(tr), len(d)), dtype=bool)
         if len(tr) and len(d):
             assoc = associate(self._prediction(), z, self._cost(d), self._params)
             gate = assoc.gate
+            self.stats.huge_clusters += assoc.huge_clusters
             if assoc.n_pairs:
                 self._update(assoc)
                 self._record(assoc, d, matched)
@@ -167,6 +176,12 @@ class Tracker2D:
         return self._output(f)
 
     # ------------------------------------------------------------------ input
+    def _bad_timestamp(self, msg: str) -> None:
+        if self.cfg.on_bad_detection == "raise":
+            raise TrackerInputError(msg)
+        self.stats.bad_timestamps += 1
+        log.warning("timed by the frame rate: %s", msg)
+
     def _clean(self, d: Detections2D, frame: int) -> Detections2D:
         """Finite boxes with x1 < x2, y1 < y2; other rows skipped (counted, logged) or raised
         per ``on_bad_detection``."""
@@ -210,12 +225,11 @@ class Tracker2D:
         return out if ok.all() else out.select(ok)
 
     # ------------------------------------------------------------------ predict, associate, update
-    def _predict(self, steps: int) -> None:
+    def _predict(self, when: FrameTime) -> None:
         tr = self._tracks
-        dt = self.cfg.kalman.frame_period_s * steps
         F = np.eye(6)
-        F[0, 4] = F[1, 5] = dt
-        Q = np.diag(np.square(self.noise.process)) * steps
+        F[0, 4] = F[1, 5] = when.dt_s
+        Q = np.diag(np.square(self.noise.process)) * when.periods
         tr.x = tr.x @ F.T
         tr.P = F @ tr.P @ F.T + Q
 

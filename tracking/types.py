@@ -79,11 +79,16 @@ class Detections2D:
 
 @dataclass
 class FrameInput:
-    """One frame for ``Tracker.step``: its index (strictly increasing) and its detections."""
+    """One frame for ``Tracker.step``: its index (strictly increasing) and its detections.
+
+    timestamp: seconds (sensor clock; any origin), strictly increasing over a sequence, or None:
+    the tracker then times the frame by ``kalman.frame_period_s`` x the frame index difference.
+    """
 
     frame: int
     dets3d: Detections3D = field(default_factory=Detections3D)
     dets2d: Detections2D = field(default_factory=Detections2D)
+    timestamp: float | None = None
 
 
 @dataclass
