@@ -192,7 +192,9 @@ def gated_pairs(
     return ti[ok], dj[ok], nu[ok], maha[ok]
 
 
-def split_huge(clusters: Clusters, limit: int) -> tuple[Clusters, list[tuple[np.ndarray, np.ndarray]]]:
+def split_huge(
+    clusters: Clusters, limit: int
+) -> tuple[Clusters, list[tuple[np.ndarray, np.ndarray]]]:
     """(the clusters without those of more than ``limit`` tracks, the (tracks, detections) of
     those). The first is what ``jpda_marginals`` runs on; a huge cluster's tracks read as single
     there (their closed-form marginals are overwritten by the caller)."""
@@ -213,7 +215,11 @@ def split_huge(clusters: Clusters, limit: int) -> tuple[Clusters, list[tuple[np.
 
 
 def _marginals_bounded(
-    costs: FloatArray, gate: np.ndarray, miss_cost: FloatArray, clusters: Clusters, p: AssociationParams
+    costs: FloatArray,
+    gate: np.ndarray,
+    miss_cost: FloatArray,
+    clusters: Clusters,
+    p: AssociationParams,
 ) -> tuple[FloatArray, FloatArray, int]:
     """``jpda_marginals`` with clusters of more than ``p.huge_cluster_tracks`` tracks given only
     their ``p.huge_cluster_m_best`` best joint events; (beta, beta0, number of huge clusters)."""

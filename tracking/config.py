@@ -75,9 +75,9 @@ class AssociationConfig:
     # bound on the worst frame (not in the paper): a cluster of more tracks than this uses only
     # its ``huge_cluster_m_best`` best joint events. Murty's cost grows as m_best x tracks
     # assignment problems (a 198-track cluster with m_best 20 took 25 s a frame); one event is a
-    # single assignment problem. 40: far above the clusters of a tracked crowd (bench_crowd: at
-    # most ~10 tracks at 200 people), so only a degenerate frame (a gap just inside
-    # ``lifecycle.max_gap_s``, a pile-up of detections) is affected
+    # single assignment problem. 40: twice the largest cluster of a tracked crowd (the 200
+    # walkers of scripts/bench_gaps.py: 20 tracks), so only a degenerate frame (a gap just
+    # inside ``lifecycle.max_gap_s``, a pile-up of detections) is affected
     huge_cluster_tracks: int = 40
     # 1: the single best joint event (hard 0/1 marginals, global nearest neighbour); more costs
     # about (huge_cluster_m_best - 1) x tracks assignment problems

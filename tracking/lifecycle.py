@@ -86,9 +86,7 @@ class FrameClock:
         self._frame: int | None = None
         self._stamp: float | None = None  # the previous frame's usable timestamp
 
-    def advance(
-        self, frame: int, timestamp: float | None, bad: Callable[[str], None]
-    ) -> FrameTime:
+    def advance(self, frame: int, timestamp: float | None, bad: Callable[[str], None]) -> FrameTime:
         """FrameTime from the previous frame to ``frame`` (index strictly increasing, checked by
         the caller); the first frame has dt_s = one period and no gap."""
         steps = 1 if self._frame is None else frame - self._frame

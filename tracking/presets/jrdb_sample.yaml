@@ -28,6 +28,11 @@ association:
 lifecycle:
   n_init: 3
   n_term: 5
+  # a dropout of more than 1 s (15 frames at 15 fps; the JRDB/rosbag timestamps, else the frame
+  # index difference) ends every track: a walker has moved ~1.4 m, a crowd's spacing, and the
+  # stretched gates would merge the whole scene; n_term 5 (0.33 s) ends tracks before this
+  # in a sequence without dropouts
+  max_gap_s: 1.0
 output:
   # report a confirmed track through up to 4 missed frames, i.e. until n_term deletes it (0.27 s
   # at 15 fps): the detector misses a person in about half the frames, the Kalman prediction

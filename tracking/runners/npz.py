@@ -11,6 +11,10 @@ over all frames, one per detection:
     features  (R, F) float    fused appearance feature of 3D rows (optional; zero columns: none)
     f2d       (R, F2) float   2D appearance feature (optional; used by the 2D-only round)
     sequence  ()     str      sequence name (optional; the file stem otherwise)
+    timestamp_frames (K,) int64   frames with a timestamp (optional, with ``timestamps``; older
+    timestamps       (K,) float64 files have neither: the tracker then uses the fixed frame rate)
+                              seconds of those frames (sensor clock); every frame of a
+                              detection row needs one when present
 
 Optional keys may be absent. A file of only 3D rows needs just ``frame``, ``scores``,
 ``boxes3d``. Rows need not be sorted. Frames run from 0 to ``max(frame)`` (or ``--n-frames``).
@@ -82,6 +86,7 @@ def _read_npz(p: Path, n_frames: int | None) -> tuple[str, list[FrameInput]]:
         feats = _get(z, p, "features", (), n, False) if "features" in z.files else None
         f2d = _get(z, p, "f2d", (), n, False) if "f2d" in z.files else None
         name = str(z["sequence"]) if "sequence" in z.files else p.stem
+        stamps = _read_timestamps(z, p)
     if (frame < 0).any():
         r = int(np.flatnonzero(frame < 0)[0])
         raise DetectionsFileError(f"{p}: row {r} key 'frame' is {frame[r]}, must be >= 0")
@@ -118,8 +123,34 @@ def _read_npz(p: Path, n_frames: int | None) -> tuple[str, list[FrameInput]]:
             d2 = Detections2D(
                 boxes2d[i2].astype(np.float64), scores[i2], None if f2d is None else f2d[i2]
             )
-        out.append(FrameInput(f, d3, d2))
+        out.append(FrameInput(f, d3, d2, stamps.get(f)))
+    if stamps:
+        missing = sorted(set(frame.tolist()) - set(stamps))
+        if missing:
+            raise DetectionsFileError(
+                f"{p}: frame {missing[0]} has detection rows but no entry in 'timestamp_frames' "
+                f"({len(missing)} such frames)"
+            )
     return name, out
+
+
+def _read_timestamps(z, p: Path) -> dict[int, float]:
+    """{frame: seconds} from the optional keys 'timestamp_frames' and 'timestamps' ({} without)."""
+    has = ("timestamp_frames" in z.files, "timestamps" in z.files)
+    if not any(has):
+        return {}
+    if not all(has):
+        raise DetectionsFileError(f"{p}: keys 'timestamp_frames' and 'timestamps' come together")
+    frames = np.asarray(z["timestamp_frames"]).reshape(-1).astype(np.int64)
+    times = _get(z, p, "timestamps", (), len(frames), True).astype(np.float64)
+    if not np.isfinite(times).all():
+        r = int(np.flatnonzero(~np.isfinite(times))[0])
+        raise DetectionsFileError(
+            f"{p}: row {r} of key 'timestamps' is {times[r]} (finite seconds)"
+        )
+    if len(np.unique(frames)) != len(frames):
+        raise DetectionsFileError(f"{p}: key 'timestamp_frames' lists a frame twice")
+    return dict(zip(frames.tolist(), times.tolist(), strict=True))
 
 
 def write_detections_npz(path: str | Path, frames: list[FrameInput], sequence: str = "") -> None:
@@ -137,6 +168,10 @@ def write_detections_npz(path: str | Path, frames: list[FrameInput], sequence: s
     arrays: dict[str, np.ndarray] = {
         k: np.concatenate(v) if v else np.zeros(0) for k, v in rows.items()
     }
+    timed = [fr for fr in frames if fr.timestamp is not None]
+    if timed:
+        arrays["timestamp_frames"] = np.array([fr.frame for fr in timed], np.int64)
+        arrays["timestamps"] = np.array([fr.timestamp for fr in timed], np.float64)
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     with open(p, "wb") as fh:
