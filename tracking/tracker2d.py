@@ -212,10 +212,11 @@ class Tracker2D:
                     f"frames had {self._feat_dim}"
                 )
         ok = np.isfinite(boxes).all(1) & (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+        ok &= np.isfinite(scores)  # a -inf score would make the track's mean score -inf
         for row in np.nonzero(~ok)[0]:
             msg = (
-                f"frame {frame}: 2D detection row {row} box {boxes[row].tolist()} "
-                f"({', '.join(BOX2D_FIELDS)} finite, x1 < x2, y1 < y2)"
+                f"frame {frame}: 2D detection row {row} box {boxes[row].tolist()} score "
+                f"{scores[row]} ({', '.join(BOX2D_FIELDS)} finite, x1 < x2, y1 < y2, finite score)"
             )
             if self.cfg.on_bad_detection == "raise":
                 raise TrackerInputError(msg)
