@@ -113,7 +113,9 @@ class Pipeline:
         with self.timer.time("frame"):
             detections = self.detect(frame)
             with self.timer.time("track"):
-                return self.tracker.step(detections.to_frame_input(frame.frame))
+                fin = detections.to_frame_input(frame.frame)
+                fin.timestamp = frame.timestamp  # as run_sequence: predict over the real time
+                return self.tracker.step(fin)
 
     def reset(self) -> None:
         """Start a new sequence: no tracks, ids from 1 again; the models stay loaded."""

@@ -315,3 +315,42 @@ def test_npz_timestamps_must_cover_the_detection_frames(tmp_path):
     write_detections_npz(tmp_path / "s.npz", frames)
     with pytest.raises(DetectionsFileError, match="frame 2 has detection rows but no entry"):
         read_detections_npz(tmp_path / "s.npz")
+
+
+# ------------------------------------------------------------------ the pipeline
+def test_run_sequence_hands_the_sensor_timestamps_to_the_tracker():
+    from tracking.geometry.projection import CylindricalCamera
+    from tracking.geometry.transforms import RigidTransform
+    from tracking.pipeline.run import run_sequence
+    from tracking.sources.frame import SensorFrame, SkipCounter
+
+    cam = CylindricalCamera(width=64, height=16, focal_v=10.0, v0=8.0)
+    stamps = [5.0, 5.1, 3605.1]  # a one-hour dropout between the last two frames
+
+    class Source:
+        name, camera, skips = "s", cam, SkipCounter()
+        lidar_to_base = {"upper": RigidTransform.identity(), "lower": RigidTransform.identity()}
+
+        def __iter__(self):
+            img = np.zeros((16, 64, 3), np.uint8)
+            for f, t in enumerate(stamps):
+                yield SensorFrame("s", f, t, img, {"upper": np.zeros((0, 4))})
+
+    class NoDetections:
+        has3d = np.zeros(0, dtype=bool)
+
+        def __len__(self) -> int:
+            return 0
+
+        def to_frame_input(self, frame: int) -> FrameInput:
+            return FrameInput(frame)
+
+    seen: list[float | None] = []
+
+    class Recorder:
+        def step(self, frame: FrameInput):
+            seen.append(frame.timestamp)
+            return Tracker(load_preset("jrdb")).step(frame)
+
+    run_sequence(Source(), lambda *a: NoDetections(), Recorder())  # type: ignore[arg-type]
+    assert seen == stamps

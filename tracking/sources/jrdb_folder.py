@@ -69,7 +69,8 @@ class JrdbFolderSource:
             t = self.seq.timestamp(frame)
         except KeyError:
             t = None
-        return float(t) if t is not None else index / DEFAULT_FPS
+        # by the frame index, not the position: a subset of frames keeps its gaps in time
+        return float(t) if t is not None else frame / DEFAULT_FPS
 
     def _clouds(self, frame: int, where: str) -> dict:
         clouds = {}
