@@ -4,8 +4,8 @@ Per frame: predict every track (constant velocity) over the time since the previ
 (``FrameInput.timestamp``, else ``kalman.frame_period_s`` x the frame index difference; a gap
 beyond ``lifecycle.max_gap_s`` ends every track first: ``tracking.lifecycle.FrameClock``);
 round 1 associates tracks with 3D detections (Mahalanobis gate, clusters, appearance or 3D IoU
-cost chosen per cluster by lower entropy, JPDA marginals) and runs the dual PDA update (3D box, then the 2D box through the camera model);
-round 2 associates the tracks left unmatched with 2D-only detections (2D IoU, PDA EKF update);
+cost chosen per cluster by lower entropy, JPDA marginals) and runs the dual PDA update (3D box,
+then the 2D box through the camera model); round 2 associates the tracks left unmatched with 2D-only detections (2D IoU, PDA EKF update);
 then the state machine in ``tracking.lifecycle`` runs, detections outside every gate start
 tentative tracks, and the output rule picks the tracks to report. Each round builds one
 ``tracking.association.Association`` (gate, clusters, pairs, innovations, marginals) and the PDA
