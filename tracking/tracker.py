@@ -2,14 +2,15 @@
 
 Per frame: predict every track (constant velocity) over the time since the previous frame
 (``FrameInput.timestamp``, else ``kalman.frame_period_s`` x the frame index difference; a gap
-beyond ``lifecycle.max_gap_s`` ends every track first: ``tracking.lifecycle.FrameClock``);
-round 1 associates tracks with 3D detections (Mahalanobis gate, clusters, appearance or 3D IoU
-cost chosen per cluster by lower entropy, JPDA marginals) and runs the dual PDA update (3D box,
-then the 2D box through the camera model); round 2 associates the tracks left unmatched with 2D-only detections (2D IoU, PDA EKF update);
-then the state machine in ``tracking.lifecycle`` runs, detections outside every gate start
-tentative tracks, and the output rule picks the tracks to report. Each round builds one
-``tracking.association.Association`` (gate, clusters, pairs, innovations, marginals) and the PDA
-updates and match bookkeeping read from it. ``association.mahalanobis_weight`` acts on round 1.
+beyond ``lifecycle.max_gap_s`` ends every track first: ``tracking.lifecycle.FrameClock``); round 1
+associates tracks with 3D detections (Mahalanobis gate, clusters, appearance or 3D IoU cost chosen
+per cluster by lower entropy, JPDA marginals) and runs the dual PDA update (3D box, then the 2D box
+through the camera model); round 2 associates the tracks left unmatched with 2D-only detections (2D
+IoU, PDA EKF update); then the state machine in ``tracking.lifecycle`` runs, detections outside
+every gate start tentative tracks, and the output rule picks the tracks to report. Each round
+builds one ``tracking.association.Association`` (gate, clusters, pairs, innovations, marginals) and
+the PDA updates and match bookkeeping read from it. ``association.mahalanobis_weight`` acts on
+round 1.
 
 One instance tracks one sequence; track ids come from its own counter.
 """
