@@ -292,6 +292,7 @@ def draw_pictures(run: Path, data: Path, frame_variants: list[str], mp4: bool) -
     """Seed 0's pictures per variant: trajectory plot and id timeline per test sequence, and
     per-frame BEV + panorama (ground truth and raw detections overlaid) of the first sequence
     for ``frame_variants``."""
+    from tracking.io.jrdb.splits import read_split
     from tracking.pipeline.run import SequenceTracks
     from tracking.sources.jrdb_folder import JrdbFolderSource
     from tracking.visualize import review_sequence
@@ -300,7 +301,7 @@ def draw_pictures(run: Path, data: Path, frame_variants: list[str], mp4: bool) -
     if not seed_dirs:
         return []
     tracks_root = seed_dirs[0] / "tracks"
-    test = json.loads((data / "splits.json").read_text())["test"]
+    test = read_split(data, "test")
     written = []
     for variant_dir in sorted(p for p in tracks_root.iterdir() if (p / "tracks").is_dir()):
         v = variant_dir.name
@@ -359,6 +360,8 @@ def cmd_generate(args) -> int:
 def cmd_run(args) -> int:
     from rich.console import Console
 
+    from tracking.io.jrdb.splits import read_split
+
     console = Console(stderr=True)
     t_start = time.perf_counter()
     env = fix_threads_and_seeds(args.threads, args.seed)
@@ -376,7 +379,7 @@ def cmd_run(args) -> int:
     data = data.resolve()
     if not (data / "splits.json").exists():
         raise SystemExit(f"{data}/splits.json: not found (generate the benchmark set first)")
-    test = json.loads((data / "splits.json").read_text())["test"]
+    test = read_split(data, "test")
     seeds = list(range(args.seeds)) if args.seed_list is None else args.seed_list
     per_seed: dict[int, dict] = {}
     status: dict[int, dict] = {}
