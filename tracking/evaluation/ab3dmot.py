@@ -43,7 +43,12 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-from tracking.evaluation.kitti import KittiRows, ResultFileError, frame_pairs, split_by_frame
+from tracking.evaluation.kitti import (
+    KittiRows,
+    frame_pairs,
+    require_3d_boxes,
+    split_by_frame,
+)
 from tracking.evaluation.sequence import IntArray
 from tracking.geometry.iou import iou3d_paired
 from tracking.geometry.transforms import FloatArray
@@ -159,16 +164,8 @@ def devkit_sequence(
         log.warning("%s: %d DontCare rows in a result file are skipped", tracker.path, stray)
     t = _by_frame(tracker.select(np.isin(tracker.type, types) & (tracker.track_id != -1)))
     if iou == "3d":
-        for rows, what in ((g, "ground truth"), (t, "result")):
-            missing = np.flatnonzero(np.isnan(rows.boxes3d).any(axis=1))
-            if len(missing):
-                r = int(missing[0])
-                raise ResultFileError(
-                    rows.path,
-                    int(rows.lines[r]),
-                    f"{what} row has no 3D box (h, w, l must be > 0) for 3D evaluation",
-                    "h w l",
-                )
+        require_3d_boxes(g, "ground truth")
+        require_3d_boxes(t, "result")
     if len(t.frame) and (t.boxes2d[:, 3] - t.boxes2d[:, 1] <= 0).all():
         log.warning(
             "%s: no %s row has a 2D box (x1 y1 x2 y2); unmatched boxes will be ignored instead "

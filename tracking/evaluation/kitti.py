@@ -211,6 +211,20 @@ def _distance(boxes3d: FloatArray) -> FloatArray:
     return np.hypot(boxes3d[:, 0], boxes3d[:, 1])
 
 
+def require_3d_boxes(rows: KittiRows, what: str) -> None:
+    """3D evaluation needs a 3D box on every row: ``ResultFileError`` naming the first that has
+    none (file, line, the h w l fields)."""
+    missing = np.flatnonzero(np.isnan(rows.boxes3d).any(axis=1))
+    if len(missing):
+        r = int(missing[0])
+        raise ResultFileError(
+            rows.path,
+            int(rows.lines[r]),
+            f"{what} row has no 3D box (h, w, l must be > 0) for 3D evaluation",
+            "h w l",
+        )
+
+
 def class_sequence(
     name: str,
     gt: KittiRows,
@@ -230,16 +244,8 @@ def class_sequence(
     dc_rows = gt.select(gt.type == "dontcare")
     t_rows = tracker.select((tracker.type == cls) & (tracker.track_id >= 0))
     if mode == "kitti3d":
-        for rows, what in ((g_rows, "ground truth"), (t_rows, "result")):
-            missing = np.flatnonzero(np.isnan(rows.boxes3d).any(axis=1))
-            if len(missing):
-                r = int(missing[0])
-                raise ResultFileError(
-                    rows.path,
-                    int(rows.lines[r]),
-                    f"{what} row has no 3D box (h, w, l must be > 0) for 3D evaluation",
-                    "h w l",
-                )
+        require_3d_boxes(g_rows, "ground truth")
+        require_3d_boxes(t_rows, "result")
     flat = t_rows.boxes2d[:, 3] - t_rows.boxes2d[:, 1] <= 0
     if len(flat) and flat.all():
         # As in TrackEval and AB3DMOT: unmatched boxes under the height limit are removed, so a
