@@ -59,12 +59,15 @@ def _seq_folders(root: Path, names) -> Path:
 
 def test_splits_for_root_defaults_and_override(tmp_path: Path) -> None:
     train = _seq_folders(tmp_path / "train", JRDB_TRAIN_SEQUENCES[:3])
+    # a partial root: the official splits restricted to its sequences, in index order
     assert read_splits(train) == {
-        "train": official_split("train"),
-        "val": official_split("val"),
+        "train": ["bytes-cafe-2019-02-07_0", "clark-center-2019-02-28_0"],
+        "val": ["clark-center-2019-02-28_1"],
     }
+    full = _seq_folders(tmp_path / "full", JRDB_TRAIN_SEQUENCES)
+    assert read_splits(full) == {"train": official_split("train"), "val": official_split("val")}
     test = _seq_folders(tmp_path / "test", JRDB_TEST_SEQUENCES[:1])
-    assert read_splits(test) == {"test": official_split("test")}
+    assert read_splits(test) == {"test": ["cubberly-auditorium-2019-04-22_1"]}
     (train / "splits.json").write_text(json.dumps({"train": ["a"], "val": ["b"]}))
     assert read_splits(train) == {"train": ["a"], "val": ["b"]}
 

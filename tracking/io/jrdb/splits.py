@@ -4,11 +4,13 @@
 present: the generated sample set writes one, and a JRDB user may add one to override. A JRDB
 download ships none: a train root (``train_dataset_with_activity/``) then gets JRDB 2019's
 official train/val split, a test root (``test_dataset_without_labels/``) the official test list
-(``tracking.io.jrdb.sequences``)."""
+(``tracking.io.jrdb.sequences``). A partial download (some official sequences absent) gets the
+official splits restricted to the sequences it has, the absent ones counted in a log warning."""
 
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 from tracking.io.errors import DataFormatError
@@ -20,6 +22,8 @@ from tracking.io.jrdb.sequences import (
 )
 
 SPLITS_FILE = "splits.json"
+
+log = logging.getLogger(__name__)
 
 
 def read_splits(root: str | Path) -> dict[str, list[str]]:
@@ -63,9 +67,9 @@ def _official_splits_of(base: Path) -> dict[str, list[str]]:
     all JRDB train (-> train, val) or all JRDB test (-> test) sequences."""
     present = _sequence_folders(base)
     if present and present <= set(JRDB_TRAIN_SEQUENCES):
-        return {"train": official_split("train"), "val": official_split("val")}
+        return _present(base, present, ("train", "val"))
     if present and present <= set(JRDB_TEST_SEQUENCES):
-        return {"test": official_split("test")}
+        return _present(base, present, ("test",))
     path = base / SPLITS_FILE
     if not present and (base / TRAIN_ROOT_NAME).is_dir():
         raise FileNotFoundError(
@@ -78,6 +82,19 @@ def _official_splits_of(base: Path) -> dict[str, list[str]]:
         f"sequences (found {len(present)}, unknown: {unknown[:3]}); add a {SPLITS_FILE} "
         '({"train": [...], "val": [...]}) or point the root at train_dataset_with_activity/'
     )
+
+
+def _present(base: Path, present: set[str], names: tuple[str, ...]) -> dict[str, list[str]]:
+    """The official splits ``names``, restricted to the sequences the root has (in index order);
+    the absent ones are counted in a warning (a partial download)."""
+    splits = {k: official_split(k) for k in names}
+    absent = [n for k in names for n in splits[k] if n not in present]
+    if absent:
+        log.warning(
+            "%s: partial JRDB root, %d official %s sequence(s) absent, left out of the splits "
+            "(first: %s)", base, len(absent), "/".join(names), ", ".join(absent[:3]),
+        )  # fmt: skip
+    return {k: [n for n in v if n in present] for k, v in splits.items()}
 
 
 def _sequence_folders(root: Path) -> set[str]:
