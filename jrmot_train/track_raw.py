@@ -6,8 +6,13 @@ frame, and writes, per sequence, atomically once the sequence is done:
     OUT/tracks/<seq>.npz      every output track row (base frame), reloadable
     OUT/jrdb/<seq>.txt        JRDB tracking results (3D, base frame)      [--formats jrdb]
     OUT/kitti/<seq>.txt       KITTI tracking result format                [--formats kitti]
+    OUT/leaderboard/{3d,2d}/CIWT/data/NNNN.txt   the JRDB leaderboard's 3D and 2D tracking
+                              submissions (NNNN: the sequence's index in JRDB's test list; the
+                              test sequences not tracked get empty files)   [--formats leaderboard]
     OUT/detections/<seq>.npz  the detection block's output, for `jrmot-track npz` [--save-detections]
     OUT/pictures/<seq>/       bird's-eye view / panorama PNGs (+ mp4)     [--bev --panorama --mp4]
+    OUT/evaluate_tracking.seqmap  the sequences tracked and their frame counts (KITTI seqmap rows;
+                              jrmot-eval --mode jrdb3d --seqmap scores exactly these)
     OUT/timings.json          per-stage latency (ms per frame) and frames per second
     OUT/run_manifest.json     command line, settings, preset, bundle sha256, versions, times
 
@@ -29,6 +34,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     import torch
 
+    from tracking.io.kitti.layout import SeqmapEntry
     from tracking.pipeline.detection_block import DetectionBlock
     from tracking.pipeline.run import SequenceReport
     from tracking.sources.frame import FrameSource
@@ -60,7 +66,12 @@ def _add_input_args(src) -> None:
     src.add_argument(
         "--sequences", nargs="*", default=None, help="sequence names (default: --split, else all)"
     )
-    src.add_argument("--split", default=None, help="a split of <root>/splits.json, e.g. test")
+    src.add_argument(
+        "--split",
+        default=None,
+        help="a split of <root>/splits.json, e.g. test; a JRDB root without one has the official "
+        "splits (train/val on train_dataset_with_activity, test on test_dataset_without_labels)",
+    )
     src.add_argument("--rosbag", type=Path, help="a ROS1 .bag file or a ROS2 bag folder")
     src.add_argument("--calibration", type=Path, help="JRDB calibration folder for --rosbag")
     src.add_argument(
@@ -135,7 +146,11 @@ def _add_output_args(out) -> None:
 
     out.add_argument("--out", type=Path, required=True, help=OUT_HELP)
     out.add_argument(
-        "--formats", default="jrdb,kitti", help="comma list of jrdb, kitti (npz is always written)"
+        "--formats",
+        default="jrdb,kitti",
+        help="comma list of jrdb, kitti, leaderboard (the JRDB leaderboard's 3D and 2D "
+        "submission folders under OUT/leaderboard/; JRDB test sequences only); npz is always "
+        "written",
     )
     out.add_argument("--save-detections", action="store_true")
     out.add_argument("--bev", action="store_true", help="bird's-eye-view PNGs with ids and trails")
@@ -226,27 +241,67 @@ def _run(args: argparse.Namespace) -> int:
 
         torch.set_num_threads(args.threads)
     device = resolve_device(args.device)
+    if "leaderboard" in formats:
+        _require_leaderboard_input(args)
     block = _detection_block(args, device)
     reports = []
+    seqmap: list[SeqmapEntry] = []
     args.out.mkdir(parents=True, exist_ok=True)
     for source in make_sources(args):
         report = track_source(args, source, block, overrides, formats)
         reports.append(report)
+        _add_seqmap_row(args.out / SEQMAP_NAME, seqmap, source)
         # rewritten after every sequence: a later failure keeps what is done (in the staging folder)
         write_report(
             args.out / "timings.json", reports, {"device": str(device), "bundle": str(args.bundle)}
         )
         print(_summary_line(source.name, report))
+    if "leaderboard" in formats:
+        from tracking.pipeline.results import LEADERBOARD_DIRS, complete_leaderboard
+
+        filled = complete_leaderboard(args.out)
+        print(
+            f"leaderboard: {len(reports)} sequences tracked, {len(filled)} test sequences written "
+            f"empty; submit {', '.join(str(p / 'CIWT') for p in LEADERBOARD_DIRS.values())} "
+            "(each zipped) under the output folder"
+        )
     return 0
+
+
+FORMATS = ("jrdb", "kitti", "leaderboard")
+SEQMAP_NAME = "evaluate_tracking.seqmap"
+
+
+def _add_seqmap_row(path: Path, rows: list[SeqmapEntry], source: FrameSource) -> None:
+    """Append the source's row (frames 0 .. last + 1, JRDB numbering from 0) and rewrite the
+    seqmap; a source without frame numbers (a bag) gets none."""
+    from tracking.io.kitti.layout import SeqmapEntry, write_seqmap
+
+    frames = list(getattr(source, "frame_ids", []) or [])
+    if frames:
+        rows.append(SeqmapEntry(source.name, 0, int(max(frames)) + 1))
+        write_seqmap(path, rows)
 
 
 def _output_formats(text: str) -> list[str]:
     """--formats "jrdb,kitti" -> ["jrdb", "kitti"]; exits naming an unknown one."""
     formats = [f for f in text.split(",") if f]
-    bad = sorted(set(formats) - {"jrdb", "kitti"})
+    bad = sorted(set(formats) - set(FORMATS))
     if bad:
-        raise SystemExit(f"--formats: unknown {bad}; known: jrdb, kitti")
+        raise SystemExit(f"--formats: unknown {bad}; known: {', '.join(FORMATS)}")
     return formats
+
+
+def _require_leaderboard_input(args: argparse.Namespace) -> None:
+    """Exit before any work unless every sequence to track is a JRDB 2019 test sequence."""
+    from tracking.pipeline.results import check_leaderboard_sequences
+
+    if args.rosbag is not None or args.root is None:
+        raise SystemExit("--formats leaderboard needs --root (the JRDB test root), not a rosbag")
+    try:
+        check_leaderboard_sequences(_sequences(args))
+    except ValueError as err:
+        raise SystemExit(f"--formats leaderboard: {err}") from err
 
 
 def _detection_block(args: argparse.Namespace, device: torch.device) -> DetectionBlock:

@@ -1,4 +1,5 @@
-"""Write one sequence's tracks in the project's npz, JRDB and KITTI result formats (atomically).
+"""Write one sequence's tracks in the project's npz, JRDB and KITTI result formats (atomically),
+and the JRDB leaderboard's 3D and 2D submission folders (``tracking.io.jrdb.leaderboard``).
 
 JRDB rows go through the eval engineer's ``tracking.io.jrdb.results`` (JRDB's KITTI-like 3D
 columns, what JRDB's own tools read); KITTI rows take the base frame as KITTI's z-up ground frame (both x forward, y left,
@@ -104,6 +105,51 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
     atomic_write(path, write)
 
 
+# Where ``--formats leaderboard`` puts the two submissions under the run's output folder: one
+# folder per task, each holding the toolkit's CIWT/data/<index:04d>.txt (zip the CIWT folder).
+LEADERBOARD_DIRS = {"3d": Path("leaderboard") / "3d", "2d": Path("leaderboard") / "2d"}
+
+
+def check_leaderboard_sequences(names: list[str]) -> None:
+    """``ValueError`` naming the first sequence that is not a JRDB 2019 test sequence: only those
+    have a leaderboard file (its number is the sequence's index in the test list)."""
+    from tracking.io.jrdb.sequences import is_test_sequence
+
+    bad = [n for n in names if not is_test_sequence(n)]
+    if bad:
+        raise ValueError(
+            f"leaderboard files exist only for JRDB 2019 test sequences; {len(bad)} given are "
+            f"not (first: {bad[0]!r}); track the test root (paths.jrdb_test, --split test)"
+        )
+
+
+def write_leaderboard(out_dir: Path, tracks: SequenceTracks) -> dict[str, Path]:
+    """The sequence's rows in both submissions: 3D from the base-frame boxes, 2D from the
+    panorama boxes (rows without a finite 2D box are left out, counted in a warning)."""
+    from tracking.io.jrdb.leaderboard import write_leaderboard_2d, write_leaderboard_3d
+
+    check_leaderboard_sequences([tracks.sequence])
+    args = (tracks.frames, tracks.ids)
+    return {
+        "leaderboard_3d": write_leaderboard_3d(
+            out_dir / LEADERBOARD_DIRS["3d"], tracks.sequence, *args, tracks.boxes, tracks.scores
+        ),
+        "leaderboard_2d": write_leaderboard_2d(
+            out_dir / LEADERBOARD_DIRS["2d"], tracks.sequence, *args, tracks.boxes2d, tracks.scores
+        ),
+    }
+
+
+def complete_leaderboard(out_dir: Path) -> list[str]:
+    """Write empty files for the test sequences the run did not track, in both submissions (the
+    toolkit refuses a submission missing one); returns those names (logged as a warning)."""
+    from tracking.io.jrdb.leaderboard import complete_submission
+
+    filled = complete_submission(Path(out_dir) / LEADERBOARD_DIRS["3d"])
+    complete_submission(Path(out_dir) / LEADERBOARD_DIRS["2d"])
+    return filled
+
+
 def write_sequence_outputs(
     out_dir: Path,
     tracks: SequenceTracks,
@@ -111,7 +157,9 @@ def write_sequence_outputs(
     formats: list[str],
     detections: list | None = None,
 ) -> dict[str, Path]:
-    """npz always, then each format; each file appears whole or not at all."""
+    """npz always, then each format ("kitti", "jrdb", "leaderboard": this sequence's file in
+    both submissions, ``complete_leaderboard`` at the end of the run); each file appears whole
+    or not at all."""
     out_dir = Path(out_dir)
     written = {"npz": out_dir / "tracks" / f"{tracks.sequence}.npz"}
     tracks.save_npz(written["npz"])
@@ -121,6 +169,8 @@ def write_sequence_outputs(
     if "jrdb" in formats:
         written["jrdb"] = out_dir / "jrdb" / f"{tracks.sequence}.txt"
         write_jrdb(written["jrdb"], tracks)
+    if "leaderboard" in formats:
+        written.update(write_leaderboard(out_dir, tracks))
     if detections is not None:
         written["detections"] = out_dir / "detections" / f"{tracks.sequence}.npz"
         write_detections_npz(written["detections"], tracks.sequence, tracks.frame_ids, detections)
