@@ -1,6 +1,7 @@
 """``jrmot-generate`` / ``python -m datamodules.sample.cli``: write the generated JRDB-format set.
 
 python -m datamodules.sample.cli --out data/sample_jrdb --sequences 6 --frames 60 --seed 0 --width 1128
+python -m datamodules.sample.cli --layout jrdb-download --out /tmp/jrdb_twin   # a JRDB download twin
 """
 
 from __future__ import annotations
@@ -14,25 +15,54 @@ from pathlib import Path
 from typing import Any
 
 from datamodules.sample.config import SampleSetConfig
-from datamodules.sample.generate import SampleSetError, generate_sample_set
+from datamodules.sample.generate import (
+    DOWNLOAD_TEST_SEQUENCES,
+    DOWNLOAD_TRAIN_SEQUENCES,
+    SampleSetError,
+    download_config,
+    generate_jrdb_download,
+    generate_sample_set,
+)
 
 DEFAULT_OUT = Path("data/sample_jrdb")
+LAYOUTS = ("sample", "jrdb-download")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    d = SampleSetConfig()
+    d, t = SampleSetConfig(), download_config()
     p = argparse.ArgumentParser(
         prog="jrmot-generate",
         description="Generate people walking in a room, seen by JRDB's panorama and two "
-        "Velodynes, written in JRDB's layout with labels, splits.json and generator.json.",
+        "Velodynes, written in JRDB's layout with labels, splits.json and generator.json "
+        "(--layout jrdb-download: a small twin of the JRDB 2019 download instead).",
+    )
+    p.add_argument(
+        "--layout",
+        choices=LAYOUTS,
+        default="sample",
+        help="sample: one root with splits.json (default). jrdb-download: the JRDB 2019 "
+        "download's two roots, train_dataset_with_activity/ (labels) and "
+        "test_dataset_without_labels/ (no labels), with official sequence names (train "
+        f"{', '.join(DOWNLOAD_TRAIN_SEQUENCES)}; test {', '.join(DOWNLOAD_TEST_SEQUENCES)}), "
+        "per-camera images, no splits.json; defaults there: "
+        f"--frames {t.frames} --width {t.width}, small crowds",
     )
     p.add_argument(
         "--out", type=Path, default=DEFAULT_OUT, help=f"output root (default {DEFAULT_OUT})"
     )
-    p.add_argument("--sequences", type=int, default=d.sequences, help="number of sequences")
-    p.add_argument("--frames", type=int, default=d.frames, help="frames per sequence (15 fps)")
+    p.add_argument(
+        "--sequences", type=int, default=None,
+        help=f"number of sequences (default {d.sequences}; jrdb-download: the names decide)",
+    )  # fmt: skip
+    p.add_argument(
+        "--frames", type=int, default=None,
+        help=f"frames per sequence, 15 fps (default {d.frames}; jrdb-download {t.frames})",
+    )  # fmt: skip
     p.add_argument("--seed", type=int, default=d.seed, help="root seed (same seed, same bytes)")
-    p.add_argument("--width", type=int, default=d.width, help="panorama width (even; JRDB 3760)")
+    p.add_argument(
+        "--width", type=int, default=None,
+        help=f"panorama width, even (default {d.width}; jrdb-download {t.width}, JRDB's)",
+    )  # fmt: skip
     p.add_argument(
         "--azimuth-step", type=float, default=d.lidar_azimuth_step_deg,
         help="LiDAR azimuth resolution in degrees (real VLP-16 ~0.2)",
@@ -54,9 +84,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def config_from_args(args: argparse.Namespace) -> SampleSetConfig:
-    cfg = SampleSetConfig(
-        sequences=args.sequences, frames=args.frames, seed=args.seed, width=args.width,
-        lidar_azimuth_step_deg=args.azimuth_step, ego_motion=args.ego_motion,
+    base = download_config() if args.layout == "jrdb-download" else SampleSetConfig()
+    given = {
+        k: v
+        for k, v in (("sequences", args.sequences), ("frames", args.frames), ("width", args.width))
+        if v is not None
+    }
+    cfg = dataclasses.replace(
+        base, seed=args.seed, lidar_azimuth_step_deg=args.azimuth_step,
+        ego_motion=args.ego_motion, **given,
     )  # fmt: skip
     extra: dict[str, Any] = {}
     names = {f.name for f in dataclasses.fields(SampleSetConfig)}
@@ -79,7 +115,14 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
     try:
         cfg = config_from_args(args)
-        summary = generate_sample_set(args.out, cfg, overwrite=args.overwrite, preview=args.preview)
+        if args.layout == "jrdb-download":
+            if args.preview is not None or args.sequences is not None:
+                raise SampleSetError("--layout jrdb-download takes no --preview or --sequences")
+            summary = generate_jrdb_download(args.out, cfg, overwrite=args.overwrite)
+        else:
+            summary = generate_sample_set(
+                args.out, cfg, overwrite=args.overwrite, preview=args.preview
+            )
     except (SampleSetError, ValueError) as exc:
         print(f"jrmot-generate: {exc}", file=sys.stderr)
         return 2
