@@ -6,10 +6,11 @@ with ``/datasets/jrdb`` (and the twin's ``/tmp/jrdb_twin``) replaced by a genera
 recipes (shortened to one batch on the CPU, from scratch), a fusion sweep, export, track the test
 root into leaderboard files, track and score val. So the doc cannot drift from what works.
 
-Each console script runs in a subprocess as its ``[project.scripts]`` entry point of this
-checkout (``python -c 'from MODULE import main; main()'`` with PYTHONPATH at the repository):
-the venv's installed scripts may point at another checkout; tests/test_installed.py covers the
-installed wheel's entry points.
+Each command runs as its console script's ``[project.scripts]`` entry point of this checkout
+(``MODULE:main`` with ``sys.argv`` set to the command), all in one child process with PYTHONPATH
+at the repository (a process per command would spend most of the test importing torch): the
+venv's installed scripts may point at another checkout; tests/test_installed.py covers the
+installed wheel's entry points themselves.
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ import re
 import shlex
 import subprocess
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -50,10 +50,15 @@ SHORT_TRAINING = [
 ]
 SMALL = {
     "jrdb_detector": ["model.net.weights=null", "data.batch_size=2", "data.num_workers=0"],
-    "jrdb_reid": ["model.net.weights=null", "data.p=2", "data.k=2", "data.num_workers=0"],
-    "jrdb_fpointnet": ["data.batch_size=4", "data.num_workers=0"],
-    "jrdb_fusion": ["data.p=2", "data.k=2"],
-}
+    "jrdb_reid": [
+        "model.net.weights=null", "data.p=2", "data.k=2", "data.num_workers=0",
+        "data.val_batch_size=4",
+    ],
+    "jrdb_fpointnet": ["data.batch_size=4", "data.num_workers=0", "data.val_batch_size=4"],
+    "jrdb_fusion": ["data.p=2", "data.k=2", "data.max_frames=2", "data.val_batch_size=8"],
+}  # fmt: skip
+# The tracking runs: the first two frames of each sequence.
+SHORT_TRACKING = ["--max-frames", "2", "--threads", "2"]
 
 
 def doc_blocks(text: str) -> list[tuple[str, list[str]]]:
@@ -128,41 +133,67 @@ def _for_the_twin(argv: list[str], twin: Path) -> list[str]:
         experiment = next(a.split("=", 1)[1] for a in argv if a.startswith("experiment="))
         argv += [*SHORT_TRAINING, *SMALL[experiment]]
     elif prog == "jrmot-track":
-        argv += ["--threads", "2"]
+        argv += SHORT_TRACKING
     return argv
 
 
-def _run(argv: list[str], cwd: Path, log: list[str]) -> subprocess.CompletedProcess:
-    module, _, func = _entry_points()[argv[0]].partition(":")
-    code = f"import sys; sys.argv[0] = {argv[0]!r}; from {module} import {func}; sys.exit({func}())"
+# The child process: each command's entry point in turn, its stdout and stderr to its own files;
+# stops at the first command that fails. Writes one "seconds rc" line per command to times.txt.
+DRIVER = """
+import contextlib, importlib, json, logging, sys, time
+commands = json.loads(open(sys.argv[1]).read())
+for k, (entry, argv) in enumerate(commands):
+    module, _, func = entry.partition(":")
+    sys.argv = list(argv)
+    logging.root.handlers.clear()  # each command configures its own logging, as its own process
+    start = time.perf_counter()
+    with open(f"cmd{k}.out", "w") as out, open(f"cmd{k}.err", "w") as err:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                rc = getattr(importlib.import_module(module), func)()
+            except SystemExit as exc:
+                rc = exc.code
+    rc = 0 if rc is None else rc
+    with open("times.txt", "a") as times:
+        times.write(f"{time.perf_counter() - start:.1f} {rc}\\n")
+    if rc != 0:
+        sys.exit(1)
+"""
+
+
+def _run_all(commands: list[list[str]], cwd: Path) -> list[str]:
+    """Run every command in one child process (see ``DRIVER``); returns each one's stdout.
+    Fails naming the first command that exits non-zero, with its output's tail."""
+    entry = _entry_points()
+    (cwd / "commands.json").write_text(json.dumps([(entry[c[0]], c) for c in commands]))
     env = {**os.environ, "PYTHONPATH": str(ROOT), "HYDRA_FULL_ERROR": "1", "JRMOT_LOGS": "logs"}
     env.pop("JRMOT_JRDB", None)
-    start = time.perf_counter()
     done = subprocess.run(
-        [sys.executable, "-c", code, *argv[1:]],
-        cwd=cwd,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    log.append(f"{time.perf_counter() - start:6.1f} s  {shlex.join(argv)}")
-    assert done.returncode == 0, (
-        f"{shlex.join(argv)} exited {done.returncode}\n{done.stdout[-3000:]}\n{done.stderr[-5000:]}"
-    )
-    return done
+        [sys.executable, "-c", DRIVER, "commands.json"],
+        cwd=cwd, env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    log = cwd / "times.txt"
+    times = [tuple(row.split()) for row in log.read_text().splitlines()] if log.is_file() else []
+    for (t, rc), c in zip(times, commands[: len(times)], strict=True):
+        print(f"{t:>6} s  rc {rc}  {shlex.join(c)}")
+    if done.returncode != 0:
+        k = len(times) - 1 if times and times[-1][1] != "0" else len(times)
+        tail = ""
+        for ext in ("out", "err"):
+            if (cwd / f"cmd{k}.{ext}").is_file():
+                tail += (cwd / f"cmd{k}.{ext}").read_text()[-4000:]
+        failed = shlex.join(commands[k]) if k < len(commands) else "?"
+        pytest.fail(f"{failed} failed\n{tail}\n{done.stderr[-3000:]}")
+    return [(cwd / f"cmd{k}.out").read_text() for k in range(len(commands))]
 
 
 @pytest.mark.slow  # ~3 minutes on 2 loaded cores: the twin, four trainings, a sweep, tracking
 def test_the_walkthrough_runs_on_a_twin_of_the_download(tmp_path: Path) -> None:
     twin, work = tmp_path / "jrdb", tmp_path / "work"
     work.mkdir()
-    log: list[str] = []
-    outputs = {}
-    for argv in walkthrough_commands(DOC.read_text(encoding="utf-8")):
-        cmd = _for_the_twin(argv, twin)
-        outputs[shlex.join(argv)] = _run(cmd, work, log).stdout
-    print("\n".join(log))
+    doc = walkthrough_commands(DOC.read_text(encoding="utf-8"))
+    stdout = _run_all([_for_the_twin(argv, twin) for argv in doc], work)
+    outputs = {shlex.join(argv): out for argv, out in zip(doc, stdout, strict=True)}
 
     # the twin: the download's layout, no splits.json, no labels in the test root
     train_root, test_root = (

@@ -345,7 +345,7 @@ def download_config(**changes: Any) -> SampleSetConfig:
     """The twin's default config: JRDB's full 3760 x 480 panorama, few frames, small crowds."""
     base = SampleSetConfig(
         sequences=len(DOWNLOAD_TRAIN_SEQUENCES) + len(DOWNLOAD_TEST_SEQUENCES),
-        frames=4,
+        frames=3,
         width=JRDB_STITCHED_WIDTH,
         walkers=(2, 4),
         groups=(0, 1),
