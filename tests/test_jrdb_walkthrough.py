@@ -55,10 +55,12 @@ SMALL = {
         "data.val_batch_size=4",
     ],
     "jrdb_fpointnet": ["data.batch_size=4", "data.num_workers=0", "data.val_batch_size=4"],
-    "jrdb_fusion": ["data.p=2", "data.k=2", "data.max_frames=2", "data.val_batch_size=8"],
+    "jrdb_fusion": [
+        "data.p=2", "data.k=2", "data.frame_stride=1", "data.max_frames=2", "data.val_batch_size=8",
+    ],
 }  # fmt: skip
-# The tracking runs: the first two frames of each sequence.
-SHORT_TRACKING = ["--max-frames", "2", "--threads", "2"]
+# The tracking runs: as the doc says (the twin has three frames a sequence), two torch threads.
+SHORT_TRACKING = ["--threads", "2"]
 
 
 def doc_blocks(text: str) -> list[tuple[str, list[str]]]:
@@ -120,13 +122,11 @@ def _for_the_twin(argv: list[str], twin: Path) -> list[str]:
     if prog == "jrmot-check-data":
         # the twin is a partial download: check-data expects every official sequence unless
         # told which ones are there (its documented --sequences)
-        target = Path(argv[1])
         names = (
             list(DOWNLOAD_TEST_SEQUENCES)
             if "--expect" in argv and argv[argv.index("--expect") + 1] == "test"
             else [*DOWNLOAD_TRAIN_SEQUENCES, *DOWNLOAD_TEST_SEQUENCES]
         )
-        assert target.is_dir(), target
         argv += ["--sequences", ",".join(names)]
     elif prog == "jrmot-train":
         argv = ["trainer=default" if a == "trainer=gpu" else a for a in argv]
