@@ -27,6 +27,7 @@ from pathlib import Path
 import pytest
 
 from datamodules.sample.generate import DOWNLOAD_TEST_SEQUENCES, DOWNLOAD_TRAIN_SEQUENCES
+from tracking.io.jrdb import JRDBDataset
 from tracking.io.jrdb.leaderboard import TRACKER_FOLDER
 from tracking.io.jrdb.results import read_jrdb_tracking_file
 from tracking.io.jrdb.sequences import JRDB_TEST_SEQUENCES, JRDB_VAL_SEQUENCES, sequence_index
@@ -192,8 +193,20 @@ def test_the_walkthrough_runs_on_a_twin_of_the_download(tmp_path: Path) -> None:
     twin, work = tmp_path / "jrdb", tmp_path / "work"
     work.mkdir()
     doc = walkthrough_commands(DOC.read_text(encoding="utf-8"))
-    stdout = _run_all([_for_the_twin(argv, twin) for argv in doc], work)
-    outputs = {shlex.join(argv): out for argv, out in zip(doc, stdout, strict=True)}
+    # beyond the doc: one-batch models detect nobody, so val is also tracked with the labels as
+    # the 2D detector (the oracle of jrmot-track raw) and scored, for tracks to score
+    train_root = twin / "train_dataset_with_activity"
+    oracle = [
+        ["jrmot-track", "raw", "--root", str(train_root), "--split", "val", "--bundle", "bundle",
+         "--detector", "labels", "--out", "runs/track_val_oracle",
+         *SHORT_TRACKING],
+        ["jrmot-eval", "--mode", "jrdb3d", "--gt-dir", str(train_root),
+         "--results", "runs/track_val_oracle/jrdb",
+         "--seqmap", "runs/track_val_oracle/evaluate_tracking.seqmap",
+         "--out", "runs/track_val_oracle/metrics.json"],
+    ]  # fmt: skip
+    stdout = _run_all([*(_for_the_twin(argv, twin) for argv in doc), *oracle], work)
+    outputs = {shlex.join(argv): out for argv, out in zip(doc, stdout, strict=False)}
 
     # the twin: the download's layout, no splits.json, no labels in the test root
     train_root, test_root = (
@@ -241,6 +254,20 @@ def test_the_walkthrough_runs_on_a_twin_of_the_download(tmp_path: Path) -> None:
     seqmap = (track_val / "evaluate_tracking.seqmap").read_text().split("\n")
     assert [row.split()[0] for row in seqmap if row] == val_here
     assert sorted(p.stem for p in (track_val / "jrdb").glob("*.txt")) == sorted(val_here)
-    metrics = json.loads((track_val / "metrics.json").read_text())
-    flat = json.dumps(metrics)
-    assert "HOTA" in flat and "MOTA" in flat
+    labels = sum(
+        len(boxes)
+        for name in val_here
+        for boxes in JRDBDataset(train_root).sequence(name).labels_3d().values()
+    )
+    for run in ("track_val", "track_val_oracle"):
+        scores = json.loads((work / "runs" / run / "metrics.json").read_text())["pedestrian"]
+        assert 0 < scores["GT_Dets"] <= labels
+        assert scores["CLR_TP"] + scores["CLR_FN"] == scores["GT_Dets"]
+        assert 0.0 <= scores["HOTA"] <= 1.0
+        rows = sum(
+            len(read_jrdb_tracking_file(p).frame)
+            for p in (work / "runs" / run / "jrdb").glob("*.txt")
+        )
+        assert scores["Dets"] == rows
+        if run == "track_val_oracle":  # the labels as detections: tracks to score
+            assert rows > 0 and scores["IDs"] > 0
