@@ -60,7 +60,8 @@ class AssociationConfig:
     iou_temperature: float = 0.25  # cost (1 - IoU) / T is a negative log-likelihood
     appearance_temperature: float = 0.5  # squared L2 feature distance / T
     # not in the paper: adds 0.5 * w * Mahalanobis^2 to the pair cost, so overlapping clusters
-    # still prefer kinematically closer detections (0 = paper)
+    # still prefer kinematically closer detections (0 = paper); the 3D round and Tracker2D (the
+    # 3D tracker's 2D-only round ignores it)
     mahalanobis_weight: float = 0.0
     method: str = (
         "auto"  # 'auto': exact enumeration for small clusters, m-best above; 'exact'; 'mbest'
@@ -111,6 +112,30 @@ class OutputConfig:
     # 'filtered': the Kalman state's box; 'detection': the matched 3D detection's box where the
     # track has one this frame (the state lags a moving pedestrian's detections)
     box3d: str = "filtered"
+    # offline, over whole tracks (applied by the batch runners after a sequence, like AB3DMOT's
+    # submission filter; not in the paper). 'running': each box carries the track's mean detection
+    # score so far (online); 'final': every box of a track carries its mean over the whole track,
+    # so a score threshold (AB3DMOT's evaluator sweeps one) keeps or drops whole tracks
+    track_score: str = "running"
+    min_track_score: float = float("-inf")  # whole tracks with a final mean score below: dropped
+    min_track_boxes: int = 0  # whole tracks with fewer reported boxes than this: dropped
+
+
+@dataclass
+class ScoresConfig:
+    """Detector score calibration (``tracking.scores``): which detector the preset's score rules
+    were fitted for, and that detector's raw scores at the quantile levels 0, 1/K, ..., 1.
+
+    With ``quantiles`` set, the runners map every 3D detection score to its rank in [0, 1] on
+    input (``ScoreCalibration``), so ``lifecycle.birth_min_score``, ``lifecycle.min_det_score`` and
+    ``output.min_mean_score`` are calibrated units (0.3 = "above 30% of this detector's boxes")
+    and the reported track scores are means of calibrated scores. Empty: raw scores (the rules
+    are in the detector's own units). Fit one with ``jrmot-track kitti --fit-scores`` (no labels).
+    2D detector scores (RRC, already in [0, 1]) are not calibrated.
+    """
+
+    detector: str = ""  # the detector the quantiles describe ('pointrcnn', ...)
+    quantiles: list[float] = field(default_factory=list)  # K + 1 raw scores, non-decreasing
 
 
 @dataclass
@@ -119,6 +144,7 @@ class TrackerConfig:
     association: AssociationConfig = field(default_factory=AssociationConfig)
     lifecycle: LifecycleConfig = field(default_factory=LifecycleConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    scores: ScoresConfig = field(default_factory=ScoresConfig)
     on_bad_detection: str = "skip"  # 'skip': drop the row, count and log it; 'raise'
 
     @staticmethod
@@ -149,6 +175,7 @@ _CHOICES = {
     "method": ("auto", "exact", "mbest"),
     "box2d": ("projected", "detection"),
     "box3d": ("filtered", "detection"),
+    "track_score": ("running", "final"),
     "on_bad_detection": ("skip", "raise"),
 }
 
@@ -209,3 +236,31 @@ def load_preset(name_or_path: str | Path) -> TrackerConfig:
     with open(path) as fh:
         data = yaml.safe_load(fh) or {}
     return TrackerConfig.from_dict(data, str(path))
+
+
+def non_default(cfg: TrackerConfig, keys: Iterable[str]) -> dict[str, Any]:
+    """``{dotted key: value}`` of those ``keys`` ('association.update_2d', ...) whose value in
+    ``cfg`` differs from ``TrackerConfig()``'s."""
+    given, default = cfg.to_dict(), TrackerConfig().to_dict()
+    out = {}
+    for key in keys:
+        a, b = given, default
+        for part in key.split("."):
+            if not isinstance(a, dict) or part not in a:
+                raise ConfigError(f"non_default: unknown key '{key}'")
+            a, b = a[part], b[part]
+        if a != b:
+            out[key] = a
+    return out
+
+
+def reject_unhonoured(cfg: TrackerConfig, keys: Iterable[str], who: str) -> None:
+    """ConfigError naming every key of ``keys`` that ``cfg`` sets away from its default: ``who``
+    ignores those keys, and silently ignoring a setting gives results the user did not ask for."""
+    bad = non_default(cfg, keys)
+    if bad:
+        listed = ", ".join(f"{k}={v!r}" for k, v in bad.items())
+        raise ConfigError(
+            f"{who} cannot honour {listed}: it ignores these keys; leave them at their defaults "
+            "(or use the 3D tracker, tracking.tracker.Tracker)"
+        )

@@ -8,15 +8,16 @@ rectified camera frame to the KITTI ground frame on input and back on output.
 
 from __future__ import annotations
 
+import json
 import logging
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from tracking.box_models import PinholeBoxModel
-from tracking.config import TrackerConfig
+from tracking.config import LifecycleConfig, OutputConfig, TrackerConfig
 from tracking.geometry.boxes import ground_to_kitti_camera
 from tracking.geometry.iou import iou2d
 from tracking.io.errors import DataFormatError
@@ -29,6 +30,7 @@ from tracking.io.kitti.detections import (
 )
 from tracking.io.kitti.labels import KittiObjects, write_tracking_file
 from tracking.io.kitti.layout import KittiTrackingLayout
+from tracking.scores import ScoreCalibration
 from tracking.tracker import Tracker
 from tracking.tracker2d import Tracker2D
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackSet
@@ -167,15 +169,39 @@ def _past_the_end(
     return np.flatnonzero(frame < n_frames)
 
 
+def track_level_filter(objs: KittiObjects, oc: OutputConfig) -> KittiObjects:
+    """Offline post-processing over whole tracks (``output.track_score``, ``min_track_score``,
+    ``min_track_boxes``): a track's final score is the running mean score of its last box."""
+    if not len(objs.track_id) or (
+        oc.track_score == "running"
+        and oc.min_track_score == float("-inf")
+        and oc.min_track_boxes <= 0
+    ):
+        return objs
+    ids, inv, counts = np.unique(objs.track_id, return_inverse=True, return_counts=True)
+    order = np.lexsort((np.arange(len(inv)), objs.frame, inv))  # by track, then frame, then row
+    last = order[np.searchsorted(inv[order], np.arange(len(ids)), side="right") - 1]
+    final = objs.score[last]
+    keep_track = (final >= oc.min_track_score) & (counts >= oc.min_track_boxes)
+    keep = keep_track[inv]
+    score = final[inv] if oc.track_score == "final" else objs.score
+    names = [f.name for f in fields(KittiObjects) if f.name not in ("source", "line", "score")]
+    return KittiObjects(
+        **{n: getattr(objs, n)[keep] for n in names}, score=score[keep], source=objs.source
+    )
+
+
 def load_kitti_sequence(
     root: Path,
     seq: str,
     cls: str,
     n_frames: int,
     rc: KittiRunnerConfig,
+    calibration: ScoreCalibration | None = None,
     skipped: list[DataFormatError] | None = None,
 ) -> tuple[PinholeBoxModel, list[FrameInput]]:
-    """Read calib + detections of one sequence and class into tracker frames.
+    """Read calib + detections of one sequence and class into tracker frames; with a
+    ``calibration`` the 3D scores enter as calibrated ranks (``tracking.scores``).
 
     Bad detection lines follow ``rc.on_bad_line``; skipped ones are appended to ``skipped``.
     """
@@ -185,6 +211,9 @@ def load_kitti_sequence(
     p3 = layout.detections_3d(cls, seq)
     d3 = read_pointrcnn_detections(p3, on_bad_line=rc.on_bad_line, skipped=skipped)
     d3 = d3.select(_past_the_end(p3, d3.frame, n_frames, rc, skipped))
+    if calibration is not None:
+        calibration.check(d3.score, f"{cls} {seq} ({d3.source})")
+        d3 = replace(d3, score=calibration(d3.score))
     d2 = None
     if rc.use_rrc:
         p2 = layout.detections_2d(cls, seq)
@@ -207,6 +236,79 @@ def concat_objects(parts: list[KittiObjects], source: str = "") -> KittiObjects:
     names = [f.name for f in fields(KittiObjects) if f.name not in ("source", "line")]
     return KittiObjects(
         **{n: np.concatenate([getattr(p, n) for p in parts]) for n in names}, source=source
+    )
+
+
+@dataclass
+class KittiRunSummary:
+    """What a run wrote: per class and sequence, detections read and tracks / boxes written."""
+
+    # {class, sequence, detections, eligible (pass the birth score rules), tracks, boxes}
+    rows: list[dict] = field(default_factory=list)
+
+    def add(self, cls: str, seq: str, detections: int, eligible: int, objs: KittiObjects) -> None:
+        tracks = len(np.unique(objs.track_id)) if len(objs.track_id) else 0
+        self.rows.append(
+            {"class": cls, "sequence": seq, "detections": detections, "eligible": eligible,
+             "tracks": tracks, "boxes": len(objs.track_id)}
+        )  # fmt: skip
+
+    def totals(self) -> dict[str, dict[str, int]]:
+        out: dict[str, dict[str, int]] = {}
+        for r in self.rows:
+            t = out.setdefault(
+                r["class"], {"detections": 0, "eligible": 0, "tracks": 0, "boxes": 0}
+            )
+            for k in t:
+                t[k] += r[k]
+        return out
+
+    def empty_classes(self) -> list[str]:
+        """Classes that had detections and got no track written at all."""
+        return [c for c, t in self.totals().items() if t["detections"] and not t["boxes"]]
+
+    def rejected_classes(self) -> list[str]:
+        """Classes that had detections of which none passes the birth score rules (an error: the
+        rules do not fit these detections' score scale), a subset of ``empty_classes``."""
+        return [c for c, t in self.totals().items() if t["detections"] and not t["eligible"]]
+
+    def to_dict(self) -> dict:
+        return {
+            "totals": self.totals(),
+            "empty_classes": self.empty_classes(),
+            "rejected_classes": self.rejected_classes(),
+            "rows": self.rows,
+        }
+
+    def table(self) -> str:
+        cols = ("detections", "eligible", "tracks", "boxes")
+        lines = [f"{'class':<11}{'seq':<6}" + "".join(f"{c:>11}" for c in cols)]
+        for r in self.rows:
+            lines.append(
+                f"{r['class']:<11}{r['sequence']:<6}" + "".join(f"{r[c]:>11}" for c in cols)
+            )
+        for cls, t in self.totals().items():
+            lines.append(f"{cls:<11}{'all':<6}" + "".join(f"{t[c]:>11}" for c in cols))
+        return "\n".join(lines)
+
+
+def _eligible(frames: list[FrameInput], lc: LifecycleConfig) -> int:
+    """3D detections (in the tracker's score units) that pass the birth score rules."""
+    low = max(lc.birth_min_score, lc.min_det_score)
+    return int(sum(np.count_nonzero(fr.dets3d.scores >= low) for fr in frames))
+
+
+def _why_empty(cls: str, cfg: TrackerConfig, cal: ScoreCalibration | None) -> str:
+    rules = (
+        f"lifecycle.birth_min_score={cfg.lifecycle.birth_min_score}, "
+        f"lifecycle.min_det_score={cfg.lifecycle.min_det_score}, "
+        f"output.min_mean_score={cfg.output.min_mean_score}"
+    )
+    if cal is None:
+        return f"{cls}: raw-score rules ({rules}) may not fit this detector's score scale"
+    return (
+        f"{cls}: rules in calibrated units of detector {cal.detector!r} ({rules}); check the "
+        "score-scale warning above"
     )
 
 
@@ -235,6 +337,7 @@ class KittiRunReport:
 
     paths: list[Path]
     skipped: list[DataFormatError]
+    tracks: KittiRunSummary = field(default_factory=lambda: KittiRunSummary())
 
     def summary(self) -> dict:
         """JSON-ready: the files written and the skipped lines, counted and named."""
@@ -246,6 +349,7 @@ class KittiRunReport:
             "skipped_detection_lines": len(self.skipped),
             "skipped_by_file": by_file,
             "skipped": list(dict.fromkeys(str(e) for e in self.skipped))[:100],
+            **self.tracks.to_dict(),
         }
 
 
@@ -267,19 +371,26 @@ def run_kitti_report(
     split: str = "train",
     sequences: list[str] | None = None,
 ) -> KittiRunReport:
-    """``run_kitti`` returning the paths and the skipped bad lines."""
+    """``run_kitti`` returning the paths, the skipped bad lines and the per-class ``tracks``
+    summary (all written to ``out_dir/summary.json``); a class that had detections but got no
+    track written is logged as an error with the reason."""
     rc = rc or KittiRunnerConfig()
     skipped: list[DataFormatError] = []
     root, out = Path(root), Path(out_dir)
     classes = [classes] if isinstance(classes, str) else list(classes)
     configs = config if isinstance(config, dict) else {c: config for c in classes}
+    cals = {c: ScoreCalibration.from_config(configs[c].scores, f"{c} preset") for c in classes}
+    summary = KittiRunSummary()
     written = []
     for entry in KittiTrackingLayout(root).sequences(split):
         if sequences is not None and entry.name not in sequences:
             continue
         parts = []
         for k, cls in enumerate(classes):
-            model, frames = load_kitti_sequence(root, entry.name, cls, entry.n_frames, rc, skipped)
+            cal = cals[cls] if rc.mode != "2d" else None
+            model, frames = load_kitti_sequence(
+                root, entry.name, cls, entry.n_frames, rc, cal, skipped
+            )
             if rc.mode == "2d":
                 tracker2d = Tracker2D(configs[cls])
                 sets = [tracker2d.step(fr) for fr in frames]
@@ -287,6 +398,12 @@ def run_kitti_report(
             else:
                 tracker = Tracker(configs[cls], model)
                 objs = tracksets_to_kitti(track_sequence(frames, tracker), cls, entry.name)
+            objs = track_level_filter(objs, configs[cls].output)  # offline, whole tracks
+            n_dets = sum(
+                len(fr.dets2d.scores) if rc.mode == "2d" else len(fr.dets3d.scores) for fr in frames
+            )
+            n_ok = n_dets if rc.mode == "2d" else _eligible(frames, configs[cls].lifecycle)
+            summary.add(cls, entry.name, n_dets, n_ok, objs)
             if len(classes) > 1:
                 objs = KittiObjects(
                     **{
@@ -301,5 +418,23 @@ def run_kitti_report(
         path = out / f"{entry.name}.txt"
         write_tracking_file(path, concat_objects(parts, entry.name))
         written.append(path)
+    for cls in summary.empty_classes():
+        t = summary.totals()[cls]
+        if cls in summary.rejected_classes():
+            log.error(
+                "EMPTY RESULT: %s had %d detections, none passes the birth score rules: %s",
+                cls, t["detections"], _why_empty(cls, configs[cls], cals[cls]),
+            )  # fmt: skip
+        else:
+            log.warning(
+                "EMPTY RESULT: %s had %d detections (%d pass the birth rules) and every track was "
+                "removed by the output rules (output.min_mean_score=%s, min_track_score=%s, "
+                "min_track_boxes=%s)",
+                cls, t["detections"], t["eligible"], configs[cls].output.min_mean_score,
+                configs[cls].output.min_track_score, configs[cls].output.min_track_boxes,
+            )  # fmt: skip
     warn_skipped(skipped)
-    return KittiRunReport(written, skipped)
+    report = KittiRunReport(written, skipped, summary)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(report.summary(), indent=1) + "\n")
+    return report
