@@ -61,7 +61,7 @@ SMALL = {
     ],
 }  # fmt: skip
 # The tracking runs: as the doc says (the twin has three frames a sequence), two torch threads.
-SHORT_TRACKING = ["--threads", "2"]
+SHORT_TRACKING = ["--threads", "2", "--no-progress"]
 
 
 def doc_blocks(text: str) -> list[tuple[str, list[str]]]:
@@ -135,6 +135,8 @@ def _for_the_twin(argv: list[str], twin: Path) -> list[str]:
         argv += [*SHORT_TRAINING, *SMALL[experiment]]
     elif prog == "jrmot-track":
         argv += SHORT_TRACKING
+    elif prog == "jrmot-eval":
+        argv += ["--no-progress"]
     return argv
 
 
@@ -203,7 +205,7 @@ def test_the_walkthrough_runs_on_a_twin_of_the_download(tmp_path: Path) -> None:
         ["jrmot-eval", "--mode", "jrdb3d", "--gt-dir", str(train_root),
          "--results", "runs/track_val_oracle/jrdb",
          "--seqmap", "runs/track_val_oracle/evaluate_tracking.seqmap",
-         "--out", "runs/track_val_oracle/metrics.json"],
+         "--out", "runs/track_val_oracle/metrics.json", "--no-progress"],
     ]  # fmt: skip
     stdout = _run_all([*(_for_the_twin(argv, twin) for argv in doc), *oracle], work)
     outputs = {shlex.join(argv): out for argv, out in zip(doc, stdout, strict=False)}
@@ -260,14 +262,16 @@ def test_the_walkthrough_runs_on_a_twin_of_the_download(tmp_path: Path) -> None:
         for boxes in JRDBDataset(train_root).sequence(name).labels_3d().values()
     )
     for run in ("track_val", "track_val_oracle"):
-        scores = json.loads((work / "runs" / run / "metrics.json").read_text())["pedestrian"]
+        written = json.loads((work / "runs" / run / "metrics.json").read_text())
+        assert written.get("missing_sequences", []) == []
+        scores = written["pedestrian"]  # percentages
         assert 0 < scores["GT_Dets"] <= labels
         assert scores["CLR_TP"] + scores["CLR_FN"] == scores["GT_Dets"]
-        assert 0.0 <= scores["HOTA"] <= 1.0
+        assert 0.0 <= scores["HOTA"] <= 100.0
         rows = sum(
             len(read_jrdb_tracking_file(p).frame)
             for p in (work / "runs" / run / "jrdb").glob("*.txt")
         )
         assert scores["Dets"] == rows
         if run == "track_val_oracle":  # the labels as detections: tracks to score
-            assert rows > 0 and scores["IDs"] > 0
+            assert rows > 0 and scores["IDs"] > 0 and scores["HOTA"] > 0.0
