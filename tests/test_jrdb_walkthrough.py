@@ -190,7 +190,7 @@ def _run_all(commands: list[list[str]], cwd: Path) -> list[str]:
     return [(cwd / f"cmd{k}.out").read_text() for k in range(len(commands))]
 
 
-@pytest.mark.slow  # ~3 minutes on 2 loaded cores: the twin, four trainings, a sweep, tracking
+@pytest.mark.slow  # 90-175 s on 2 shared cores: the twin, four trainings, a sweep, tracking
 def test_the_walkthrough_runs_on_a_twin_of_the_download(tmp_path: Path) -> None:
     twin, work = tmp_path / "jrdb", tmp_path / "work"
     work.mkdir()
