@@ -87,7 +87,15 @@ def _add_input_args(src) -> None:
     src.add_argument(
         "--max-frames", type=int, default=None, help="only the first N frames of each sequence"
     )
-    src.add_argument("--on-bad-frame", choices=("skip", "raise"), default="skip")
+    src.add_argument(
+        "--on-bad-frame",
+        choices=("skip", "raise"),
+        default="skip",
+        help="a frame that cannot be read: skip it (counted, in timings.json) or stop",
+    )
+    src.add_argument(
+        "--strict", action="store_true", help="any skipped frame is an error (--on-bad-frame raise)"
+    )
 
 
 def _add_model_args(mdl) -> None:
@@ -223,6 +231,8 @@ def main(argv: list[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    if args.strict:
+        args.on_bad_frame = "raise"
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",

@@ -244,6 +244,11 @@ def test_corrupt_image_and_missing_scan_are_counted_and_the_rest_tracked(world, 
                 "raise",
             ]
         )
+    with pytest.raises(SourceError, match=r"000002.jpg: frame 2"):  # --strict: the same
+        track_raw.main(
+            ["--root", str(bad), "--sequences", SEQ, "--bundle", str(bundle), "--out", str(out)]
+            + ["--strict"]
+        )
 
 
 def test_a_bundle_of_another_schema_version_is_refused(world, tmp_path):
