@@ -90,7 +90,10 @@ def main() -> None:
                     f"{r['class']}{'/mbest' if r['overrides'] else ''}": r["fps_median"]
                     for r in results
                 },
-                "ab3dmot_fps_this_kind_of_machine": {"Car": "83-132", "Pedestrian": "131-436"},
+                # a reference, not a measurement of this run: AB3DMOT 61f3bd7's track() on the
+                # same detections, timed side by side on this kind of machine on 2026-12-17
+                # (median frames/s; README "Tracking speed"); rerun a peer here to compare
+                "ab3dmot_fps_reference_2026_12_17": {"Car": 67.7, "Pedestrian": 416.9},
                 "python": platform.python_version(),
                 "numpy": np.__version__,
             }
