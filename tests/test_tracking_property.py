@@ -216,8 +216,10 @@ def test_hostile_stream_2d_tracker():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [10, 11])
-def test_hostile_stream_3d_tracker_20000_frames(seed):
+def test_hostile_stream_3d_tracker_20000_frames():
+    """One seed in CI's slow set (about 4 minutes on a loaded 2-core machine); others by hand:
+    ``_run_3d(seed, 20000)``."""
+    seed = 10
     r = _run_3d(seed, 20000)
     print(f"\n3D tracker, 20,000 hostile frames (seed {seed}): {r}")
 
