@@ -146,13 +146,18 @@ def test_every_console_script_answers_help_from_any_folder(venv, script, tmp_pat
 
 
 @pytest.mark.slow
-def test_installed_train_runs_a_fast_dev_run_on_a_generated_set(venv, tmp_path):
-    gen = run([str(venv / "jrmot-generate"), "--out", "data/sample_jrdb", "--sequences", "2",
-               "--frames", "30", "--width", "752", "--quiet"], cwd=tmp_path)  # fmt: skip
+def test_installed_jrdb_recipe_trains_on_a_jrdb_download_twin(venv, tmp_path):
+    """The JRDB user's first step, installed: a folder laid out as the JRDB download (no
+    splits.json: the official split), one key for its root, a fast_dev_run of jrdb_reid."""
+    gen = run([str(venv / "jrmot-generate"), "--layout", "jrdb-download", "--out", "twin",
+               "--quiet"], cwd=tmp_path)  # fmt: skip
     assert gen.returncode == 0, gen.stderr[-4000:]
     done = run(
-        [str(venv / "jrmot-train"), "experiment=sample_reid", "debug=fast_dev_run"], tmp_path
-    )
+        [str(venv / "jrmot-train"), "experiment=jrdb_reid", f"paths.jrdb_root={tmp_path / 'twin'}",
+         "debug=fast_dev_run", "model.net.weights=null"],
+        tmp_path,
+        timeout=900,
+    )  # fmt: skip
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-4000:]
     out = done.stdout + done.stderr
     assert "`Trainer.fit` stopped: `max_steps=1` reached." in out and "val/mAP" in out
