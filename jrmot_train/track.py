@@ -151,7 +151,7 @@ def _scores_from_file(path: Path, classes: list[str]) -> dict:
     data = yaml.safe_load(path.read_text()) or {}
     missing = [c for c in classes if c not in data]
     if missing:
-        raise SystemExit(f"{path}: no score calibration for class(es) {missing}")
+        raise ConfigError(f"{path}: no score calibration for class(es) {missing}")
     return {c: TrackerConfig.from_dict({"scores": data[c]}, f"{path}:{c}").scores for c in classes}
 
 

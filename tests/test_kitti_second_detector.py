@@ -145,3 +145,14 @@ def test_wrong_detector_table_warns_and_an_empty_class_is_an_error(roots, tmp_pa
     assert errors and "birth_min_score" in errors[0]
     rows = {(r["class"], r["sequence"]): r for r in summary["rows"]}
     assert rows[("Car", "0000")]["detections"] > 0 and rows[("Car", "0000")]["boxes"] == 0
+
+
+@pytest.mark.data
+def test_a_score_file_without_a_class_is_one_line_error(shared_data, tmp_path, capsys):
+    scores = tmp_path / "scores.yaml"
+    scores.write_text("Car: {detector: other, quantiles: [0.0, 1.0]}\n")
+    root = shared_data / "kitti_tracking"
+    argv = ["kitti", "--root", str(root), "--out", str(tmp_path / "out"), "--scores", str(scores)]
+    assert track_main(argv) == 2
+    err = capsys.readouterr().err
+    assert "no score calibration for class(es) ['Pedestrian']" in err and "Traceback" not in err
