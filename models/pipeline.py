@@ -113,9 +113,7 @@ class Pipeline:
         with self.timer.time("frame"):
             detections = self.detect(frame)
             with self.timer.time("track"):
-                fin = detections.to_frame_input(frame.frame)
-                fin.timestamp = frame.timestamp  # as run_sequence: predict over the real time
-                return self.tracker.step(fin)
+                return self.tracker.step(detections.to_frame_input(frame.frame, frame.timestamp))
 
     def reset(self) -> None:
         """Start a new sequence: no tracks, ids from 1 again; the models stay loaded."""

@@ -342,8 +342,8 @@ def test_run_sequence_hands_the_sensor_timestamps_to_the_tracker():
         def __len__(self) -> int:
             return 0
 
-        def to_frame_input(self, frame: int) -> FrameInput:
-            return FrameInput(frame)
+        def to_frame_input(self, frame: int, timestamp: float | None = None) -> FrameInput:
+            return FrameInput(frame, timestamp=timestamp)
 
     seen: list[float | None] = []
 

@@ -55,9 +55,10 @@ class FrameDetections:
     def __len__(self) -> int:
         return len(self.boxes2d)
 
-    def to_frame_input(self, frame: int):
+    def to_frame_input(self, frame: int, timestamp: float | None = None):
         """The tracker's ``FrameInput``: 3D detections (with their 2D box and fused feature) and
-        2D-only detections (with their re-id feature)."""
+        2D-only detections (with their re-id feature); ``timestamp`` (sensor seconds) lets the
+        tracker predict over the real time."""
         from tracking.types import Detections2D, Detections3D, FrameInput
 
         m = self.has3d
@@ -71,7 +72,7 @@ class FrameDetections:
         f2 = self.f2d[~m].astype(np.float64)
         f2 = f2 / np.maximum(np.linalg.norm(f2, axis=1, keepdims=True), 1e-12)
         d2 = Detections2D(boxes=self.boxes2d[~m], scores=self.scores[~m], features=f2)
-        return FrameInput(frame=frame, dets3d=d3, dets2d=d2)
+        return FrameInput(frame=frame, dets3d=d3, dets2d=d2, timestamp=timestamp)
 
 
 def _check(arr: np.ndarray, shape: tuple[int | None, ...], stage: str, where: str) -> np.ndarray:

@@ -183,9 +183,7 @@ def run_sequence(
                 points = sf.points_base(source.lidar_to_base)
                 dets = block(sf.image, points, source.camera, timer, where, sf.frame)
                 with timer.time("track"):
-                    fin = dets.to_frame_input(sf.frame)
-                    fin.timestamp = sf.timestamp  # the tracker predicts over the real time
-                    ts = tracker.step(fin)
+                    ts = tracker.step(dets.to_frame_input(sf.frame, sf.timestamp))
             n_det += len(dets)
             n_det3 += int(dets.has3d.sum())
             tracksets.append(ts)

@@ -18,7 +18,7 @@ from scipy.optimize import linear_sum_assignment
 
 from tracking.box_models import PinholeBoxModel
 from tracking.config import LifecycleConfig, OutputConfig, TrackerConfig
-from tracking.geometry.boxes import ground_to_kitti_camera
+from tracking.geometry.boxes import ground_to_kitti_camera, observation_angle
 from tracking.geometry.iou import iou2d
 from tracking.io.errors import DataFormatError
 from tracking.io.kitti.calib import KittiCalib, read_kitti_calib
@@ -132,7 +132,7 @@ def tracksets_to_kitti(tracksets: list[TrackSet], cls: str, source: str = "") ->
     no3d = np.isnan(k).any(axis=1)
     k[no3d] = [-1, -1, -1, -1000, -1000, -1000, -10]  # KITTI's placeholder for rows without 3D
     n = len(k)
-    alpha = (k[:, 6] - np.arctan2(k[:, 3], k[:, 5]) + np.pi) % (2 * np.pi) - np.pi
+    alpha = observation_angle(k)
     return KittiObjects(
         frame=frame[keep],
         track_id=ids[keep],
