@@ -220,9 +220,19 @@ def _variant_done(d: Demo, name: str) -> bool:
     return (folder / "timings.json").exists() or (folder / "from_detections.json").exists()
 
 
+# pipeline switches that only pick which saved feature the tracker gets: re-tracked from the
+# full pipeline's saved detections (which hold f2d, f3d and the fused feature)
+REPLAYABLE_SWITCHES = frozenset({"appearance"})
+
+
+def _replayable(spec: dict) -> bool:
+    return set(spec.get("pipeline") or {}) <= REPLAYABLE_SWITCHES
+
+
 def _track_variant_from_detections(d: Demo, name: str, spec: dict, detections: Path) -> None:
     """A tracker-only variant re-tracks the full pipeline's saved detections (``jrmot-track npz``):
-    the detection block is by far the slowest stage and its output does not depend on the tracker."""
+    the detection block is by far the slowest stage and its output does not depend on the tracker
+    (nor on ``--appearance``, which picks one of the saved features)."""
     from jrmot_train import track as track_cli
 
     out = d.out / "tracks" / name
@@ -258,7 +268,7 @@ def stage_track(d: Demo) -> None:
             continue
         spec = spec or {}
         try:
-            if name != base and not spec.get("pipeline") and detections.is_dir():
+            if name != base and _replayable(spec) and detections.is_dir():
                 _track_variant_from_detections(d, name, spec, detections)
                 continue
             argv = [
@@ -277,7 +287,9 @@ def stage_track(d: Demo) -> None:
                 *variant_argv(spec),
             ]
             if name == base:
-                argv += ["--bev", "--panorama", "--mp4", "--save-detections"]
+                argv += ["--save-detections"]
+                if c.get("pictures", True):  # per-frame BEV + panorama of every test frame
+                    argv += ["--bev", "--panorama", "--mp4"]
             track_raw.main(argv)
         except (ValueError, OSError, RuntimeError) as err:
             failed.append(f"{name}: {str(err).splitlines()[0]}")

@@ -107,6 +107,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="JRDB calibration dir: enables the panorama 2D update",
     )
     n.add_argument("--formats", default="jrdb,kitti")
+    n.add_argument(
+        "--appearance",
+        choices=("fused", "reid", "f3d"),
+        default="fused",
+        help="feature of 3D rows: 'features' (fused), 'f2d' or 'f3d' (raw mode's --appearance)",
+    )
     _tracker_args(n, "jrdb")
 
     j = sub.add_parser(
@@ -262,7 +268,10 @@ def _npz_files(paths: list[Path]) -> list[Path]:
 def run_npz_cmd(args) -> int:
     from tracking.runners.npz import read_detections_npz
 
-    return _run_base_frame(args, (read_detections_npz(p) for p in _npz_files(args.detections)))
+    files = _npz_files(args.detections)
+    return _run_base_frame(
+        args, (read_detections_npz(p, appearance=args.appearance) for p in files)
+    )
 
 
 def run_jrdb_cmd(args) -> int:

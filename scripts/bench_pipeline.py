@@ -110,19 +110,53 @@ def fix_threads_and_seeds(threads: int, seed: int) -> dict:
 # ------------------------------------------------------------------------ the demo's engine
 
 
-def demo_config(budget: str, train_seed: int, time_caps: bool = False) -> dict:
+# the sample detector's tiling is sized for the demo's 144-row panorama (a 288 x 144 tile fills
+# its 160 x 320 letterbox); a taller panorama scales the tile, the overlap and the smallest
+# labelled person with its height, so the detector sees people at the demo's pixel scale and its
+# letterbox holds image, not padding (at 480 rows: 6 tiles of 960 columns instead of 20 of 288)
+DEMO_PANORAMA_ROWS = 144
+DEMO_TILING = {"model.tiling.tile_width": 288, "model.tiling.overlap": 96, "data.min_height": 8}
+
+
+def detector_scale_overrides(panorama_rows: int) -> list[str]:
+    """Hydra overrides of the sample detector recipe for panoramas ``panorama_rows`` tall."""
+    if panorama_rows == DEMO_PANORAMA_ROWS:
+        return []
+    k = panorama_rows / DEMO_PANORAMA_ROWS
+    return [f"{key}={round(v * k)}" for key, v in DEMO_TILING.items()]
+
+
+def panorama_rows(data: Path) -> int:
+    """The panorama height that ``<data>/calibration/defaults.yaml`` states."""
+    from tracking.pipeline.panorama_check import require_panorama_size_calibration
+
+    return require_panorama_size_calibration(data / "calibration")[1]
+
+
+def demo_config(
+    budget: str,
+    train_seed: int,
+    time_caps: bool = False,
+    rows: int = DEMO_PANORAMA_ROWS,
+    preset: str | None = None,
+) -> dict:
     """The demo's config with the benchmark's variants, training seed and budget.
 
     Training budgets are the recipes' step limits (max_epochs x limit_train_batches /
     batches_per_epoch), the same work on every machine (the demo itself no longer caps by
     wall-clock). ``time_caps=True`` adds a ``+trainer.max_time`` of each stage's ``budget_s``,
-    as the demo did until 2026-12-17, to measure what such caps do to the spread.
+    as the demo did until 2026-12-17, to measure what such caps do to the spread. ``rows``: the
+    benchmark set's panorama height (the detector's tiling follows it). ``preset``: the tracker
+    preset (default: the demo's). No per-frame pictures while tracking (``draw_pictures`` draws
+    the benchmark's own afterwards).
     """
     from jrmot_train.demo import DEFAULT_CONFIG
 
     cfg = copy.deepcopy(yaml.safe_load(DEFAULT_CONFIG.read_text()))
     for model, c in cfg["train"].items():
         overrides = TINY_TRAIN[model] if budget == "tiny" else list(c.get("overrides", []))
+        if model == "detector":
+            overrides = overrides + detector_scale_overrides(rows)
         overrides = [o for o in overrides if "trainer.max_time" not in o]
         if time_caps:
             m, sec = divmod(int(c.get("budget_s", 60)), 60)
@@ -132,13 +166,24 @@ def demo_config(budget: str, train_seed: int, time_caps: bool = False) -> dict:
         c["overrides"] = overrides + [f"seed={train_seed}", "trainer.deterministic=warn"]
     cfg["track"]["variants"] = copy.deepcopy(VARIANTS)
     cfg["track"].pop("ablations", None)
+    cfg["track"]["pictures"] = False
+    if preset is not None:
+        cfg["track"]["preset"] = preset
     return cfg
 
 
 def seed_run(
-    out: Path, data: Path, budget: str, train_seed: int, resume: bool, console, time_caps: bool
+    out: Path,
+    data: Path,
+    budget: str,
+    train_seed: int,
+    resume: bool,
+    console,
+    time_caps: bool,
+    preset: str | None = None,
+    stages: tuple[str, ...] = TRAIN_STAGES,
 ):
-    """Train, export and track every variant for one training seed (the demo's stages)."""
+    """Train, export and track every variant for one training seed (the demo's ``stages``)."""
     from jrmot_train.demo import Demo, run_stages
 
     out.mkdir(parents=True, exist_ok=True)
@@ -148,8 +193,9 @@ def seed_run(
         link.symlink_to(data.resolve(), target_is_directory=True)
     elif link.resolve() != data.resolve():
         raise SystemExit(f"{link} points to {link.resolve()}, not {data.resolve()}")
-    d = Demo(out.resolve(), demo_config(budget, train_seed, time_caps), resume=resume)
-    run_stages(d, set(TRAIN_STAGES), resume, console)
+    cfg = demo_config(budget, train_seed, time_caps, panorama_rows(data), preset)
+    d = Demo(out.resolve(), cfg, resume=resume)
+    run_stages(d, set(stages), resume, console)
     return d
 
 
@@ -326,9 +372,11 @@ def draw_pictures(run: Path, data: Path, frame_variants: list[str], mp4: bool) -
 def _raw_detections(tracks_root: Path, variant: str, name: str) -> dict | None:
     """frame (R,), boxes3d (R, 7) base frame (NaN rows: 2D-only), boxes2d (R, 4) panorama xyxy
     of the detections ``variant`` tracked, where they were saved (else None)."""
+    from jrmot_train.demo import _replayable
+
     if variant in (GT3D, GT3D_JRDB):
         folder = tracks_root / f"{GT3D}_detections"
-    elif VARIANTS.get(variant, {}).get("pipeline"):
+    elif variant in VARIANTS and not _replayable(VARIANTS[variant]):
         folder = tracks_root / variant / "detections"  # its own detection block's output
     else:
         folder = tracks_root / "jrmot" / "detections"  # tracker-only: the full pipeline's
@@ -384,9 +432,35 @@ def cmd_run(args) -> int:
     per_seed: dict[int, dict] = {}
     status: dict[int, dict] = {}
     seconds: dict[int, dict] = {}
+    if args.train_only:  # bundles for tuning on val (scripts/tune_jrdb.py); no tracking
+        stages = tuple(st for st in TRAIN_STAGES if st != "track")
+        for s in seeds:
+            console.print(f"[bold]training seed {s}[/bold]")
+            d = seed_run(
+                out / f"seed_{s}",
+                data,
+                args.budget,
+                s,
+                args.resume,
+                console,
+                args.time_caps,
+                args.preset,
+                stages,
+            )
+            print(json.dumps({"seed": s, "bundle": str(d.bundle), "status": d.status}))
+        return 0
     for s in seeds:
         console.print(f"[bold]training seed {s}[/bold]")
-        d = seed_run(out / f"seed_{s}", data, args.budget, s, args.resume, console, args.time_caps)
+        d = seed_run(
+            out / f"seed_{s}",
+            data,
+            args.budget,
+            s,
+            args.resume,
+            console,
+            args.time_caps,
+            args.preset,
+        )
         status[s], seconds[s] = dict(d.status), {k: round(v, 1) for k, v in d.seconds.items()}
         if d.status.get("track", "").startswith("ok") or any(
             (d.out / "tracks" / v / "jrdb").is_dir() for v in VARIANTS
@@ -408,7 +482,9 @@ def cmd_run(args) -> int:
         "time_caps": args.time_caps,
         "train_overrides": {
             m: c["overrides"]
-            for m, c in demo_config(args.budget, seeds[0], args.time_caps)["train"].items()
+            for m, c in demo_config(
+                args.budget, seeds[0], args.time_caps, panorama_rows(data), args.preset
+            )["train"].items()
         },
         "data": str(data),
         "generator": json.loads((data / "generator.json").read_text()).get("extra", {}),
@@ -416,7 +492,7 @@ def cmd_run(args) -> int:
         "training_seeds": seeds,
         "bootstrap": {"resamples": args.bootstrap, "seed": args.seed, "over": "sequences"},
         "reproducibility": env,
-        "preset": "jrdb_sample (conf/demo/default.yaml track.preset)",
+        "preset": args.preset or "jrdb_sample (conf/demo/default.yaml track.preset)",
         "variants": {
             **VARIANTS,
             GT3D: {**GT3D_SPEC, "noise": GT3D_NOISE},
@@ -473,11 +549,19 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--data-seed", type=int, default=DEFAULT_SEED, help="tiny set's seed")
     r.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples")
     r.add_argument("--threads", type=int, default=2)
+    r.add_argument(
+        "--preset", default=None, help="tracker preset of every variant (default: the demo's)"
+    )
     r.add_argument("--resume", action="store_true", help="keep stages whose outputs exist")
     r.add_argument(
         "--time-caps",
         action="store_true",
         help="keep the demo's wall-clock training caps (machine-dependent; to reproduce the demo)",
+    )
+    r.add_argument(
+        "--train-only",
+        action="store_true",
+        help="train and export the bundles only (then tune on val; --resume tracks them later)",
     )
     r.add_argument("--no-pictures", action="store_true")
     r.add_argument(

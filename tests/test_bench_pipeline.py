@@ -139,6 +139,32 @@ def test_demo_config_sets_seed_budget_and_variants(bp):
     assert any("max_time" in o for o in capped["train"]["reid"]["overrides"])
 
 
+def test_detector_tiling_follows_the_panorama_height(bp):
+    """At the demo's 144 rows the recipe is unchanged; at JRDB's 480 rows the tile, overlap and
+    smallest person scale by 480/144, so a 960 x 480 tile fills the 160 x 320 letterbox at the
+    demo's pixel scale (6 tiles per 3760-column panorama instead of 20)."""
+    from models.detection.tiling import TilingConfig, tile_layout
+
+    assert bp.detector_scale_overrides(144) == []
+    got = bp.detector_scale_overrides(480)
+    assert got == ["model.tiling.tile_width=960", "model.tiling.overlap=320", "data.min_height=27"]
+    assert len(tile_layout(3760, TilingConfig(tile_width=960, overlap=320))[0]) == 6
+    assert len(tile_layout(3760, TilingConfig(tile_width=288, overlap=96))[0]) == 20
+    cfg = bp.demo_config("demo", 0, rows=480, preset="jrdb")
+    assert set(got) <= set(cfg["train"]["detector"]["overrides"])
+    assert not set(got) & set(cfg["train"]["reid"]["overrides"])
+    assert cfg["track"]["preset"] == "jrdb" and cfg["track"]["pictures"] is False
+
+
+def test_feature_ablations_replay_saved_detections_others_rerun_the_block(bp):
+    from jrmot_train.demo import _replayable
+
+    replayed = [v for v, spec in bp.VARIANTS.items() if _replayable(spec)]
+    assert [v for v in bp.VARIANTS if v not in replayed] == ["oracle_2d"]
+    assert _replayable({"pipeline": {"appearance": "f3d"}, "tracker": {"a": 1}})
+    assert not _replayable({"pipeline": {"appearance": "reid", "box3d": "centroid"}})
+
+
 @pytest.mark.slow
 def test_tiny_budget_end_to_end(tmp_path):
     """Trains the four models for a few steps, tracks 2 short sequences with every variant."""

@@ -326,3 +326,48 @@ def test_saved_detections_retrack_to_the_same_tracks(world, tmp_path):
     raw = SequenceTracks.load_npz(out / "tracks" / f"{SEQ}.npz")
     np.testing.assert_array_equal(again.ids, raw.ids)
     np.testing.assert_array_equal(again.boxes, raw.boxes)
+
+
+@pytest.mark.parametrize("appearance", ["reid", "f3d"])
+def test_saved_detections_replay_the_appearance_ablations(world, tmp_path, appearance):
+    """`jrmot-track npz --appearance A` replays `jrmot-track raw --appearance A` bit for bit, and
+    the full pipeline's saved detections hold the same boxes and features as the ablation's run
+    (the benchmark re-tracks them instead of re-running the detection block)."""
+    from jrmot_train import track as track_cli
+
+    root, bundle = world
+    common = ["--root", str(root), "--sequences", SEQ, "--bundle", str(bundle), "--device", "cpu"]
+    common += ["--formats", "kitti", "--score-threshold", "0", "--save-detections"]
+    # the tiny bundle's F-PointNet finds no valid box: labels through model-free 3D stages
+    common += ["--detector", "labels", "--box3d", "centroid", "--fusion", "concat"]
+    fused, ablated = tmp_path / "fused", tmp_path / "ablated"
+    assert track_raw.main([*common, "--out", str(fused)]) == 0
+    assert track_raw.main([*common, "--out", str(ablated), "--appearance", appearance]) == 0
+    replay = tmp_path / "replay"
+    argv = ["npz", "--detections", str(ablated / "detections"), "--out", str(replay)]
+    argv += ["--jrdb-calib", str(root / "calibration"), "--formats", "kitti"]
+    assert track_cli.main([*argv, "--appearance", appearance]) == 0
+    want = SequenceTracks.load_npz(ablated / "tracks" / f"{SEQ}.npz")
+    got = SequenceTracks.load_npz(replay / "tracks" / f"{SEQ}.npz")
+    assert len(want.ids) > 0
+    np.testing.assert_array_equal(got.ids, want.ids)
+    np.testing.assert_array_equal(got.boxes, want.boxes)
+    with (
+        np.load(fused / "detections" / f"{SEQ}.npz") as a,
+        np.load(ablated / "detections" / f"{SEQ}.npz") as b,
+    ):
+        for key in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f3d"):
+            np.testing.assert_array_equal(a[key], b[key])
+        # re-id on CPU is reproducible to float32 rounding between two runs, not bitwise
+        np.testing.assert_allclose(a["f2d"], b["f2d"], rtol=0, atol=1e-6)
+        assert a["features"].shape[1] != b["features"].shape[1]  # fused vs the ablation's
+
+
+def test_npz_appearance_names_the_missing_key(tmp_path):
+    from tracking.runners.npz import DetectionsFileError, read_detections_npz
+
+    path = tmp_path / "s.npz"
+    np.savez(path, frame=np.zeros(1, np.int64), scores=np.ones(1), boxes3d=np.zeros((1, 7)))
+    with pytest.raises(DetectionsFileError, match=r"s\.npz: appearance 'f3d' needs key 'f3d'"):
+        read_detections_npz(path, appearance="f3d")
+    assert len(read_detections_npz(path)[1]) == 1

@@ -26,3 +26,10 @@ def appearance_cost(track_features: np.ndarray, det_features: np.ndarray) -> Flo
     """(E,) squared L2 distance of paired feature vectors (E, F)."""
     d = np.asarray(track_features, dtype=np.float64) - np.asarray(det_features, dtype=np.float64)
     return np.einsum("ef,ef->e", d, d)
+
+
+def unit_rows(f2d: np.ndarray) -> np.ndarray:
+    """(N, F) re-id features -> float64 rows of unit length: the 2D-only round compares them by
+    L2 distance, as re-id embeds. The one rule for the live block and the saved-detection reader."""
+    f = np.asarray(f2d).astype(np.float64)
+    return f / np.maximum(np.linalg.norm(f, axis=1, keepdims=True), 1e-12) if f.ndim == 2 else f

@@ -13,6 +13,7 @@ from typing import Literal, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from tracking.costs import unit_rows
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import FloatArray
 from tracking.pipeline.crops import crop_panorama
@@ -42,6 +43,8 @@ class FrameDetections:
     has3d: (N,) bool, a 3D box was estimated. boxes3d: (N, 7) float64 [x, y, z, l, w, h, yaw],
     NaN rows where ``has3d`` is False. f3d: (N, D3) float32 (zeros where not has3d).
     features: (N, D) float32 the appearance the tracker uses for 3D detections (fused by default).
+    timestamp: sensor seconds of the frame, where ``run_sequence`` kept the detections for
+        saving (the block itself does not know the clock); None otherwise.
     """
 
     boxes2d: FloatArray
@@ -51,6 +54,7 @@ class FrameDetections:
     boxes3d: FloatArray
     f3d: NDArray[np.float32]
     features: NDArray[np.float32]
+    timestamp: float | None = None
 
     def __len__(self) -> int:
         return len(self.boxes2d)
@@ -62,16 +66,16 @@ class FrameDetections:
         from tracking.types import Detections2D, Detections3D, FrameInput
 
         m = self.has3d
+        f2 = unit_rows(self.f2d)
         d3 = Detections3D(
             boxes=self.boxes3d[m],
             scores=self.scores[m],
             boxes2d=self.boxes2d[m],
             features=self.features[m].astype(np.float64),
+            # keeps the tracks' 2D appearance current for the 2D-only round
+            features2d=f2[m] if len(f2) else None,
         )
-        # the 2D-only round compares re-id features by L2 distance: unit length, as re-id embeds
-        f2 = self.f2d[~m].astype(np.float64)
-        f2 = f2 / np.maximum(np.linalg.norm(f2, axis=1, keepdims=True), 1e-12)
-        d2 = Detections2D(boxes=self.boxes2d[~m], scores=self.scores[~m], features=f2)
+        d2 = Detections2D(boxes=self.boxes2d[~m], scores=self.scores[~m], features=f2[~m])
         return FrameInput(frame=frame, dets3d=d3, dets2d=d2, timestamp=timestamp)
 
 

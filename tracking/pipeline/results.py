@@ -73,8 +73,10 @@ def write_jrdb(path: Path, tracks: SequenceTracks) -> None:
 def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: list) -> None:
     """The detection block's per-frame output, concatenated with a ``frame`` column.
 
-    The format of ``tracking.runners.npz`` (``jrmot-track npz``), holding exactly what the tracker
-    was given: ``f2d`` L2-normalised as ``FrameDetections.to_frame_input`` hands it over.
+    The format of ``tracking.runners.npz`` (``jrmot-track npz``): every array as the block
+    returned it (``f2d`` as re-id gave it; the reader makes its rows unit length with
+    ``tracking.costs.unit_rows``, as ``FrameDetections.to_frame_input`` does), so a replay hands
+    the tracker the same numbers, bit for bit, for every ``--appearance``.
     """
     rows: dict[str, list[NDArray]] = {
         k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f2d", "f3d", "features")
@@ -84,19 +86,20 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
         for k in list(rows)[1:]:
             rows[k].append(getattr(d, k))
 
-    if rows["f2d"]:
-        unit = [f.astype(np.float64) for f in rows["f2d"]]
-        rows["f2d"] = [
-            f / np.maximum(np.linalg.norm(f, axis=1, keepdims=True), 1e-12) for f in unit
-        ]
-
     def cat(k):
         parts = [p for p in rows[k] if len(p)]
         return np.concatenate(parts) if parts else np.zeros(0)
 
+    arrays = {k: cat(k) for k in rows}
+    timed = [(f, d.timestamp) for f, d in zip(frame_ids, dets, strict=True)]
+    timed = [(f, t) for f, t in timed if t is not None]
+    if timed:  # the reader's optional clock keys: a replay predicts over the same dt
+        arrays["timestamp_frames"] = np.array([f for f, _ in timed], np.int64)
+        arrays["timestamps"] = np.array([t for _, t in timed], np.float64)
+
     def write(p: Path) -> None:
         with open(p, "wb") as fh:
-            np.savez(fh, sequence=sequence, **{k: cat(k) for k in rows})
+            np.savez(fh, sequence=sequence, **arrays)
 
     atomic_write(path, write)
 

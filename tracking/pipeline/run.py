@@ -11,7 +11,7 @@ import logging
 import os
 import tempfile
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Protocol
 
@@ -189,7 +189,7 @@ def run_sequence(
             tracksets.append(ts)
             frame_ids.append(sf.frame)
             if keep_detections:
-                kept.append(dets)
+                kept.append(replace(dets, timestamp=sf.timestamp))
             if pictures is not None:
                 pictures(sf.frame, sf.image, points, ts)
             advance()

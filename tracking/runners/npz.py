@@ -9,14 +9,19 @@ over all frames, one per detection:
     has3d     (R,)   bool     the row has a 3D box (else it is a 2D-only detection)
     boxes3d   (R, 7) float64  [x, y, z, l, w, h, yaw], ground/base frame (ignored where ~has3d)
     features  (R, F) float    fused appearance feature of 3D rows (optional; zero columns: none)
-    f2d       (R, F2) float   2D appearance feature (optional; used by the 2D-only round)
+    f2d       (R, F2) float   2D appearance feature (optional; used by the 2D-only round and
+                              to keep tracks' 2D appearance current; read as unit rows)
+    f3d       (R, F3) float   3D shape feature (optional; F-PointNet's penultimate layer)
     sequence  ()     str      sequence name (optional; the file stem otherwise)
     timestamp_frames (K,) int64   frames with a timestamp (optional, with ``timestamps``; older
     timestamps       (K,) float64 files have neither: the tracker then uses the fixed frame rate)
                               seconds of those frames (sensor clock); every frame of a
                               detection row needs one when present
 
-Optional keys may be absent. A file of only 3D rows needs just ``frame``, ``scores``,
+Optional keys may be absent. ``appearance`` picks the feature 3D rows carry into the tracker:
+``"fused"`` reads ``features``, ``"reid"`` ``f2d`` and ``"f3d"`` ``f3d`` (the ablations of
+``jrmot-track raw --appearance``, replayed from one saved detection block); a named key that is
+missing is an error. A file of only 3D rows needs just ``frame``, ``scores``,
 ``boxes3d``. Rows need not be sorted. Frames run from 0 to ``max(frame)`` (or ``--n-frames``).
 """
 
@@ -28,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tracking.costs import unit_rows
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackerInputError
 
 
@@ -52,13 +58,19 @@ def _get(z, path: Path, key: str, shape_tail: tuple, n: int | None, required: bo
     return arr
 
 
+# which NPZ key 3D rows take their tracker appearance from, per ``appearance`` choice
+APPEARANCE_KEYS = {"fused": "features", "reid": "f2d", "f3d": "f3d"}
+
+
 def read_detections_npz(
-    path: str | Path, n_frames: int | None = None
+    path: str | Path, n_frames: int | None = None, appearance: str = "fused"
 ) -> tuple[str, list[FrameInput]]:
     """(sequence name, one FrameInput per frame) from a detection NPZ."""
     p = Path(path)
+    if appearance not in APPEARANCE_KEYS:
+        raise ValueError(f"appearance {appearance!r}: expected one of {sorted(APPEARANCE_KEYS)}")
     try:
-        return _read_npz(p, n_frames)
+        return _read_npz(p, n_frames, appearance)
     except (zipfile.BadZipFile, EOFError, zlib.error) as err:
         raise DetectionsFileError(
             f"{p}: not a readable NPZ file ({type(err).__name__}: {err}); truncated or corrupt?"
@@ -69,7 +81,7 @@ def read_detections_npz(
         raise DetectionsFileError(f"{p}: not a readable NPZ file ({err})") from None
 
 
-def _read_npz(p: Path, n_frames: int | None) -> tuple[str, list[FrameInput]]:
+def _read_npz(p: Path, n_frames: int | None, appearance: str) -> tuple[str, list[FrameInput]]:
     with np.load(p, allow_pickle=False) as z:
         frame_raw = _get(z, p, "frame", (), None, True)
         assert frame_raw is not None
@@ -83,7 +95,12 @@ def _read_npz(p: Path, n_frames: int | None) -> tuple[str, list[FrameInput]]:
         has3d = _get(z, p, "has3d", (), n, False)
         has3d = np.ones(n, dtype=bool) if has3d is None else has3d.astype(bool)
         boxes2d = _get(z, p, "boxes2d", (4,), n, False)
-        feats = _get(z, p, "features", (), n, False) if "features" in z.files else None
+        key = APPEARANCE_KEYS[appearance]
+        if appearance != "fused" and key not in z.files:
+            raise DetectionsFileError(
+                f"{p}: appearance '{appearance}' needs key '{key}' (have {sorted(z.files)})"
+            )
+        feats = _get(z, p, key, (), n, False) if key in z.files else None
         f2d = _get(z, p, "f2d", (), n, False) if "f2d" in z.files else None
         name = str(z["sequence"]) if "sequence" in z.files else p.stem
         stamps = _read_timestamps(z, p)
@@ -99,6 +116,8 @@ def _read_npz(p: Path, n_frames: int | None) -> tuple[str, list[FrameInput]]:
         return f.astype(np.float64)
 
     feats, f2d = usable(feats), usable(f2d)
+    if f2d is not None:  # unit rows, as the live detection block hands them over
+        f2d = unit_rows(f2d)
     total = int(frame.max()) + 1 if n else 0
     if n_frames is not None:
         if total > n_frames:
