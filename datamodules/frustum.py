@@ -32,7 +32,13 @@ from datamodules.frustum_frames import (
     kitti_object_frustum_frames,
 )
 from tracking.geometry.boxes import points_in_boxes3d
-from tracking.geometry.frustum import Camera, extract_frustum, frustum_mask, rotate_boxes_z
+from tracking.geometry.frustum import (
+    Camera,
+    extract_frustum,
+    frustum_mask,
+    project_cloud,
+    rotate_boxes_z,
+)
 from tracking.io.jrdb.splits import read_split
 
 __all__ = [
@@ -115,6 +121,7 @@ class FrustumDataset(Dataset):
                 f"in_channels={self.in_channels}"
             )
         pts = frame.points[:, : self.in_channels]
+        projected = project_cloud(frame.camera, pts) if len(frame.boxes2d) else None
         for k in range(len(frame.boxes2d)):
             cid = int(frame.class_ids[k])
             if not 0 <= cid < self.num_classes:
@@ -123,14 +130,18 @@ class FrustumDataset(Dataset):
                     f"expected 0..{self.num_classes - 1}"
                 )
             box = frame.boxes2d[k]
-            inside = frustum_mask(frame.camera, pts[:, :3], box)
+            inside = frustum_mask(frame.camera, pts[:, :3], box, projected)
             if inside.sum() < self.min_points:
                 self.skipped["too_few_frustum_points"] += 1
                 continue
             if not points_in_boxes3d(pts[inside, :3], frame.boxes3d[k : k + 1]).any():
                 self.skipped["no_points_in_box"] += 1
                 continue
-            pool = frustum_mask(frame.camera, pts[:, :3], _widen(box, widen)) if widen else inside
+            pool = (
+                frustum_mask(frame.camera, pts[:, :3], _widen(box, widen), projected)
+                if widen
+                else inside
+            )
             self._pools.append(
                 _Pool(
                     f"{frame.name}#{k}",

@@ -150,3 +150,36 @@ def test_sample_fixed_count():
     )
     with pytest.raises(FrustumError, match="empty"):
         sample_fixed_count(0, 4, rng)
+
+
+@pytest.mark.parametrize("make_camera", [_pinhole, _panorama])
+def test_one_projection_per_frame_gives_each_box_the_per_box_mask_bit_for_bit(make_camera):
+    """The fast path (``project_cloud`` once, shared by the frame's boxes) against the obvious
+    slow one (project the cloud again for every box), including seam-crossing panorama boxes."""
+    from tracking.geometry.frustum import project_cloud
+
+    cam = make_camera()
+    rng = np.random.default_rng(7)
+    pts = np.concatenate([rng.uniform(-30, 30, (20000, 2)), rng.uniform(-2, 3, (20000, 1))], 1)
+    pts = np.concatenate([pts, rng.uniform(0, 1, (20000, 1))], 1)  # + intensity
+    w, h = cam.width, cam.height
+    x1 = rng.uniform(-0.05 * w, w, 40)
+    y1 = rng.uniform(0, 0.8 * h, 40)
+    boxes = np.stack([x1, y1, x1 + rng.uniform(5, 0.2 * w, 40), y1 + rng.uniform(5, h, 40)], 1)
+    if isinstance(cam, CylindricalCamera):
+        boxes[0] = [w - 30.0, 10.0, w + 40.0, h - 10.0]  # across the seam
+    projected = project_cloud(cam, pts)
+    hits = 0
+    for box in boxes:
+        slow = frustum_mask(cam, pts[:, :3], box)
+        np.testing.assert_array_equal(frustum_mask(cam, pts[:, :3], box, projected), slow)
+        hits += int(slow.sum() > 0)
+        a = extract_frustum(cam, pts, box, 64, np.random.default_rng(1), 1)
+        b = extract_frustum(cam, pts, box, 64, np.random.default_rng(1), 1, projected)
+        assert (a is None) == (b is None)
+        if a is not None and b is not None:
+            np.testing.assert_array_equal(a.points, b.points)
+            np.testing.assert_array_equal(a.indices, b.indices)
+    assert hits >= 20  # the boxes do see points
+    with pytest.raises(ValueError, match="projected cloud has 20000 points, points 10"):
+        frustum_mask(cam, pts[:10, :3], boxes[0], projected)

@@ -13,7 +13,7 @@ import torch
 from numpy.typing import NDArray
 
 from models.fpointnet.model import FPointNet
-from tracking.geometry.frustum import Camera, extract_frustum, rotate_boxes_z
+from tracking.geometry.frustum import Camera, extract_frustum, project_cloud, rotate_boxes_z
 
 
 @dataclass
@@ -55,8 +55,9 @@ def fpointnet_on_boxes(
     )  # fmt: skip
     pts = np.asarray(points, dtype=np.float64)[:, :c]
     batch, hot, angles, rows = [], [], [], []
+    projected = project_cloud(camera, pts) if n > 1 else None  # once per frame, not per box
     for k in range(n):
-        fr = extract_frustum(camera, pts, boxes2d[k], num_points, rng, min_points)
+        fr = extract_frustum(camera, pts, boxes2d[k], num_points, rng, min_points, projected)
         if fr is None:
             continue
         batch.append(fr.points.astype(np.float32))

@@ -11,20 +11,46 @@ from tracking.geometry.projection import CylindricalCamera, DistortedPinholeCame
 from tracking.geometry.transforms import FloatArray, wrap_angle
 
 
+@dataclass(frozen=True)
+class ProjectedCloud:
+    """A cloud's image coordinates, computed once per frame and shared by all its boxes' masks.
+
+    uv: (P, 2) float64 pixels of each point (``camera.project``); ok: (P,) bool, the point has
+    an image position (in front of a pinhole camera / off the cylinder axis).
+    """
+
+    uv: FloatArray
+    ok: NDArray[np.bool_]
+
+
+def project_cloud(camera: Camera, points: NDArray) -> ProjectedCloud:
+    """(P, 3+) points in the camera's caller frame -> their ``ProjectedCloud``."""
+    uv, ok = camera.project(np.asarray(points)[:, :3])
+    return ProjectedCloud(uv, ok)
+
+
 def pinhole_frustum_mask(
-    camera: PinholeCamera | DistortedPinholeCamera, points: NDArray, box_xyxy: NDArray
+    camera: PinholeCamera | DistortedPinholeCamera,
+    points: NDArray,
+    box_xyxy: NDArray,
+    projected: ProjectedCloud | None = None,
 ) -> NDArray[np.bool_]:
-    """(P,) mask of points (camera's caller frame) in front of the camera and inside the box."""
-    uv, ok = camera.project(points)
+    """(P,) mask of points (camera's caller frame) in front of the camera and inside the box;
+    ``projected`` (``project_cloud`` of the same points) skips the projection."""
+    uv, ok = camera.project(points) if projected is None else (projected.uv, projected.ok)
     x1, y1, x2, y2 = np.asarray(box_xyxy, dtype=np.float64)
     return ok & (uv[:, 0] >= x1) & (uv[:, 0] <= x2) & (uv[:, 1] >= y1) & (uv[:, 1] <= y2)
 
 
 def cylindrical_frustum_mask(
-    camera: CylindricalCamera, points: NDArray, box_xyxy: NDArray
+    camera: CylindricalCamera,
+    points: NDArray,
+    box_xyxy: NDArray,
+    projected: ProjectedCloud | None = None,
 ) -> NDArray[np.bool_]:
-    """(P,) mask of points (base frame) inside a panorama box; boxes may run past the seam (x2 > width)."""
-    uv, ok = camera.project(points)
+    """(P,) mask of points (base frame) inside a panorama box; boxes may run past the seam
+    (x2 > width); ``projected`` (``project_cloud`` of the same points) skips the projection."""
+    uv, ok = camera.project(points) if projected is None else (projected.uv, projected.ok)
     x1, y1, x2, y2 = np.asarray(box_xyxy, dtype=np.float64)
     du = np.mod(uv[:, 0] - x1, camera.width)
     return ok & (du <= (x2 - x1)) & (uv[:, 1] >= y1) & (uv[:, 1] <= y2)
@@ -54,11 +80,17 @@ class Frustum:
     num_in_box: int
 
 
-def frustum_mask(camera: Camera, points: NDArray, box_xyxy: NDArray) -> NDArray[np.bool_]:
-    """(P,) mask of the points (camera's caller frame) inside a pinhole or panorama box."""
+def frustum_mask(
+    camera: Camera, points: NDArray, box_xyxy: NDArray, projected: ProjectedCloud | None = None
+) -> NDArray[np.bool_]:
+    """(P,) mask of the points (camera's caller frame) inside a pinhole or panorama box.
+    Several boxes of one frame: pass ``projected=project_cloud(camera, points)`` (same result,
+    one projection instead of one per box)."""
+    if projected is not None and len(projected.ok) != len(points):
+        raise ValueError(f"projected cloud has {len(projected.ok)} points, points {len(points)}")
     if isinstance(camera, CylindricalCamera):
-        return cylindrical_frustum_mask(camera, points, box_xyxy)
-    return pinhole_frustum_mask(camera, points, box_xyxy)
+        return cylindrical_frustum_mask(camera, points, box_xyxy, projected)
+    return pinhole_frustum_mask(camera, points, box_xyxy, projected)
 
 
 def frustum_angle(camera: Camera, box_xyxy: NDArray) -> float:
@@ -123,17 +155,19 @@ def extract_frustum(
     num_points: int,
     rng: np.random.Generator,
     min_points: int = 1,
+    projected: ProjectedCloud | None = None,
 ) -> Frustum | None:
     """The frustum of one 2D box: mask, rotate to the centre view, sample ``num_points`` rows.
 
     points: (P, C) float64 in the camera's caller frame (JRDB base / KITTI ground), xyz first.
+    projected: ``project_cloud(camera, points)`` when several boxes share the frame.
     Returns None when the box sees fewer than ``min_points`` points (the caller counts it).
     """
     _check_box(box_xyxy)
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] < 3:
         raise FrustumError(f"points: expected (P, C>=3) xyz first, got shape {pts.shape}")
-    inside = np.flatnonzero(frustum_mask(camera, pts[:, :3], box_xyxy))
+    inside = np.flatnonzero(frustum_mask(camera, pts[:, :3], box_xyxy, projected))
     if len(inside) < max(min_points, 1):
         return None
     angle = frustum_angle(camera, box_xyxy)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tracking.geometry.frustum import cylindrical_frustum_mask
+from tracking.geometry.frustum import cylindrical_frustum_mask, project_cloud
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import FloatArray
 
@@ -44,8 +44,9 @@ class FrustumCentroidEstimator:
         valid = np.zeros(n, bool)
         pts = np.asarray(points, dtype=np.float64)
         pts = pts[:, :3] if pts.ndim == 2 else pts.reshape(-1, 3)
+        projected = project_cloud(camera, pts)  # once per frame, not per box
         for i, box in enumerate(np.asarray(boxes2d, dtype=np.float64).reshape(-1, 4)):
-            p = pts[cylindrical_frustum_mask(camera, pts, box)]
+            p = pts[cylindrical_frustum_mask(camera, pts, box, projected)]
             if len(p) < self.min_points:
                 continue
             rng = np.hypot(p[:, 0], p[:, 1])
