@@ -4,6 +4,7 @@
     python scripts/bench_pipeline.py run --data data/bench_jrdb --out outputs/bench  # 3 seeds, demo budget
     python scripts/bench_pipeline.py run --budget tiny --out /tmp/bench_tiny         # smoke test
     python scripts/bench_pipeline.py pictures --run outputs/bench                    # redraw pictures
+    python scripts/bench_pipeline.py report --run outputs/bench                      # table again
 
 ``run`` trains the four models per training seed with the real recipes through the demo's stage
 engine (``jrmot_train.demo``: ``jrmot-train experiment=sample_*``, export, ``jrmot-track raw`` /
@@ -303,6 +304,44 @@ def summarise(per_seed: dict[int, dict], n_boot: int, seed: int) -> dict:
     return table
 
 
+# the issue's acceptance: the full pipeline against AB3DMOT-style association, per metric
+ACCEPT = {"baseline": "ab3dmot_style", "margin": {"HOTA": 10.0, "MOTA": 10.0}, "min_hota": 50.0}
+
+
+def paired_difference(a: np.ndarray, b: np.ndarray, n_boot: int, seed: int) -> dict:
+    """a, b (S seeds, Q sequences) of two variants: mean of a - b and the 2.5/97.5 percentiles
+    of that mean when the Q sequences are resampled (the same resample for both: paired)."""
+    return bootstrap_summary(np.asarray(a, np.float64) - np.asarray(b, np.float64), n_boot, seed)
+
+
+def acceptance(per_seed: dict[int, dict], table: dict, n_boot: int, seed: int) -> dict:
+    """The issue's criteria, computed from the run: margins over ``ACCEPT['baseline']`` with the
+    intervals of both variants and of their paired difference, and the full pipeline's HOTA."""
+    base, full = ACCEPT["baseline"], "jrmot"
+    if base not in table or full not in table:
+        return {}
+    seeds = [s for s in per_seed if base in per_seed[s] and full in per_seed[s]]
+    seqs = sorted(per_seed[seeds[0]][full])
+    out: dict = {"baseline": base}
+    for c, margin in ACCEPT["margin"].items():
+        a = np.array([[per_seed[s][full][q][c] for q in seqs] for s in seeds])
+        b = np.array([[per_seed[s][base][q][c] for q in seqs] for s in seeds])
+        diff = paired_difference(a, b, n_boot, seed)
+        lo_full, hi_base = table[full][c]["ci95"][0], table[base][c]["ci95"][1]
+        out[c] = {
+            "difference": diff,
+            "margin_required": margin,
+            "intervals_disjoint": bool(lo_full > hi_base),
+            "met": bool(diff["mean"] >= margin and lo_full > hi_base),
+        }
+    out["HOTA_at_least"] = {
+        "required": ACCEPT["min_hota"],
+        "mean": table[full]["HOTA"]["mean"],
+        "met": bool(table[full]["HOTA"]["mean"] >= ACCEPT["min_hota"]),
+    }
+    return out
+
+
 def log_tensorboard(tb_dir: Path, per_seed: dict[int, dict], table: dict) -> None:
     """bench/<variant>/<metric>: per sequence (step = training seed) and the summary mean."""
     from torch.utils.tensorboard import SummaryWriter
@@ -474,6 +513,7 @@ def cmd_run(args) -> int:
             if (d.out / "tracks" / v / "jrdb").is_dir()
         }
     table = summarise(per_seed, args.bootstrap, args.seed)
+    accept = acceptance(per_seed, table, args.bootstrap, args.seed)
     log_tensorboard(out / "tb", per_seed, table)
     pictures = [] if args.no_pictures else draw_pictures(out, data, args.frame_pictures, args.mp4)
     result = {
@@ -499,6 +539,7 @@ def cmd_run(args) -> int:
             GT3D_JRDB: {**GT3D_SPEC, "noise": GT3D_NOISE, "preset": "jrdb"},
         },
         "summary": table,
+        "acceptance": accept,
         "per_seed": per_seed,
         "stage_status": status,
         "stage_seconds": seconds,
@@ -508,6 +549,8 @@ def cmd_run(args) -> int:
     out_json = args.out_json or out / "bench.json"
     out_json.write_text(json.dumps(result, indent=1))
     print(format_table(table))
+    if accept:
+        print("acceptance: " + json.dumps(accept))
     print(f"wrote {out_json}; TensorBoard: tensorboard --logdir {out / 'tb'}")
     failed = {
         s: {k: v for k, v in st.items() if k in TRAIN_STAGES and not v.startswith("ok")}
@@ -517,6 +560,21 @@ def cmd_run(args) -> int:
     if failed:
         print(f"stages not ok: {json.dumps(failed)}", file=sys.stderr)
     return 0 if not failed and table else 1
+
+
+def cmd_report(args) -> int:
+    """Table and acceptance again from a finished run's ``bench.json`` (its per-sequence values):
+    the markdown table on stdout, ``summary`` and ``acceptance`` rewritten in the file."""
+    path = args.run / "bench.json"
+    body = json.loads(path.read_text())
+    per_seed = {int(s): v for s, v in body["per_seed"].items()}
+    n_boot, seed = body["bootstrap"]["resamples"], body["bootstrap"]["seed"]
+    body["summary"] = summarise(per_seed, n_boot, seed)
+    body["acceptance"] = acceptance(per_seed, body["summary"], n_boot, seed)
+    path.write_text(json.dumps(body, indent=1))
+    print(format_table(body["summary"]))
+    print("acceptance: " + json.dumps(body["acceptance"]))
+    return 0
 
 
 def cmd_pictures(args) -> int:
@@ -571,6 +629,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="variants that get per-frame BEV/panorama pictures (first test sequence)",
     )
     r.add_argument("--mp4", action="store_true", help="videos of the per-frame pictures")
+    t = sub.add_parser("report", help="table and acceptance again from OUT/bench.json")
+    t.add_argument("--run", type=Path, required=True)
     q = sub.add_parser("pictures", help="redraw the pictures of a finished run")
     q.add_argument("--run", type=Path, required=True)
     q.add_argument("--data", type=Path, default=None)
@@ -583,7 +643,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return {"generate": cmd_generate, "run": cmd_run, "pictures": cmd_pictures}[args.cmd](args)
+    commands = {"generate": cmd_generate, "run": cmd_run, "report": cmd_report}
+    return {**commands, "pictures": cmd_pictures}[args.cmd](args)
 
 
 if __name__ == "__main__":

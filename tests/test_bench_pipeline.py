@@ -115,6 +115,28 @@ def test_bootstrap_matches_a_plain_loop_and_pins_a_hand_case(bp):
     assert same["per_seed_mean"] == [2.0, 4.0] and same["seed_std"] == pytest.approx(np.sqrt(2))
 
 
+def test_acceptance_pairs_the_variants_per_sequence(bp):
+    """Two seeds x three sequences, full pipeline 12 HOTA / 8 MOTA above the baseline on each:
+    the HOTA margin is met (intervals apart), the MOTA margin is not; the paired difference's
+    interval has zero width when the difference is the same on every sequence."""
+    base = {"HOTA": 20.0, "DetA": 0, "AssA": 0, "MOTA": 30.0, "IDF1": 0, "IDSW": 0}
+    per_seed = {}
+    for s in (0, 1):
+        per_seed[s] = {"jrmot": {}, "ab3dmot_style": {}}
+        for k, q in enumerate(("a", "b", "c")):
+            b = {m: v + 5 * k for m, v in base.items()}
+            f = dict(b, HOTA=b["HOTA"] + 12, MOTA=b["MOTA"] + 8)
+            per_seed[s]["ab3dmot_style"][q], per_seed[s]["jrmot"][q] = b, f
+    table = bp.summarise(per_seed, 500, 0)
+    acc = bp.acceptance(per_seed, table, 500, 0)
+    assert acc["HOTA"]["difference"]["mean"] == pytest.approx(12.0)
+    assert acc["HOTA"]["difference"]["ci95"] == pytest.approx([12.0, 12.0])
+    assert acc["HOTA"]["intervals_disjoint"] and acc["HOTA"]["met"]
+    assert acc["MOTA"]["difference"]["mean"] == pytest.approx(8.0) and not acc["MOTA"]["met"]
+    assert acc["HOTA_at_least"] == {"required": 50.0, "mean": pytest.approx(37.0), "met": False}
+    assert bp.acceptance({0: {"jrmot": per_seed[0]["jrmot"]}}, {"jrmot": {}}, 10, 0) == {}
+
+
 def test_summarise_keeps_variants_and_counts(bp):
     per_seed = {
         s: {"a": {q: dict.fromkeys(bp.METRICS, float(s + k)) for k, q in enumerate("xy")}}
@@ -187,3 +209,12 @@ def test_tiny_budget_end_to_end(tmp_path):
     assert body["reproducibility"]["torch_num_threads"] == 2
     assert any((out / "tb").iterdir())
     assert (out / "pictures" / "jrmot" / "tiny-000_0" / "id_timeline.png").exists()
+    assert set(body["acceptance"]) == {"baseline", "HOTA", "MOTA", "HOTA_at_least"}
+    # `report` rebuilds the same summary from the per-sequence values in bench.json
+    again = subprocess.run(
+        [sys.executable, str(SCRIPT), "report", "--run", str(out)],
+        capture_output=True, text=True, env=env, cwd=ROOT, timeout=300,
+    )  # fmt: skip
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert json.loads((out / "bench.json").read_text())["summary"] == body["summary"]
+    assert "| jrmot |" in again.stdout and "acceptance:" in again.stdout
