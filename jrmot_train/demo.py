@@ -286,10 +286,11 @@ def stage_track(d: Demo) -> None:
                 str(c.get("score_threshold", 0.3)),
                 *variant_argv(spec),
             ]
-            if name == base:
-                argv += ["--save-detections"]
-                if c.get("pictures", True):  # per-frame BEV + panorama of every test frame
-                    argv += ["--bev", "--panorama", "--mp4"]
+            # every detection block's output is kept: the base's for the tracker-only variants,
+            # the others' for pictures and for re-tracking them later (jrmot-track npz)
+            argv += ["--save-detections"]
+            if name == base and c.get("pictures", True):  # BEV + panorama of every test frame
+                argv += ["--bev", "--panorama", "--mp4"]
             track_raw.main(argv)
         except (ValueError, OSError, RuntimeError) as err:
             failed.append(f"{name}: {str(err).splitlines()[0]}")
