@@ -371,3 +371,50 @@ def test_npz_appearance_names_the_missing_key(tmp_path):
     with pytest.raises(DetectionsFileError, match=r"s\.npz: appearance 'f3d' needs key 'f3d'"):
         read_detections_npz(path, appearance="f3d")
     assert len(read_detections_npz(path)[1]) == 1
+
+
+def test_the_tracker_gets_unit_features_whatever_their_scale(tmp_path):
+    """Re-id and F-PointNet features are not unit length (MobileNetV2's pooled feature has norm
+    ~14 on the benchmark); the appearance cost assumes unit vectors. Before the boundary made
+    them unit, `--appearance reid` tracked 429 births into 0 confirmed tracks on a benchmark
+    sequence, with exit 0. The same detections at scale 1 and 14 now give the same tracks, live
+    and through a saved NPZ."""
+    from tracking.config import load_preset
+    from tracking.pipeline.detection_block import FrameDetections
+    from tracking.pipeline.results import write_detections_npz
+    from tracking.runners.npz import read_detections_npz
+    from tracking.tracker import Tracker
+
+    rng = np.random.default_rng(3)
+    people = rng.uniform(-6, 6, (4, 2))
+    look = rng.normal(size=(4, 32)).astype(np.float32)
+
+    def frames(scale: float) -> list:
+        out = []
+        for f in range(20):
+            b3 = np.zeros((4, 7))
+            b3[:, :2] = people + 0.05 * f + rng.normal(0, 0.03, (4, 2))
+            b3[:, 2], b3[:, 3:6] = 0.9, [0.6, 0.6, 1.7]
+            feat = (scale * (look + 0.05 * rng.normal(size=look.shape))).astype(np.float32)
+            box2d = np.tile([100.0, 100.0, 140.0, 200.0], (4, 1))
+            out.append(
+                FrameDetections(box2d, np.full(4, 0.9), feat, np.ones(4, bool), b3, feat, feat)
+            )
+        return out
+
+    def track(inputs) -> list:
+        tr = Tracker(load_preset("jrdb_sample"), None)
+        return [sorted(tr.step(fi).ids.tolist()) for fi in inputs]
+
+    rng_state = rng.bit_generator.state
+    unit = frames(1.0)
+    rng.bit_generator.state = rng_state
+    big = frames(14.0)
+    ids_unit = track(d.to_frame_input(f) for f, d in enumerate(unit))
+    ids_big = track(d.to_frame_input(f) for f, d in enumerate(big))
+    assert sum(map(len, ids_unit)) > 40 and ids_big == ids_unit
+    path = tmp_path / "s.npz"
+    write_detections_npz(path, "s", list(range(20)), big)
+    for appearance in ("fused", "reid", "f3d"):
+        _, replay = read_detections_npz(path, appearance=appearance)
+        assert track(replay) == ids_unit

@@ -71,7 +71,9 @@ class FrameDetections:
             boxes=self.boxes3d[m],
             scores=self.scores[m],
             boxes2d=self.boxes2d[m],
-            features=self.features[m].astype(np.float64),
+            # the tracker compares appearance by L2 distance between unit vectors, whichever
+            # feature this is (fused is unit already; re-id and F-PointNet features are not)
+            features=unit_rows(self.features[m]),
             # keeps the tracks' 2D appearance current for the 2D-only round
             features2d=f2[m] if len(f2) else None,
         )

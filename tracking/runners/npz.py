@@ -8,7 +8,8 @@ over all frames, one per detection:
     scores    (R,)   float64  detector confidence
     has3d     (R,)   bool     the row has a 3D box (else it is a 2D-only detection)
     boxes3d   (R, 7) float64  [x, y, z, l, w, h, yaw], ground/base frame (ignored where ~has3d)
-    features  (R, F) float    fused appearance feature of 3D rows (optional; zero columns: none)
+    features  (R, F) float    fused appearance feature of 3D rows (optional; zero columns: none;
+                              read as unit rows, as every appearance feature)
     f2d       (R, F2) float   2D appearance feature (optional; used by the 2D-only round and
                               to keep tracks' 2D appearance current; read as unit rows)
     f3d       (R, F3) float   3D shape feature (optional; F-PointNet's penultimate layer)
@@ -116,8 +117,10 @@ def _read_npz(p: Path, n_frames: int | None, appearance: str) -> tuple[str, list
         return f.astype(np.float64)
 
     feats, f2d = usable(feats), usable(f2d)
-    if f2d is not None:  # unit rows, as the live detection block hands them over
-        f2d = unit_rows(f2d)
+    # unit rows, as the live detection block hands them over (the tracker's L2 appearance cost
+    # assumes unit vectors, whichever feature ``appearance`` picked)
+    feats = None if feats is None else unit_rows(feats)
+    f2d = None if f2d is None else unit_rows(f2d)
     total = int(frame.max()) + 1 if n else 0
     if n_frames is not None:
         if total > n_frames:
