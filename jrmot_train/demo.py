@@ -229,13 +229,15 @@ def _replayable(spec: dict) -> bool:
     return set(spec.get("pipeline") or {}) <= REPLAYABLE_SWITCHES
 
 
-def _track_variant_from_detections(d: Demo, name: str, spec: dict, detections: Path) -> None:
+def _track_variant_from_detections(
+    d: Demo, name: str, spec: dict, detections: Path, tracks_root: Path | None = None
+) -> None:
     """A tracker-only variant re-tracks the full pipeline's saved detections (``jrmot-track npz``):
     the detection block is by far the slowest stage and its output does not depend on the tracker
     (nor on ``--appearance``, which picks one of the saved features)."""
     from jrmot_train import track as track_cli
 
-    out = d.out / "tracks" / name
+    out = (tracks_root or d.out / "tracks") / name
     argv = [
         "npz",
         "--detections",

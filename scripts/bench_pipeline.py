@@ -5,6 +5,7 @@
     python scripts/bench_pipeline.py run --budget tiny --out /tmp/bench_tiny         # smoke test
     python scripts/bench_pipeline.py pictures --run outputs/bench                    # redraw pictures
     python scripts/bench_pipeline.py report --run outputs/bench                      # table again
+    python scripts/bench_pipeline.py retrack --run outputs/bench --preset jrdb       # tracker only
 
 ``run`` trains the four models per training seed with the real recipes through the demo's stage
 engine (``jrmot_train.demo``: ``jrmot-train experiment=sample_*``, export, ``jrmot-track raw`` /
@@ -562,6 +563,68 @@ def cmd_run(args) -> int:
     return 0 if not failed and table else 1
 
 
+def cmd_retrack(args) -> int:
+    """Re-track a finished run's tracker-only variants from its saved detections with the code
+    and ``--preset`` of now (no training, no detection block), score them, and write
+    ``OUT/bench_<tag>.json``. Outputs go to ``OUT/seed_<s>/retrack_<tag>/<variant>``; the run's
+    own tracks are kept. Variants that ran their own detection block (``oracle_2d``) are
+    re-tracked from their saved detections where the run kept them, else scored as they were."""
+    from jrmot_train.demo import Demo, _replayable, _track_variant_from_detections
+
+    run: Path = args.run.resolve()
+    body = json.loads((run / "bench.json").read_text())
+    data, test = Path(body["data"]), body["test_sequences"]
+    tag = args.tag or args.preset
+    per_seed: dict[int, dict] = {}
+    kept_as_run: dict[int, list[str]] = {}
+    for s in body["training_seeds"]:
+        seed_dir = run / f"seed_{s}"
+        cfg = demo_config(body["budget"], s, body["time_caps"], panorama_rows(data), args.preset)
+        d = Demo(seed_dir, cfg, resume=True)
+        root = seed_dir / f"retrack_{tag}"
+        if root.exists():
+            import shutil
+
+            shutil.rmtree(root)
+        root.mkdir(parents=True)
+        base_dets = seed_dir / "tracks" / "jrmot" / "detections"
+        folders: dict[str, Path] = {}
+        for name, spec in VARIANTS.items():
+            dets = base_dets if _replayable(spec) else seed_dir / "tracks" / name / "detections"
+            if dets.is_dir():
+                _track_variant_from_detections(d, name, spec, dets, root)
+                folders[name] = root / name
+            elif (seed_dir / "tracks" / name / "jrdb").is_dir():
+                folders[name] = seed_dir / "tracks" / name
+                kept_as_run.setdefault(s, []).append(name)
+        gt_dets = seed_dir / "tracks" / f"{GT3D}_detections"
+        if gt_dets.is_dir():
+            _track_variant_from_detections(d, GT3D, GT3D_SPEC, gt_dets, root)
+            folders[GT3D] = root / GT3D
+            folders[GT3D_JRDB] = seed_dir / "tracks" / GT3D_JRDB
+        per_seed[s] = {v: per_sequence_metrics(data, f, test) for v, f in folders.items()}
+    table = summarise(per_seed, args.bootstrap, args.seed)
+    accept = acceptance(per_seed, table, args.bootstrap, args.seed)
+    result = {
+        **{k: body[k] for k in ("data", "test_sequences", "training_seeds", "budget")},
+        "command": " ".join(sys.argv),
+        "retracked_from": str(run / "bench.json"),
+        "preset": args.preset,
+        "scored_as_the_run_tracked_them": kept_as_run,
+        "bootstrap": {"resamples": args.bootstrap, "seed": args.seed, "over": "sequences"},
+        "summary": table,
+        "acceptance": accept,
+        "per_seed": per_seed,
+    }
+    out_json = run / f"bench_{tag}.json"
+    out_json.write_text(json.dumps(result, indent=1))
+    log_tensorboard(run / "tb" / f"retrack_{tag}", per_seed, table)
+    print(format_table(table))
+    print("acceptance: " + json.dumps(accept))
+    print(f"wrote {out_json}")
+    return 0
+
+
 def cmd_report(args) -> int:
     """Table and acceptance again from a finished run's ``bench.json`` (its per-sequence values):
     the markdown table on stdout, ``summary`` and ``acceptance`` rewritten in the file."""
@@ -629,6 +692,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="variants that get per-frame BEV/panorama pictures (first test sequence)",
     )
     r.add_argument("--mp4", action="store_true", help="videos of the per-frame pictures")
+    rt = sub.add_parser(
+        "retrack", help="re-track a finished run's saved detections with another preset/code"
+    )
+    rt.add_argument("--run", type=Path, required=True)
+    rt.add_argument("--preset", required=True, help="tracker preset name or YAML path")
+    rt.add_argument("--tag", default=None, help="name of the output (default: the preset)")
+    rt.add_argument("--bootstrap", type=int, default=2000)
+    rt.add_argument("--seed", type=int, default=0)
     t = sub.add_parser("report", help="table and acceptance again from OUT/bench.json")
     t.add_argument("--run", type=Path, required=True)
     q = sub.add_parser("pictures", help="redraw the pictures of a finished run")
@@ -644,6 +715,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     commands = {"generate": cmd_generate, "run": cmd_run, "report": cmd_report}
+    commands["retrack"] = cmd_retrack
     return {**commands, "pictures": cmd_pictures}[args.cmd](args)
 
 

@@ -218,3 +218,16 @@ def test_tiny_budget_end_to_end(tmp_path):
     assert again.returncode == 0, again.stderr[-2000:]
     assert json.loads((out / "bench.json").read_text())["summary"] == body["summary"]
     assert "| jrmot |" in again.stdout and "acceptance:" in again.stdout
+    # `retrack`: the tracker-only variants again from the saved detections, another preset
+    rt = subprocess.run(
+        [sys.executable, str(SCRIPT), "retrack", "--run", str(out), "--preset", "jrdb_bench"],
+        capture_output=True, text=True, env=env, cwd=ROOT, timeout=600,
+    )  # fmt: skip
+    assert rt.returncode == 0, rt.stdout[-2000:] + rt.stderr[-2000:]
+    redo = json.loads((out / "bench_jrdb_bench.json").read_text())
+    assert redo["preset"] == "jrdb_bench" and set(redo["summary"]) == set(body["summary"])
+    assert redo["scored_as_the_run_tracked_them"] == {}  # oracle_2d's detections were saved
+    manifest = json.loads(
+        (out / "seed_0" / "retrack_jrdb_bench" / "jrmot" / "run_manifest.json").read_text()
+    )
+    assert "jrdb_bench" in json.dumps(manifest)

@@ -1,0 +1,30 @@
+# JRMOT on the benchmark split of the generated set (datamodules/sample/bench.py: 3760 x 480
+# panoramas, two 16-beam scans), for the models the benchmark trains (scripts/bench_pipeline.py).
+# jrdb_sample.yaml with three changes, chosen on the benchmark's VAL split only (training seed
+# 0's bundle, scripts/tune_jrdb.py on its saved val detections; val HOTA 14.37 -> 20.33):
+# - meas_std_2d_px 16 -> 53: jrdb_sample's 16 px were chosen on 144-row panoramas; a pixel
+#   noise scales with the image, 16 x 480 / 144 = 53 (val: 16 px 14.55, 32 px 16.16, 64 px
+#   17.71, no 2D update 17.30 HOTA at score 0.3)
+# - clutter_density 0.25 -> 0.05 (val at 53 px: 0.25 16.56, 0.1 19.09, 0.05 20.33 HOTA)
+# - lifecycle.min_det_score 0.3: 3D detections scoring below 0.3 are dropped on input, the
+#   same as a detector score threshold of 0.3 (val: 0.1 14.37, 0.3 14.55 HOTA at jrdb_sample's
+#   other settings; MOTA 10.45 -> 20.42)
+kalman:
+  frame_period_s: 0.0666667
+  init_std: [0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.3, 1.5, 1.5]
+  process_std: [0.1, 0.1, 0.05, 0.05, 0.05, 0.05, 0.1, 0.5, 0.5]
+  meas_std_3d: [0.15, 0.15, 0.15, 0.1, 0.1, 0.1, 0.3]
+  meas_std_2d_px: 53.0
+  hull_scale_2d: [0.55, 0.75]
+association:
+  gate_probability: 0.95
+  p_assn: 0.6
+  clutter_density: 0.05
+  iou_temperature: 0.1
+lifecycle:
+  n_init: 3
+  n_term: 5
+  max_gap_s: 1.0
+  min_det_score: 0.3
+output:
+  max_misses: 4
