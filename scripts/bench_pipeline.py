@@ -592,7 +592,9 @@ def cmd_retrack(args) -> int:
         for name, spec in VARIANTS.items():
             dets = base_dets if _replayable(spec) else seed_dir / "tracks" / name / "detections"
             if dets.is_dir():
-                _track_variant_from_detections(d, name, spec, dets, root)
+                # a variant's own detection block already ran: only its tracker part replays
+                replay = spec if _replayable(spec) else {"tracker": spec.get("tracker") or {}}
+                _track_variant_from_detections(d, name, replay, dets, root)
                 folders[name] = root / name
             elif (seed_dir / "tracks" / name / "jrdb").is_dir():
                 folders[name] = seed_dir / "tracks" / name
