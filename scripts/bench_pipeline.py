@@ -23,6 +23,7 @@ import copy
 import json
 import os
 import platform
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -343,6 +344,30 @@ def acceptance(per_seed: dict[int, dict], table: dict, n_boot: int, seed: int) -
     return out
 
 
+def summary_and_acceptance(per_seed: dict[int, dict], n_boot: int, seed: int) -> tuple:
+    """(summarise table, acceptance) of per-sequence values: what run, retrack and report print."""
+    table = summarise(per_seed, n_boot, seed)
+    return table, acceptance(per_seed, table, n_boot, seed)
+
+
+def print_summary(table: dict, accept: dict) -> None:
+    print(format_table(table))
+    if accept:
+        print("acceptance: " + json.dumps(accept))
+
+
+def read_bench_json(run: Path) -> dict:
+    """A finished run's ``bench.json``; ``SystemExit`` naming the file when it is missing or
+    not JSON (a run that stopped before scoring writes none)."""
+    path = Path(run) / "bench.json"
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise SystemExit(f"{path}: not found; finish the run first (run ... --resume)") from None
+    except json.JSONDecodeError as err:
+        raise SystemExit(f"{path}: not JSON ({err})") from None
+
+
 def log_tensorboard(tb_dir: Path, per_seed: dict[int, dict], table: dict) -> None:
     """bench/<variant>/<metric>: per sequence (step = training seed) and the summary mean."""
     from torch.utils.tensorboard import SummaryWriter
@@ -472,23 +497,8 @@ def cmd_run(args) -> int:
     per_seed: dict[int, dict] = {}
     status: dict[int, dict] = {}
     seconds: dict[int, dict] = {}
-    if args.train_only:  # bundles for tuning on val (scripts/tune_jrdb.py); no tracking
-        stages = tuple(st for st in TRAIN_STAGES if st != "track")
-        for s in seeds:
-            console.print(f"[bold]training seed {s}[/bold]")
-            d = seed_run(
-                out / f"seed_{s}",
-                data,
-                args.budget,
-                s,
-                args.resume,
-                console,
-                args.time_caps,
-                args.preset,
-                stages,
-            )
-            print(json.dumps({"seed": s, "bundle": str(d.bundle), "status": d.status}))
-        return 0
+    # --train-only: the bundles for tuning on val (scripts/tune_jrdb.py), no tracking
+    stages = tuple(st for st in TRAIN_STAGES if st != "track") if args.train_only else TRAIN_STAGES
     for s in seeds:
         console.print(f"[bold]training seed {s}[/bold]")
         d = seed_run(
@@ -500,7 +510,11 @@ def cmd_run(args) -> int:
             console,
             args.time_caps,
             args.preset,
+            stages,
         )
+        if args.train_only:
+            print(json.dumps({"seed": s, "bundle": str(d.bundle), "status": d.status}))
+            continue
         status[s], seconds[s] = dict(d.status), {k: round(v, 1) for k, v in d.seconds.items()}
         if d.status.get("track", "").startswith("ok") or any(
             (d.out / "tracks" / v / "jrdb").is_dir() for v in VARIANTS
@@ -513,8 +527,9 @@ def cmd_run(args) -> int:
             for v in [*VARIANTS, GT3D, GT3D_JRDB]
             if (d.out / "tracks" / v / "jrdb").is_dir()
         }
-    table = summarise(per_seed, args.bootstrap, args.seed)
-    accept = acceptance(per_seed, table, args.bootstrap, args.seed)
+    if args.train_only:
+        return 0
+    table, accept = summary_and_acceptance(per_seed, args.bootstrap, args.seed)
     log_tensorboard(out / "tb", per_seed, table)
     pictures = [] if args.no_pictures else draw_pictures(out, data, args.frame_pictures, args.mp4)
     result = {
@@ -549,9 +564,7 @@ def cmd_run(args) -> int:
     }
     out_json = args.out_json or out / "bench.json"
     out_json.write_text(json.dumps(result, indent=1))
-    print(format_table(table))
-    if accept:
-        print("acceptance: " + json.dumps(accept))
+    print_summary(table, accept)
     print(f"wrote {out_json}; TensorBoard: tensorboard --logdir {out / 'tb'}")
     failed = {
         s: {k: v for k, v in st.items() if k in TRAIN_STAGES and not v.startswith("ok")}
@@ -572,7 +585,7 @@ def cmd_retrack(args) -> int:
     from jrmot_train.demo import Demo, _replayable, _track_variant_from_detections
 
     run: Path = args.run.resolve()
-    body = json.loads((run / "bench.json").read_text())
+    body = read_bench_json(run)
     data, test = Path(body["data"]), body["test_sequences"]
     tag = args.tag or args.preset
     per_seed: dict[int, dict] = {}
@@ -583,8 +596,6 @@ def cmd_retrack(args) -> int:
         d = Demo(seed_dir, cfg, resume=True)
         root = seed_dir / f"retrack_{tag}"
         if root.exists():
-            import shutil
-
             shutil.rmtree(root)
         root.mkdir(parents=True)
         base_dets = seed_dir / "tracks" / "jrmot" / "detections"
@@ -605,8 +616,7 @@ def cmd_retrack(args) -> int:
             folders[GT3D] = root / GT3D
             folders[GT3D_JRDB] = seed_dir / "tracks" / GT3D_JRDB
         per_seed[s] = {v: per_sequence_metrics(data, f, test) for v, f in folders.items()}
-    table = summarise(per_seed, args.bootstrap, args.seed)
-    accept = acceptance(per_seed, table, args.bootstrap, args.seed)
+    table, accept = summary_and_acceptance(per_seed, args.bootstrap, args.seed)
     result = {
         **{k: body[k] for k in ("data", "test_sequences", "training_seeds", "budget")},
         "command": " ".join(sys.argv),
@@ -621,8 +631,7 @@ def cmd_retrack(args) -> int:
     out_json = run / f"bench_{tag}.json"
     out_json.write_text(json.dumps(result, indent=1))
     log_tensorboard(run / "tb" / f"retrack_{tag}", per_seed, table)
-    print(format_table(table))
-    print("acceptance: " + json.dumps(accept))
+    print_summary(table, accept)
     print(f"wrote {out_json}")
     return 0
 
@@ -631,14 +640,12 @@ def cmd_report(args) -> int:
     """Table and acceptance again from a finished run's ``bench.json`` (its per-sequence values):
     the markdown table on stdout, ``summary`` and ``acceptance`` rewritten in the file."""
     path = args.run / "bench.json"
-    body = json.loads(path.read_text())
+    body = read_bench_json(args.run)
     per_seed = {int(s): v for s, v in body["per_seed"].items()}
     n_boot, seed = body["bootstrap"]["resamples"], body["bootstrap"]["seed"]
-    body["summary"] = summarise(per_seed, n_boot, seed)
-    body["acceptance"] = acceptance(per_seed, body["summary"], n_boot, seed)
+    body["summary"], body["acceptance"] = summary_and_acceptance(per_seed, n_boot, seed)
     path.write_text(json.dumps(body, indent=1))
-    print(format_table(body["summary"]))
-    print("acceptance: " + json.dumps(body["acceptance"]))
+    print_summary(body["summary"], body["acceptance"])
     return 0
 
 

@@ -231,3 +231,13 @@ def test_tiny_budget_end_to_end(tmp_path):
         (out / "seed_0" / "retrack_jrdb_bench" / "jrmot" / "run_manifest.json").read_text()
     )
     assert "jrdb_bench" in json.dumps(manifest)
+
+
+@pytest.mark.parametrize("cmd", ["report", "retrack"])
+def test_report_and_retrack_name_a_missing_or_broken_bench_json(bp, tmp_path, cmd):
+    extra = ["--preset", "jrdb_bench"] if cmd == "retrack" else []
+    with pytest.raises(SystemExit, match=r"bench\.json: not found; finish the run first"):
+        bp.main([cmd, "--run", str(tmp_path), *extra])
+    (tmp_path / "bench.json").write_text('{"per_seed": ')
+    with pytest.raises(SystemExit, match=r"bench\.json: not JSON"):
+        bp.main([cmd, "--run", str(tmp_path), *extra])
