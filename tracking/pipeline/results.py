@@ -78,6 +78,8 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
     ``tracking.costs.unit_rows``, as ``FrameDetections.to_frame_input`` does), so a replay hands
     the tracker the same numbers, bit for bit, for every ``--appearance``.
     """
+    from tracking.runners.npz import timestamp_arrays
+
     rows: dict[str, list[NDArray]] = {
         k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f2d", "f3d", "features")
     }
@@ -90,12 +92,9 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
         parts = [p for p in rows[k] if len(p)]
         return np.concatenate(parts) if parts else np.zeros(0)
 
+    # the reader's optional clock keys: a replay predicts over the same dt
     arrays = {k: cat(k) for k in rows}
-    timed = [(f, d.timestamp) for f, d in zip(frame_ids, dets, strict=True)]
-    timed = [(f, t) for f, t in timed if t is not None]
-    if timed:  # the reader's optional clock keys: a replay predicts over the same dt
-        arrays["timestamp_frames"] = np.array([f for f, _ in timed], np.int64)
-        arrays["timestamps"] = np.array([t for _, t in timed], np.float64)
+    arrays.update(timestamp_arrays((f, d.timestamp) for f, d in zip(frame_ids, dets, strict=True)))
 
     def write(p: Path) -> None:
         with open(p, "wb") as fh:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import zipfile
 import zlib
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -175,6 +176,18 @@ def _read_timestamps(z, p: Path) -> dict[int, float]:
     return dict(zip(frames.tolist(), times.tolist(), strict=True))
 
 
+def timestamp_arrays(stamps: Iterable[tuple[int, float | None]]) -> dict[str, np.ndarray]:
+    """The optional clock keys ('timestamp_frames', 'timestamps') of (frame, seconds) pairs,
+    frames without a stamp left out; {} when no frame has one (what ``_read_timestamps`` reads)."""
+    timed = [(f, t) for f, t in stamps if t is not None]
+    if not timed:
+        return {}
+    return {
+        "timestamp_frames": np.array([f for f, _ in timed], np.int64),
+        "timestamps": np.array([t for _, t in timed], np.float64),
+    }
+
+
 def write_detections_npz(path: str | Path, frames: list[FrameInput], sequence: str = "") -> None:
     """Write frames back in the NPZ format (3D rows then 2D-only rows per frame)."""
     rows: dict[str, list] = {k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d")}
@@ -190,10 +203,7 @@ def write_detections_npz(path: str | Path, frames: list[FrameInput], sequence: s
     arrays: dict[str, np.ndarray] = {
         k: np.concatenate(v) if v else np.zeros(0) for k, v in rows.items()
     }
-    timed = [fr for fr in frames if fr.timestamp is not None]
-    if timed:
-        arrays["timestamp_frames"] = np.array([fr.frame for fr in timed], np.int64)
-        arrays["timestamps"] = np.array([fr.timestamp for fr in timed], np.float64)
+    arrays.update(timestamp_arrays((fr.frame, fr.timestamp) for fr in frames))
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     with open(p, "wb") as fh:
