@@ -83,6 +83,16 @@ def check_boxes(boxes: NDArray, width: int, where: str) -> NDArray[np.float64]:
     return b
 
 
+def evenly_spaced(items: list, n: int) -> list:
+    """``n`` of ``items`` at evenly spaced positions, first and last included (all if fewer)."""
+    if n >= len(items):
+        return list(items)
+    if n == 1:
+        return [items[0]]
+    step = (len(items) - 1) / (n - 1)
+    return [items[round(k * step)] for k in range(n)]
+
+
 class JRDBPanoramas:
     """Stitched panoramas and 2D person labels of JRDB-format sequences (real or generated).
 
@@ -90,7 +100,8 @@ class JRDBPanoramas:
     ignore_occlusion: labels with a JRDB occlusion level >= this index ("Severely_occluded" = 2)
         become ignore regions; -1 keeps all as ordinary labels.
     min_height: labels shorter than this (pixels) become ignore regions.
-    max_frames: cap per source (0 = all), for quick runs.
+    max_frames: cap per source (0 = all), for quick runs: that many frames evenly spaced over
+        all sequences' frames (not the first sequence's first frames).
     """
 
     def __init__(
@@ -114,8 +125,8 @@ class JRDBPanoramas:
             seq = self.dataset.sequence(name)
             self._labels[name] = seq.labels_2d()
             self.index += [(name, f) for f in seq.frame_ids[:: max(1, frame_stride)]]
-        if max_frames:
-            self.index = self.index[:max_frames]
+        if max_frames and max_frames < len(self.index):
+            self.index = evenly_spaced(self.index, max_frames)
         if not self.index:
             raise DetectionDataError(f"{self.root}: no frames in sequences {list(sequences)}")
 

@@ -1,7 +1,7 @@
 """A benchmark of the learned pipeline: N training seeds x the benchmark test split x every variant.
 
     python scripts/bench_pipeline.py generate --out data/bench_jrdb                 # once (fixed by seed)
-    python scripts/bench_pipeline.py run --data data/bench_jrdb --out outputs/bench  # 3 seeds, demo budget
+    python scripts/bench_pipeline.py run --data data/bench_jrdb --out outputs/bench  # 3 seeds, bench budget
     python scripts/bench_pipeline.py run --budget tiny --out /tmp/bench_tiny         # smoke test
     python scripts/bench_pipeline.py pictures --run outputs/bench                    # redraw pictures
     python scripts/bench_pipeline.py report --run outputs/bench                      # table again
@@ -77,6 +77,30 @@ TINY_TRAIN = {
     ],
     "fusion": ["trainer.max_epochs=2", "data.frame_stride=4"],
 }
+# the benchmark's own budget (the default): the demo's step limits, with the two stages that
+# decide the boxes trained longer. Measured on the benchmark (seed 0, val, 2026-12-17): at the
+# demo's 2 x 30 detector steps the full pipeline finds 51% of the val people (2D IoU 0.5, score
+# 0.3; 71% of the fully visible), and F-PointNet's val mean 3D IoU rises 0.45 (4 x 30 steps) ->
+# 0.61 (8 x 30) at a constant learning rate that then oscillates (0.53 at 12 x 30): here the
+# rate steps down x0.3 after 5 epochs. F-PointNet validates on 40 batches (2,560 frustums) per
+# epoch instead of the whole val split (~20,000), which cost more than its training; the
+# detector on 40 val frames spread over the 4 val rooms (the demo's 20 were one sparse room).
+# Detector val AP50 (20 frames) after 2 / 3 / 4 epochs: 0.77 / 0.91 / 0.86; ~40 s per epoch.
+BENCH_TRAIN = {
+    "detector": [
+        "trainer.max_epochs=6",
+        "+trainer.limit_train_batches=30",
+        "data.max_val_frames=40",
+    ],
+    "fpointnet": [
+        "trainer.max_epochs=8",
+        "+trainer.limit_train_batches=30",
+        "+trainer.limit_val_batches=40",
+        "model.scheduler.step_size=5",
+        "model.scheduler.gamma=0.3",
+    ],
+}
+BUDGETS = ("bench", "demo", "tiny")
 TRAIN_STAGES = ("weights", "train_reid", "train_fpointnet", "export_3d", "train_fusion")
 TRAIN_STAGES += ("train_detector", "export", "track")
 
@@ -136,6 +160,17 @@ def panorama_rows(data: Path) -> int:
     return require_panorama_size_calibration(data / "calibration")[1]
 
 
+def budget_overrides(budget: str, model: str, demo_overrides: list[str]) -> list[str]:
+    """The step-limit overrides of ``model``'s recipe under ``budget`` (one of ``BUDGETS``)."""
+    if budget not in BUDGETS:
+        raise ValueError(f"budget {budget!r}: expected one of {BUDGETS}")
+    if budget == "tiny":
+        return list(TINY_TRAIN[model])
+    if budget == "bench" and model in BENCH_TRAIN:
+        return list(BENCH_TRAIN[model])
+    return list(demo_overrides)
+
+
 def demo_config(
     budget: str,
     train_seed: int,
@@ -157,7 +192,7 @@ def demo_config(
 
     cfg = copy.deepcopy(yaml.safe_load(DEFAULT_CONFIG.read_text()))
     for model, c in cfg["train"].items():
-        overrides = TINY_TRAIN[model] if budget == "tiny" else list(c.get("overrides", []))
+        overrides = budget_overrides(budget, model, c.get("overrides", []))
         if model == "detector":
             overrides = overrides + detector_scale_overrides(rows)
         overrides = [o for o in overrides if "trainer.max_time" not in o]
@@ -165,7 +200,7 @@ def demo_config(
             m, sec = divmod(int(c.get("budget_s", 60)), 60)
             overrides.append(f"+trainer.max_time=00:00:{m:02d}:{sec:02d}")
         else:
-            c["budget_s"] = max(float(c.get("budget_s", 60)), 600.0)  # only the demo's kill limit
+            c["budget_s"] = max(float(c.get("budget_s", 60)), 1800.0)  # a runaway-stage limit only
         c["overrides"] = overrides + [f"seed={train_seed}", "trainer.deterministic=warn"]
     cfg["track"]["variants"] = copy.deepcopy(VARIANTS)
     cfg["track"].pop("ablations", None)
@@ -672,7 +707,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--data", type=Path, default=None, help="benchmark set (tiny: generated)")
     r.add_argument("--out", type=Path, required=True, help="run folder")
     r.add_argument("--out-json", type=Path, default=None, help="default OUT/bench.json")
-    r.add_argument("--budget", choices=("demo", "tiny"), default="demo")
+    r.add_argument("--budget", choices=BUDGETS, default="bench")
     r.add_argument("--seeds", type=int, default=3, help="training seeds 0..N-1")
     r.add_argument("--seed-list", type=int, nargs="+", default=None, help="explicit seeds")
     r.add_argument("--seed", type=int, default=0, help="bootstrap / noise / torch seed")

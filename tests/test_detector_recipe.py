@@ -15,6 +15,7 @@ from datamodules.detection import (
     DetectionDataModule,
     JRDBPanoramas,
     TileDataset,
+    evenly_spaced,
 )
 from models.detection import TilingConfig, predict_panorama, tiling_from_normalisation
 from tracking.io.jrdb.splits import read_splits
@@ -53,6 +54,18 @@ def test_jrdb_panoramas_read_labels_and_tiles(synthetic_root) -> None:
         assert (target["boxes"][:, 2] <= 288).all() and (target["labels"] == 0).all()
         found += len(target["boxes"])
     assert found >= 3  # every person whole in at least one tile
+
+
+def test_max_frames_spreads_over_every_sequence(synthetic_root) -> None:
+    """A capped source (the recipes' val) takes frames across all sequences, not the first
+    sequence's first frames: on the benchmark those were one sparse room."""
+    assert evenly_spaced(list(range(10)), 4) == [0, 3, 6, 9]
+    assert evenly_spaced(list(range(10)), 1) == [0]
+    assert evenly_spaced(list(range(3)), 5) == [0, 1, 2]
+    whole = JRDBPanoramas(synthetic_root, read_splits(synthetic_root)["train"])
+    capped = JRDBPanoramas(synthetic_root, read_splits(synthetic_root)["train"], max_frames=3)
+    assert capped.index == [whole.index[0], whole.index[2], whole.index[5]]
+    assert len({name for name, _ in capped.index}) == len({name for name, _ in whole.index})
 
 
 def test_augmented_tiles_are_seeded(synthetic_root) -> None:
