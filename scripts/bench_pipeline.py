@@ -391,14 +391,19 @@ def print_summary(table: dict, accept: dict) -> None:
         print("acceptance: " + json.dumps(accept))
 
 
-def read_bench_json(run: Path) -> dict:
-    """A finished run's ``bench.json``; ``SystemExit`` naming the file when it is missing or
-    not JSON (a run that stopped before scoring writes none)."""
-    path = Path(run) / "bench.json"
+def read_bench_json(run: Path, partial: bool = False) -> dict:
+    """A finished run's ``bench.json`` (``partial``: the ``bench.partial.json`` of the seeds
+    scored so far); ``SystemExit`` naming the file when it is missing or not JSON."""
+    path = Path(run) / (PARTIAL_JSON if partial else "bench.json")
     try:
         return json.loads(path.read_text())
     except FileNotFoundError:
-        raise SystemExit(f"{path}: not found; finish the run first (run ... --resume)") from None
+        hint = (
+            "no seed has been scored yet" if partial else "finish the run first (run ... --resume)"
+        )
+        if not partial and (Path(run) / PARTIAL_JSON).exists():
+            hint += f", or read the seeds scored so far with --partial ({PARTIAL_JSON})"
+        raise SystemExit(f"{path}: not found; {hint}") from None
     except json.JSONDecodeError as err:
         raise SystemExit(f"{path}: not JSON ({err})") from None
 
@@ -505,6 +510,58 @@ def cmd_generate(args) -> int:
     return 0
 
 
+# written after every training seed (the seeds scored so far), removed when bench.json is:
+# an interrupted run still has a table with intervals (`report --run OUT --partial`)
+PARTIAL_JSON = "bench.partial.json"
+
+
+def run_result(
+    args,
+    data: Path,
+    test: list[str],
+    seeds: list[int],
+    env: dict,
+    per_seed: dict[int, dict],
+    table_accept: tuple | None = None,
+) -> dict:
+    """The body of ``bench.json`` for the training ``seeds`` scored in ``per_seed``; summary and
+    acceptance are computed from them unless given as ``table_accept``."""
+    table, accept = table_accept or summary_and_acceptance(per_seed, args.bootstrap, args.seed)
+    return {
+        "command": " ".join(sys.argv),
+        "budget": args.budget,
+        "time_caps": args.time_caps,
+        "train_overrides": {
+            m: c["overrides"]
+            for m, c in demo_config(
+                args.budget, seeds[0], args.time_caps, panorama_rows(data), args.preset
+            )["train"].items()
+        },
+        "data": str(data),
+        "generator": json.loads((data / "generator.json").read_text()).get("extra", {}),
+        "test_sequences": test,
+        "training_seeds": seeds,
+        "bootstrap": {"resamples": args.bootstrap, "seed": args.seed, "over": "sequences"},
+        "reproducibility": env,
+        "preset": args.preset or "jrdb_sample (conf/demo/default.yaml track.preset)",
+        "variants": {
+            **VARIANTS,
+            GT3D: {**GT3D_SPEC, "noise": GT3D_NOISE},
+            GT3D_JRDB: {**GT3D_SPEC, "noise": GT3D_NOISE, "preset": "jrdb"},
+        },
+        "summary": table,
+        "acceptance": accept,
+        "per_seed": per_seed,
+    }
+
+
+def write_partial(out: Path, body: dict) -> Path:
+    """``OUT/bench.partial.json``: ``body`` marked partial (the seeds scored so far)."""
+    path = out / PARTIAL_JSON
+    path.write_text(json.dumps({**body, "partial": True}, indent=1))
+    return path
+
+
 def cmd_run(args) -> int:
     from rich.console import Console
 
@@ -562,36 +619,14 @@ def cmd_run(args) -> int:
             for v in [*VARIANTS, GT3D, GT3D_JRDB]
             if (d.out / "tracks" / v / "jrdb").is_dir()
         }
+        write_partial(out, run_result(args, data, test, list(per_seed), env, per_seed))
     if args.train_only:
         return 0
     table, accept = summary_and_acceptance(per_seed, args.bootstrap, args.seed)
     log_tensorboard(out / "tb", per_seed, table)
     pictures = [] if args.no_pictures else draw_pictures(out, data, args.frame_pictures, args.mp4)
     result = {
-        "command": " ".join(sys.argv),
-        "budget": args.budget,
-        "time_caps": args.time_caps,
-        "train_overrides": {
-            m: c["overrides"]
-            for m, c in demo_config(
-                args.budget, seeds[0], args.time_caps, panorama_rows(data), args.preset
-            )["train"].items()
-        },
-        "data": str(data),
-        "generator": json.loads((data / "generator.json").read_text()).get("extra", {}),
-        "test_sequences": test,
-        "training_seeds": seeds,
-        "bootstrap": {"resamples": args.bootstrap, "seed": args.seed, "over": "sequences"},
-        "reproducibility": env,
-        "preset": args.preset or "jrdb_sample (conf/demo/default.yaml track.preset)",
-        "variants": {
-            **VARIANTS,
-            GT3D: {**GT3D_SPEC, "noise": GT3D_NOISE},
-            GT3D_JRDB: {**GT3D_SPEC, "noise": GT3D_NOISE, "preset": "jrdb"},
-        },
-        "summary": table,
-        "acceptance": accept,
-        "per_seed": per_seed,
+        **run_result(args, data, test, seeds, env, per_seed, table, accept),
         "stage_status": status,
         "stage_seconds": seconds,
         "pictures": len(pictures),
@@ -599,6 +634,7 @@ def cmd_run(args) -> int:
     }
     out_json = args.out_json or out / "bench.json"
     out_json.write_text(json.dumps(result, indent=1))
+    (out / PARTIAL_JSON).unlink(missing_ok=True)
     print_summary(table, accept)
     print(f"wrote {out_json}; TensorBoard: tensorboard --logdir {out / 'tb'}")
     failed = {
@@ -620,7 +656,7 @@ def cmd_retrack(args) -> int:
     from jrmot_train.demo import Demo, _replayable, _track_variant_from_detections
 
     run: Path = args.run.resolve()
-    body = read_bench_json(run)
+    body = read_bench_json(run, args.partial)
     data, test = Path(body["data"]), body["test_sequences"]
     tag = args.tag or args.preset
     per_seed: dict[int, dict] = {}
@@ -655,7 +691,8 @@ def cmd_retrack(args) -> int:
     result = {
         **{k: body[k] for k in ("data", "test_sequences", "training_seeds", "budget")},
         "command": " ".join(sys.argv),
-        "retracked_from": str(run / "bench.json"),
+        "retracked_from": str(run / (PARTIAL_JSON if args.partial else "bench.json")),
+        "partial": bool(body.get("partial", False)),
         "preset": args.preset,
         "scored_as_the_run_tracked_them": kept_as_run,
         "bootstrap": {"resamples": args.bootstrap, "seed": args.seed, "over": "sequences"},
@@ -672,10 +709,11 @@ def cmd_retrack(args) -> int:
 
 
 def cmd_report(args) -> int:
-    """Table and acceptance again from a finished run's ``bench.json`` (its per-sequence values):
-    the markdown table on stdout, ``summary`` and ``acceptance`` rewritten in the file."""
-    path = args.run / "bench.json"
-    body = read_bench_json(args.run)
+    """Table and acceptance again from a finished run's ``bench.json`` (its per-sequence values;
+    ``--partial``: the seeds scored so far): the markdown table on stdout, ``summary`` and
+    ``acceptance`` rewritten in the file."""
+    path = args.run / (PARTIAL_JSON if args.partial else "bench.json")
+    body = read_bench_json(args.run, args.partial)
     per_seed = {int(s): v for s, v in body["per_seed"].items()}
     n_boot, seed = body["bootstrap"]["resamples"], body["bootstrap"]["seed"]
     body["summary"], body["acceptance"] = summary_and_acceptance(per_seed, n_boot, seed)
@@ -744,8 +782,10 @@ def build_parser() -> argparse.ArgumentParser:
     rt.add_argument("--tag", default=None, help="name of the output (default: the preset)")
     rt.add_argument("--bootstrap", type=int, default=2000)
     rt.add_argument("--seed", type=int, default=0)
+    rt.add_argument("--partial", action="store_true", help=f"the seeds in OUT/{PARTIAL_JSON}")
     t = sub.add_parser("report", help="table and acceptance again from OUT/bench.json")
     t.add_argument("--run", type=Path, required=True)
+    t.add_argument("--partial", action="store_true", help=f"the seeds in OUT/{PARTIAL_JSON}")
     q = sub.add_parser("pictures", help="redraw the pictures of a finished run")
     q.add_argument("--run", type=Path, required=True)
     q.add_argument("--data", type=Path, default=None)

@@ -224,6 +224,7 @@ def test_tiny_budget_end_to_end(tmp_path):
     assert any((out / "tb").iterdir())
     assert (out / "pictures" / "jrmot" / "tiny-000_0" / "id_timeline.png").exists()
     assert set(body["acceptance"]) == {"baseline", "HOTA", "MOTA", "HOTA_at_least"}
+    assert not (out / "bench.partial.json").exists()  # superseded by bench.json
     # `report` rebuilds the same summary from the per-sequence values in bench.json
     again = subprocess.run(
         [sys.executable, str(SCRIPT), "report", "--run", str(out)],
@@ -245,6 +246,24 @@ def test_tiny_budget_end_to_end(tmp_path):
         (out / "seed_0" / "retrack_jrdb_bench" / "jrmot" / "run_manifest.json").read_text()
     )
     assert "jrdb_bench" in json.dumps(manifest)
+
+
+def test_report_reads_the_partial_file_of_an_unfinished_run(bp, tmp_path, capsys):
+    """A run writes bench.partial.json after each seed; `report --partial` scores those seeds,
+    and plain `report` names the partial file when bench.json is missing."""
+    per_seed = {
+        0: {v: {q: dict.fromkeys(bp.METRICS, 10.0 + k) for k, q in enumerate("xy")}
+            for v in ("jrmot", "ab3dmot_style")}
+    }  # fmt: skip
+    body = {"per_seed": per_seed, "bootstrap": {"resamples": 50, "seed": 0}}
+    path = bp.write_partial(tmp_path, body)
+    assert path.name == "bench.partial.json" and json.loads(path.read_text())["partial"] is True
+    with pytest.raises(SystemExit, match=r"bench\.json: not found; .*--partial"):
+        bp.main(["report", "--run", str(tmp_path)])
+    assert bp.main(["report", "--run", str(tmp_path), "--partial"]) == 0
+    rewritten = json.loads(path.read_text())
+    assert rewritten["summary"]["jrmot"]["HOTA"]["mean"] == pytest.approx(10.5)
+    assert "| jrmot |" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("cmd", ["report", "retrack"])
