@@ -182,11 +182,10 @@ def run_kitti_cmd(args) -> int:
     rc = KittiRunnerConfig(
         use_rrc=not args.no_rrc, mode=args.mode, on_bad_line="raise" if args.strict else "skip"
     )
+    extra = {"command": "kitti", "strict": bool(args.strict)}
     report = run_kitti_report(
-        args.root, args.out, args.classes, configs, rc, args.split, args.sequences
+        args.root, args.out, args.classes, configs, rc, args.split, args.sequences, extra
     )
-    summary = {"command": "kitti", "strict": bool(args.strict), **report.summary()}
-    write_summary(args.out, summary)
     log.info("wrote %d sequence files to %s", len(report.paths), args.out)
     print(report.tracks.table())
     skipped = f", skipped {len(report.skipped)} bad detection lines" if report.skipped else ""

@@ -108,6 +108,7 @@ def test_own_calibration_gives_the_original_scale_result_exactly(roots, tmp_path
     n_boxes = assert_same_results(result_rows(tmp_path / "a"), result_rows(tmp_path / "b"))
     summary = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert summary["empty_classes"] == []
+    assert summary["command"] == "kitti" and summary["strict"] is False  # one write, both parts
     for cls in CLASSES:
         assert summary["totals"][cls]["tracks"] > 0, cls
     assert sum(t["boxes"] for t in summary["totals"].values()) == n_boxes

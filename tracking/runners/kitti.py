@@ -370,10 +370,12 @@ def run_kitti_report(
     rc: KittiRunnerConfig | None = None,
     split: str = "train",
     sequences: list[str] | None = None,
+    summary_extra: dict | None = None,
 ) -> KittiRunReport:
     """``run_kitti`` returning the paths, the skipped bad lines and the per-class ``tracks``
-    summary (all written to ``out_dir/summary.json``); a class that had detections but got no
-    track written is logged as an error with the reason."""
+    summary (all written to ``out_dir/summary.json``, after the keys of ``summary_extra``, e.g.
+    the command that ran); a class that had detections but got no track written is logged as
+    an error with the reason."""
     rc = rc or KittiRunnerConfig()
     skipped: list[DataFormatError] = []
     root, out = Path(root), Path(out_dir)
@@ -436,5 +438,6 @@ def run_kitti_report(
     warn_skipped(skipped)
     report = KittiRunReport(written, skipped, summary)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(report.summary(), indent=1) + "\n")
+    summary = {**(summary_extra or {}), **report.summary()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return report
