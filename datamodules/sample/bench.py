@@ -31,10 +31,10 @@ from datamodules.sample.config import SampleSetConfig
 from datamodules.sample.generate import (
     FIRST_TIMESTAMP,
     SampleSetError,
-    _boxes2d,
-    _boxes3d,
-    _check_out_dir,
     calibration_for,
+    check_out_dir,
+    labels2d_of,
+    labels3d_of,
     write_frame,
 )
 from datamodules.sample.sequence import render_frames, sequence_rng, simulate_sequence
@@ -151,8 +151,8 @@ def _write_sequence(out_dir: Path, i: int, seq: str, cfg: SampleSetConfig, split
     n3 = people_max = 0
     for frame in render_frames(rng, cfg, sim, t0=FIRST_TIMESTAMP + 3600.0 * i):
         write_frame(ds, seq, frame, cfg.jpeg_quality)
-        labels3d[frame.index] = _boxes3d(frame)
-        labels2d[frame.index] = _boxes2d(frame)
+        labels3d[frame.index] = labels3d_of(frame)
+        labels2d[frame.index] = labels2d_of(frame)
         stamps[frame.index] = frame.timestamp
         n3 += len(frame.labels_3d.ids)
         people_max = max(people_max, len(frame.labels_3d.ids))
@@ -195,7 +195,7 @@ def generate_bench_set(
     for c in configs:
         c.validate()
     out_dir = Path(out_dir)
-    _check_out_dir(out_dir, overwrite)
+    check_out_dir(out_dir, overwrite)
     out_dir.mkdir(parents=True, exist_ok=True)
     ds = JRDBDataset(out_dir)
     names = sequence_names(base.name_prefix, profiles)

@@ -111,7 +111,8 @@ def _scan_columns(s: Scan) -> dict[str, np.ndarray]:
     return {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2], "intensity": s.intensity, "ring": s.ring}
 
 
-def _boxes3d(frame: FrameData) -> JRDBBoxes3D:
+def labels3d_of(frame: FrameData) -> JRDBBoxes3D:
+    """One rendered frame's 3D labels in JRDB's schema (base frame boxes, lidar point counts)."""
     lab = frame.labels_3d
     return JRDBBoxes3D(
         label_id=np.array([label_id(i) for i in lab.ids], dtype=str),
@@ -122,7 +123,8 @@ def _boxes3d(frame: FrameData) -> JRDBBoxes3D:
     )
 
 
-def _boxes2d(frame: FrameData) -> JRDBBoxes2D:
+def labels2d_of(frame: FrameData) -> JRDBBoxes2D:
+    """One rendered frame's 2D labels in JRDB's stitched schema (panorama pixels)."""
     lab = frame.labels_2d
     return JRDBBoxes2D(
         label_id=np.array([label_id(i) for i in lab.ids], dtype=str),
@@ -139,7 +141,7 @@ _MARKERS = ("generator.json", "splits.json")
 _GENERATED = frozenset({"calibration", "images", "pointclouds", "labels", "timestamps", *_MARKERS})
 
 
-def _check_out_dir(out_dir: Path, overwrite: bool) -> None:
+def check_out_dir(out_dir: Path, overwrite: bool) -> None:
     """Refuse a non-empty ``out_dir`` unless ``overwrite``; then remove the old generated set.
 
     A stale set left in place would mix old frames and sequences with the new ones (more images
@@ -210,7 +212,7 @@ def generate_sample_set(
     cfg = config or SampleSetConfig()
     cfg.validate()
     out_dir = Path(out_dir)
-    _check_out_dir(out_dir, overwrite)
+    check_out_dir(out_dir, overwrite)
     out_dir.mkdir(parents=True, exist_ok=True)
     ds = JRDBDataset(out_dir)
     names = sequence_names(cfg)
@@ -271,8 +273,8 @@ def _write_sequence(
         size += write_frame(ds, seq, frame, cfg.jpeg_quality)
         if extras.single_cameras:
             size += write_single_camera_images(ds, seq, frame, cfg)
-        labels3d[frame.index] = _boxes3d(frame)
-        labels2d[frame.index] = _boxes2d(frame)
+        labels3d[frame.index] = labels3d_of(frame)
+        labels2d[frame.index] = labels2d_of(frame)
         stamps[frame.index] = frame.timestamp
         n3 += len(frame.labels_3d.ids)
         n2 += len(frame.labels_2d.ids)
@@ -429,7 +431,7 @@ def _check_download_names(train: list[str], test: list[str]) -> None:
 
 
 def _check_download_out(out_dir: Path, overwrite: bool) -> None:
-    """As ``_check_out_dir`` for the download layout: only a folder holding the generator's
+    """As ``check_out_dir`` for the download layout: only a folder holding the generator's
     marker and its two roots is ever removed."""
     if out_dir.exists() and not out_dir.is_dir():
         raise SampleSetError(f"{out_dir}: exists and is not a folder")

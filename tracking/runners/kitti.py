@@ -438,6 +438,6 @@ def run_kitti_report(
     warn_skipped(skipped)
     report = KittiRunReport(written, skipped, summary)
     out.mkdir(parents=True, exist_ok=True)
-    summary = {**(summary_extra or {}), **report.summary()}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    body = {**(summary_extra or {}), **report.summary()}
+    (out / "summary.json").write_text(json.dumps(body, indent=1) + "\n")
     return report
