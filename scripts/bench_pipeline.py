@@ -12,8 +12,10 @@ engine (``jrmot_train.demo``: ``jrmot-train experiment=sample_*``, export, ``jrm
 ``npz`` per variant), adds the ground-truth-3D-with-noise reference, scores every variant per test
 sequence in JRDB 3D mode and prints mean and 95% interval (bootstrap over sequences, seeded) over
 seeds x sequences of HOTA, DetA, AssA, MOTA, IDF1, IDSW. Writes ``OUT/bench.json`` (or ``--out-json``)
-and TensorBoard scalars under ``OUT/tb``. Budgets: ``demo`` = the demo's training overrides
-(conf/demo/default.yaml); ``tiny`` = a few steps per model on the ``tiny`` preset (2 test sequences).
+and TensorBoard scalars under ``OUT/tb``. Budgets: ``bench`` (the default) = the demo's overrides
+with longer detector and F-PointNet training (``BENCH_TRAIN``); ``demo`` = the demo's training
+overrides (conf/demo/default.yaml); ``tiny`` = a few steps per model on the ``tiny`` preset (2 test
+sequences).
 """
 
 from __future__ import annotations
