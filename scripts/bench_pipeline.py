@@ -103,8 +103,8 @@ BENCH_TRAIN = {
     ],
 }
 BUDGETS = ("bench", "demo", "tiny")
-TRAIN_STAGES = ("weights", "train_reid", "train_fpointnet", "export_3d", "train_fusion")
-TRAIN_STAGES += ("train_detector", "export", "track")
+TRAIN_STAGES: tuple[str, ...] = ("weights", "train_reid", "train_fpointnet", "export_3d")
+TRAIN_STAGES += ("train_fusion", "train_detector", "export", "track")
 
 
 # ------------------------------------------------------------------------ reproducibility
@@ -344,7 +344,9 @@ def summarise(per_seed: dict[int, dict], n_boot: int, seed: int) -> dict:
 
 
 # the issue's acceptance: the full pipeline against AB3DMOT-style association, per metric
-ACCEPT = {"baseline": "ab3dmot_style", "margin": {"HOTA": 10.0, "MOTA": 10.0}, "min_hota": 50.0}
+ACCEPT_BASELINE = "ab3dmot_style"
+ACCEPT_MARGIN = {"HOTA": 10.0, "MOTA": 10.0}
+ACCEPT_MIN_HOTA = 50.0
 
 
 def paired_difference(a: np.ndarray, b: np.ndarray, n_boot: int, seed: int) -> dict:
@@ -354,15 +356,15 @@ def paired_difference(a: np.ndarray, b: np.ndarray, n_boot: int, seed: int) -> d
 
 
 def acceptance(per_seed: dict[int, dict], table: dict, n_boot: int, seed: int) -> dict:
-    """The issue's criteria, computed from the run: margins over ``ACCEPT['baseline']`` with the
+    """The issue's criteria, computed from the run: margins over ``ACCEPT_BASELINE`` with the
     intervals of both variants and of their paired difference, and the full pipeline's HOTA."""
-    base, full = ACCEPT["baseline"], "jrmot"
+    base, full = ACCEPT_BASELINE, "jrmot"
     if base not in table or full not in table:
         return {}
     seeds = [s for s in per_seed if base in per_seed[s] and full in per_seed[s]]
     seqs = sorted(per_seed[seeds[0]][full])
     out: dict = {"baseline": base}
-    for c, margin in ACCEPT["margin"].items():
+    for c, margin in ACCEPT_MARGIN.items():
         a = np.array([[per_seed[s][full][q][c] for q in seqs] for s in seeds])
         b = np.array([[per_seed[s][base][q][c] for q in seqs] for s in seeds])
         diff = paired_difference(a, b, n_boot, seed)
@@ -374,9 +376,9 @@ def acceptance(per_seed: dict[int, dict], table: dict, n_boot: int, seed: int) -
             "met": bool(diff["mean"] >= margin and lo_full > hi_base),
         }
     out["HOTA_at_least"] = {
-        "required": ACCEPT["min_hota"],
+        "required": ACCEPT_MIN_HOTA,
         "mean": table[full]["HOTA"]["mean"],
-        "met": bool(table[full]["HOTA"]["mean"] >= ACCEPT["min_hota"]),
+        "met": bool(table[full]["HOTA"]["mean"] >= ACCEPT_MIN_HOTA),
     }
     return out
 
@@ -628,7 +630,7 @@ def cmd_run(args) -> int:
     log_tensorboard(out / "tb", per_seed, table)
     pictures = [] if args.no_pictures else draw_pictures(out, data, args.frame_pictures, args.mp4)
     result = {
-        **run_result(args, data, test, seeds, env, per_seed, table, accept),
+        **run_result(args, data, test, seeds, env, per_seed, (table, accept)),
         "stage_status": status,
         "stage_seconds": seconds,
         "pictures": len(pictures),

@@ -32,17 +32,49 @@ def _make_inputs(out: Path) -> None:
     mod.make_inputs(out)
 
 
+def _rounded(value, digits: int = 12):
+    """``value`` (parsed JSON) with every float rounded to ``digits`` significant digits."""
+    if isinstance(value, float):
+        return float(f"{value:.{digits}g}")
+    if isinstance(value, dict):
+        return {k: _rounded(v, digits) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v, digits) for v in value]
+    return value
+
+
+def rounded_sha256(path: Path) -> str:
+    """sha256 of a file; for JSON, of its content with floats rounded to 12 significant digits.
+
+    The generator's float maths goes through numpy's SIMD kernels, which differ in the last bit
+    between CPU levels (X86_V3 vs X86_V4 / AVX-512: label boxes move by up to 2e-15 m), so the
+    raw bytes of the label files are not the same on every machine; rounded, they are."""
+    if path.suffix != ".json":
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    canon = json.dumps(_rounded(json.loads(path.read_text())), sort_keys=True)
+    return hashlib.sha256(canon.encode()).hexdigest()
+
+
+def test_rounding_keeps_what_differs_beyond_the_last_bits(tmp_path):
+    a, b, c = (tmp_path / f"{n}.json" for n in "abc")
+    a.write_text(json.dumps({"x": [0.1 + 0.2], "n": 85}))
+    b.write_text(json.dumps({"x": [0.3], "n": 85}))  # 0.30000000000000004 vs 0.3: last bits
+    c.write_text(json.dumps({"x": [0.3000001], "n": 85}))
+    assert rounded_sha256(a) == rounded_sha256(b)
+    assert rounded_sha256(a) != rounded_sha256(c)
+    assert hashlib.sha256(a.read_bytes()).digest() != hashlib.sha256(b.read_bytes()).digest()
+
+
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory) -> Path:
-    """The oracle's inputs, regenerated from their seeds and checked to be the same bytes."""
+    """The oracle's inputs, regenerated from their seeds and checked to be the same content
+    (floats to 12 significant digits; ``inputs_sha256`` are the raw bytes the toolkit read)."""
     root = tmp_path_factory.mktemp("jrdb_toolkit_oracle") / "in"
     _make_inputs(root)
     hashes = {
-        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-        for p in sorted(root.rglob("*"))
-        if p.is_file()
+        str(p.relative_to(root)): rounded_sha256(p) for p in sorted(root.rglob("*")) if p.is_file()
     }
-    assert hashes == ORACLE["inputs_sha256"]
+    assert hashes == ORACLE["inputs_rounded_sha256"]
     return root
 
 
