@@ -383,16 +383,64 @@ def acceptance(per_seed: dict[int, dict], table: dict, n_boot: int, seed: int) -
     return out
 
 
+CONTRAST_METRICS = ("HOTA", "MOTA", "IDSW")
+
+
+def contrasts(per_seed: dict[int, dict], n_boot: int, seed: int, full: str = "jrmot") -> dict:
+    """What each part adds: ``full`` minus every other learned variant, paired per seed and
+    sequence (``paired_difference``), for ``CONTRAST_METRICS``; variants missing from a seed that
+    has ``full`` are left out."""
+    seeds = [s for s in per_seed if full in per_seed[s]]
+    if not seeds:
+        return {}
+    seqs = sorted(per_seed[seeds[0]][full])
+    out: dict = {}
+    for v in VARIANTS:
+        if v == full or not all(v in per_seed[s] for s in seeds):
+            continue
+        out[v] = {
+            c: paired_difference(
+                np.array([[per_seed[s][full][q][c] for q in seqs] for s in seeds]),
+                np.array([[per_seed[s][v][q][c] for q in seqs] for s in seeds]),
+                n_boot,
+                seed,
+            )
+            for c in CONTRAST_METRICS
+        }
+    return out
+
+
 def summary_and_acceptance(per_seed: dict[int, dict], n_boot: int, seed: int) -> tuple:
-    """(summarise table, acceptance) of per-sequence values: what run, retrack and report print."""
+    """(summarise table, acceptance) of per-sequence values: what run, retrack and report print.
+    The acceptance carries ``contrasts`` (what each part adds, with its interval)."""
     table = summarise(per_seed, n_boot, seed)
-    return table, acceptance(per_seed, table, n_boot, seed)
+    accept = acceptance(per_seed, table, n_boot, seed)
+    if accept:
+        accept["contrasts"] = contrasts(per_seed, n_boot, seed)
+    return table, accept
+
+
+def format_contrasts(diffs: dict, full: str = "jrmot") -> str:
+    """``contrasts`` as a markdown table: mean [95% interval] of the paired difference."""
+    lines = [f"| {full} minus | " + " | ".join(CONTRAST_METRICS) + " |"]
+    lines.append("|---" * (len(CONTRAST_METRICS) + 1) + "|")
+    for v, d in diffs.items():
+        cells = [
+            f"{d[c]['mean']:+.2f} [{d[c]['ci95'][0]:+.2f}, {d[c]['ci95'][1]:+.2f}]"
+            for c in CONTRAST_METRICS
+        ]
+        lines.append(f"| {v} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def print_summary(table: dict, accept: dict) -> None:
     print(format_table(table))
+    if accept.get("contrasts"):
+        print()
+        print(format_contrasts(accept["contrasts"]))
     if accept:
-        print("acceptance: " + json.dumps(accept))
+        rest = {k: v for k, v in accept.items() if k != "contrasts"}
+        print("acceptance: " + json.dumps(rest))
 
 
 def read_bench_json(run: Path, partial: bool = False) -> dict:

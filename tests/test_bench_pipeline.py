@@ -137,6 +137,42 @@ def test_acceptance_pairs_the_variants_per_sequence(bp):
     assert bp.acceptance({0: {"jrmot": per_seed[0]["jrmot"]}}, {"jrmot": {}}, 10, 0) == {}
 
 
+def test_contrasts_pair_every_variant_with_the_full_pipeline(bp):
+    """Full pipeline minus each variant, paired: a constant offset gives a zero-width interval;
+    the slow double loop over seeds and sequences gives the same mean; a variant missing from a
+    seed is left out; the table prints what the JSON holds."""
+    rng = np.random.default_rng(3)
+    per_seed: dict = {}
+    for s in (0, 1):
+        full = {q: dict(zip(bp.METRICS, rng.uniform(10, 60, 6), strict=True)) for q in "abcd"}
+        minus2 = {q: {m: v - 2.0 for m, v in r.items()} for q, r in full.items()}
+        noisy = {q: {m: v + rng.normal() for m, v in r.items()} for q, r in full.items()}
+        per_seed[s] = {"jrmot": full, "no_appearance": minus2, "no_2d_update": noisy}
+    got = bp.contrasts(per_seed, 200, 0)
+    assert set(got) == {"no_appearance", "no_2d_update"}
+    assert got["no_appearance"]["HOTA"]["mean"] == pytest.approx(2.0)
+    assert got["no_appearance"]["MOTA"]["ci95"] == pytest.approx([2.0, 2.0])
+    slow = np.mean(
+        [
+            per_seed[s]["jrmot"][q]["IDSW"] - per_seed[s]["no_2d_update"][q]["IDSW"]
+            for s in (0, 1)
+            for q in "abcd"
+        ]
+    )
+    assert got["no_2d_update"]["IDSW"]["mean"] == pytest.approx(slow)
+    lo, hi = got["no_2d_update"]["IDSW"]["ci95"]
+    assert lo <= slow <= hi and lo < hi
+    del per_seed[1]["no_2d_update"]
+    assert set(bp.contrasts(per_seed, 200, 0)) == {"no_appearance"}
+    assert bp.contrasts({0: {"no_appearance": {}}}, 10, 0) == {}
+    lines = bp.format_contrasts(bp.contrasts(per_seed, 200, 0)).splitlines()
+    assert lines[0] == "| jrmot minus | HOTA | MOTA | IDSW |"
+    assert (
+        lines[2]
+        == "| no_appearance | +2.00 [+2.00, +2.00] | +2.00 [+2.00, +2.00] | +2.00 [+2.00, +2.00] |"
+    )
+
+
 def test_summarise_keeps_variants_and_counts(bp):
     per_seed = {
         s: {"a": {q: dict.fromkeys(bp.METRICS, float(s + k)) for k, q in enumerate("xy")}}
