@@ -259,7 +259,9 @@ def test_tiny_budget_end_to_end(tmp_path):
     assert body["reproducibility"]["torch_num_threads"] == 2
     assert any((out / "tb").iterdir())
     assert (out / "pictures" / "jrmot" / "tiny-000_0" / "id_timeline.png").exists()
-    assert set(body["acceptance"]) == {"baseline", "HOTA", "MOTA", "HOTA_at_least"}
+    assert set(body["acceptance"]) == {"baseline", "HOTA", "MOTA", "HOTA_at_least", "contrasts"}
+    learned = set(body["summary"]) - {"jrmot", "gt3d_noisy", "gt3d_noisy_jrdb_preset"}
+    assert set(body["acceptance"]["contrasts"]) == learned  # every learned-detector variant
     assert not (out / "bench.partial.json").exists()  # superseded by bench.json
     # `report` rebuilds the same summary from the per-sequence values in bench.json
     again = subprocess.run(
@@ -269,6 +271,7 @@ def test_tiny_budget_end_to_end(tmp_path):
     assert again.returncode == 0, again.stderr[-2000:]
     assert json.loads((out / "bench.json").read_text())["summary"] == body["summary"]
     assert "| jrmot |" in again.stdout and "acceptance:" in again.stdout
+    assert "| jrmot minus | HOTA | MOTA | IDSW |" in again.stdout
     # `retrack`: the tracker-only variants again from the saved detections, another preset
     rt = subprocess.run(
         [sys.executable, str(SCRIPT), "retrack", "--run", str(out), "--preset", "jrdb_bench"],
