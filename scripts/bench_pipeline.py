@@ -349,6 +349,13 @@ ACCEPT_MARGIN = {"HOTA": 10.0, "MOTA": 10.0}
 ACCEPT_MIN_HOTA = 50.0
 
 
+def values_of(
+    per_seed: dict[int, dict], variant: str, metric: str, seeds: list[int], seqs: list[str]
+) -> np.ndarray:
+    """(len(seeds), len(seqs)) array of one variant's per-sequence ``metric``."""
+    return np.array([[per_seed[s][variant][q][metric] for q in seqs] for s in seeds])
+
+
 def paired_difference(a: np.ndarray, b: np.ndarray, n_boot: int, seed: int) -> dict:
     """a, b (S seeds, Q sequences) of two variants: mean of a - b and the 2.5/97.5 percentiles
     of that mean when the Q sequences are resampled (the same resample for both: paired)."""
@@ -365,9 +372,12 @@ def acceptance(per_seed: dict[int, dict], table: dict, n_boot: int, seed: int) -
     seqs = sorted(per_seed[seeds[0]][full])
     out: dict = {"baseline": base}
     for c, margin in ACCEPT_MARGIN.items():
-        a = np.array([[per_seed[s][full][q][c] for q in seqs] for s in seeds])
-        b = np.array([[per_seed[s][base][q][c] for q in seqs] for s in seeds])
-        diff = paired_difference(a, b, n_boot, seed)
+        diff = paired_difference(
+            values_of(per_seed, full, c, seeds, seqs),
+            values_of(per_seed, base, c, seeds, seqs),
+            n_boot,
+            seed,
+        )
         lo_full, hi_base = table[full][c]["ci95"][0], table[base][c]["ci95"][1]
         out[c] = {
             "difference": diff,
@@ -400,8 +410,8 @@ def contrasts(per_seed: dict[int, dict], n_boot: int, seed: int, full: str = "jr
             continue
         out[v] = {
             c: paired_difference(
-                np.array([[per_seed[s][full][q][c] for q in seqs] for s in seeds]),
-                np.array([[per_seed[s][v][q][c] for q in seqs] for s in seeds]),
+                values_of(per_seed, full, c, seeds, seqs),
+                values_of(per_seed, v, c, seeds, seqs),
                 n_boot,
                 seed,
             )
