@@ -364,3 +364,38 @@ def test_reported_2d_box_projects_the_filtered_state_also_when_3d_boxes_are_dete
     hull = model().to_image(hull)
     np.testing.assert_allclose(det.boxes2d, hull)
     np.testing.assert_allclose(filt.boxes2d, hull)
+
+
+def test_yaw_from_motion_reports_the_velocity_direction_of_moving_tracks_only():
+    """output.yaw_from_motion_speed: the cars of ``cars`` move at 5, 3 and 1 m/s along +x, -x
+    and +y with detected yaws 0, 0 and 0.1. At 2 m/s the first two report their direction of
+    travel (0 and pi, wrapped to -pi) and the slow third its filtered yaw; the state is the same
+    as without the option (the rule changes the reported box only)."""
+    frames = [frame_of(f, cars(f)[0], with2d=False) for f in range(30)]
+    runs = {}
+    for speed in (None, 2.0):
+        trk = Tracker(load_preset("kitti").override({"output.yaw_from_motion_speed": speed}))
+        runs[speed] = [trk.step(fr) for fr in frames][-1]
+    plain, motion = runs[None], runs[2.0]
+    order = np.argsort(motion.ids)
+    yaw = motion.boxes[order, 6]
+    assert abs(yaw[0]) < 0.02 and abs(abs(yaw[1]) - np.pi) < 0.02
+    np.testing.assert_allclose(yaw[2], plain.boxes[np.argsort(plain.ids)][2, 6])
+    np.testing.assert_allclose(motion.boxes[:, :6], plain.boxes[:, :6])
+    np.testing.assert_allclose(motion.velocities, plain.velocities)
+
+
+def test_motion_yaw_against_a_loop():
+    from tracking.kalman import motion_yaw
+
+    rng = np.random.default_rng(1)
+    yaw, vel = rng.uniform(-3, 3, 50), rng.normal(0, 1, (50, 2))
+    got = motion_yaw(yaw, vel, 1.0)
+    for k in range(50):
+        speed = (vel[k, 0] ** 2 + vel[k, 1] ** 2) ** 0.5
+        want = np.arctan2(vel[k, 1], vel[k, 0]) if speed >= 1.0 else yaw[k]
+        assert got[k] == pytest.approx(want)
+    np.testing.assert_array_equal(
+        motion_yaw(np.array([0.5, 0.5]), np.array([[0.0, 1.0], [-1.0, 0.0]]), 1.0),
+        [np.pi / 2, -np.pi],
+    )

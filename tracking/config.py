@@ -134,6 +134,12 @@ class OutputConfig:
     # 'filtered': the Kalman state's box; 'detection': the matched 3D detection's box where the
     # track has one this frame (the state lags a moving pedestrian's detections)
     box3d: str = "filtered"
+    # not in the paper: report a track's yaw as the direction of its filtered ground velocity
+    # (vx, vy) where that speed reaches this many m/s, else the state's yaw; None: the state's
+    # yaw (paper). A walker faces where it walks, while a LiDAR detector's heading of a
+    # near-round person is close to noise (the benchmark's F-PointNet: error std 0.85 rad, a
+    # uniform angle's 0.91). Applied to the reported box only: the filter still tracks yaw
+    yaw_from_motion_speed: float | None = None
     # offline, over whole tracks (applied by the batch runners after a sequence, like AB3DMOT's
     # submission filter; not in the paper). 'running': each box carries the track's mean detection
     # score so far (online); 'final': every box of a track carries its mean over the whole track,
@@ -236,15 +242,17 @@ _POSITIVE = {
     KalmanConfig: ("frame_period_s",),
     AssociationConfig: ("huge_cluster_tracks", "huge_cluster_m_best"),
     LifecycleConfig: ("max_gap_s",),
+    OutputConfig: ("yaw_from_motion_speed",),
 }
+_NONE_ALLOWED = ("max_gap_s", "yaw_from_motion_speed")
 
 
 def _check_positive(out: Any, where: str) -> None:
     """ConfigError naming a key of ``_POSITIVE`` that is not a number > 0 (None allowed where the
-    default is None-able, i.e. ``max_gap_s``)."""
+    default is None-able, ``_NONE_ALLOWED``)."""
     for key in _POSITIVE.get(type(out), ()):
         v = getattr(out, key)
-        if v is None and key == "max_gap_s":
+        if v is None and key in _NONE_ALLOWED:
             continue
         if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
             raise ConfigError(f"{where}.{key}: {v!r} must be a number > 0")

@@ -110,3 +110,12 @@ def pda_update(
     if x_new.shape[1] == STATE_DIM:  # the 3D box state; the 2D pixel variant has no angle
         x_new[:, YAW] = wrap_angle(x_new[:, YAW])
     return x_new, P_new
+
+
+def motion_yaw(yaw: FloatArray, velocity: FloatArray, min_speed: float) -> FloatArray:
+    """(k,) yaw where each of k tracks moves at ``min_speed`` m/s or more: the direction
+    atan2(vy, vx) of its ground velocity (k, 2) [vx, vy]; elsewhere its ``yaw`` (k,) as given.
+    Radians in the tracker's z-up ground frame, wrapped to [-pi, pi)."""
+    vx, vy = velocity[:, 0], velocity[:, 1]
+    moving = np.hypot(vx, vy) >= min_speed
+    return np.where(moving, wrap_angle(np.arctan2(vy, vx)), yaw)

@@ -568,6 +568,10 @@ class Tracker:
             det3d = tr.box3d[keep]
             has3 = ~np.isnan(det3d[:, 0])
             boxes[has3] = det3d[has3]
+        if oc.yaw_from_motion_speed is not None:
+            boxes[:, kalman.YAW] = kalman.motion_yaw(
+                boxes[:, kalman.YAW], x[:, 7:9], oc.yaw_from_motion_speed
+            )
         return TrackSet(
             frame=frame,
             ids=tr.ids[keep],
