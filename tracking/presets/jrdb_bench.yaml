@@ -9,6 +9,16 @@
 # - lifecycle.min_det_score 0.3: 3D detections scoring below 0.3 are dropped on input, the
 #   same as a detector score threshold of 0.3 (val: 0.1 14.37, 0.3 14.55 HOTA at jrdb_sample's
 #   other settings; MOTA 10.45 -> 20.42)
+# Two more, chosen on the same VAL split for the bench-budget bundle (training seed 0's bundle of
+# the 2026-12-17 bench run, its saved val detections, scripts/tune_jrdb.py at detector score 0.1;
+# COMBINED val HOTA 29.01 -> 35.24, MOTA 49.77 -> 49.92):
+# - output.yaw_from_motion_speed 0.3: a track moving at 0.3 m/s or more reports its direction of
+#   travel as its yaw. The F-PointNet's yaw is close to noise on people (error std 0.85 rad on
+#   the test split; a uniform angle's is 0.91), and IoU counts it (val: none 29.01, 0.15 m/s
+#   31.47, 0.3 31.42, 0.6 31.23 HOTA)
+# - lifecycle.n_term 5 -> 10: the detector finds about 6 of 10 people in a crowd, so a track
+#   must outlive runs of misses (val with the yaw rule: 5 31.42, 8 33.96, 10 35.24, 12 34.69,
+#   16 35.29, 20 33.84 HOTA; MOTA 49.65, 50.16, 49.92, 48.97, 47.30, 43.57)
 kalman:
   frame_period_s: 0.0666667
   init_std: [0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.3, 1.5, 1.5]
@@ -23,8 +33,9 @@ association:
   iou_temperature: 0.1
 lifecycle:
   n_init: 3
-  n_term: 5
+  n_term: 10
   max_gap_s: 1.0
   min_det_score: 0.3
 output:
   max_misses: 4
+  yaw_from_motion_speed: 0.3
