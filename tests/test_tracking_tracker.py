@@ -385,6 +385,19 @@ def test_yaw_from_motion_reports_the_velocity_direction_of_moving_tracks_only():
     np.testing.assert_allclose(motion.velocities, plain.velocities)
 
 
+def test_yaw_from_motion_speed_validated():
+    """None (the default, off) or a speed > 0 m/s; anything else names the key."""
+    assert TrackerConfig().output.yaw_from_motion_speed is None
+    assert load_preset("jrdb_bench").output.yaw_from_motion_speed == 0.3
+    on = TrackerConfig().override({"output.yaw_from_motion_speed": 0.5})
+    assert on.output.yaw_from_motion_speed == 0.5
+    for bad in (0, -0.3, float("nan"), "fast", True):
+        with pytest.raises(
+            ConfigError, match=r"output\.yaw_from_motion_speed: .* must be a number > 0"
+        ):
+            TrackerConfig().override({"output.yaw_from_motion_speed": bad})
+
+
 def test_motion_yaw_against_a_loop():
     from tracking.kalman import motion_yaw
 

@@ -248,8 +248,8 @@ _NONE_ALLOWED = ("max_gap_s", "yaw_from_motion_speed")
 
 
 def _check_positive(out: Any, where: str) -> None:
-    """ConfigError naming a key of ``_POSITIVE`` that is not a number > 0 (None allowed where the
-    default is None-able, ``_NONE_ALLOWED``)."""
+    """ConfigError naming a key of ``_POSITIVE`` that is not a number > 0 (NaN included; None
+    allowed for the keys of ``_NONE_ALLOWED``, whose type is ``float | None``)."""
     for key in _POSITIVE.get(type(out), ()):
         v = getattr(out, key)
         if v is None and key in _NONE_ALLOWED:
