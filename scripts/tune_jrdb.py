@@ -20,6 +20,7 @@ and 3D-IoU distribution against the ground truth (TP: best IoU >= 0.3, the CLEAR
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import tempfile
@@ -164,6 +165,49 @@ def calibrate_hull(root: Path, split: str = "train") -> dict:
             round(float(sv), 3)], "residual_mean_px": r.mean(axis=0).round(2).tolist()}  # fmt: skip
 
 
+def calibrate_appearance(
+    root: Path, sequences: list[tuple[str, list[FrameInput]]], score_threshold: float
+) -> dict:
+    """``tracking.appearance_llr`` fit on the saved detections of a labelled split: detections
+    scoring ``score_threshold`` or more that overlap a 2D label (IoU >= 0.5, one-to-one) take
+    its person id; the fit's tracker overrides use association cost 'sum'."""
+    from scipy.optimize import linear_sum_assignment
+
+    from tracking.appearance_llr import (
+        LabelledFrame,
+        fit_appearance_llr,
+        labelled_pair_distances,
+    )
+    from tracking.geometry.iou import iou2d
+    from tracking.io.jrdb.labels import read_labels_2d
+
+    same, other = [], []
+    for name, frames in sequences:
+        labels = read_labels_2d(root / "labels" / "labels_2d_stitched" / f"{name}.json")
+        labelled = []
+        for fr in threshold_frames(frames, score_threshold):
+            d, lab = fr.dets3d, labels.get(fr.frame)
+            if lab is None or not len(lab.boxes) or not len(d) or d.features is None:
+                continue
+            has2d = np.isfinite(d.boxes2d).all(axis=1) if d.boxes2d is not None else []
+            rows = np.flatnonzero(has2d)
+            iou = iou2d(d.boxes2d[rows], np.asarray(lab.boxes, dtype=np.float64))
+            r, c = linear_sum_assignment(-iou)
+            keep = iou[r, c] >= 0.5
+            r, c = rows[r[keep]], c[keep]
+            ids = np.asarray(lab.track_id, dtype=np.int64)[c]
+            labelled.append(LabelledFrame(fr.frame, ids, d.features[r], d.boxes[r, :2]))
+        s, o = labelled_pair_distances(labelled)
+        same.append(s)
+        other.append(o)
+    fit = fit_appearance_llr(np.concatenate(same), np.concatenate(other))
+    return {
+        **dataclasses.asdict(fit),
+        "overrides": fit.overrides(),
+        "score_threshold": score_threshold,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -177,6 +221,11 @@ def main() -> None:
     ap.add_argument("--grid", nargs="*", default=[], help="key=v1,v2,... one run per value")
     ap.add_argument("--variants", action="store_true", help="the demo's variants and ablations")
     ap.add_argument("--diagnose", action="store_true")
+    ap.add_argument(
+        "--calibrate-appearance", action="store_true",
+        help="print the appearance cost's LLR fit (tracking/appearance_llr.py) on the split's "
+        "labelled detections (score >= the first --score-threshold), then exit",
+    )  # fmt: skip
     ap.add_argument(
         "--calibrate-hull", action="store_true",
         help="print kalman.hull_scale_2d measured on the train split's labels, then exit",
@@ -192,6 +241,10 @@ def main() -> None:
         print(json.dumps({"calibrate_hull": calibrate_hull(args.root)}), flush=True)
         return
     sequences = load_sequences(args.detections)
+    if args.calibrate_appearance:
+        fit = calibrate_appearance(args.root, sequences, args.score_threshold[0])
+        print(json.dumps({"calibrate_appearance": fit}), flush=True)
+        return
     if args.diagnose:
         print(json.dumps({"diagnose": diagnose(args.root, sequences)}), flush=True)
     camera = read_jrdb_calibration(args.root / "calibration").stitched_camera()

@@ -54,7 +54,9 @@ def crowd_frames(
     n = 14
     xy0, vel = _walkers(rng, n)
     ident = rng.normal(size=(n, 16))
-    size = np.stack([rng.uniform(0.5, 0.9, n), rng.uniform(0.4, 0.7, n), rng.uniform(1.5, 1.9, n)], 1)
+    size = np.stack(
+        [rng.uniform(0.5, 0.9, n), rng.uniform(0.4, 0.7, n), rng.uniform(1.5, 1.9, n)], 1
+    )
     frames = []
     for f in range(FRAMES):
         t = f / FPS
@@ -73,7 +75,9 @@ def crowd_frames(
         fp = np.column_stack([fp_xy, np.full(n_fp, -0.2), np.tile([0.7, 0.6, 1.7, 0.0], (n_fp, 1))])
         boxes = np.vstack([b, fp])
         scores = np.concatenate([rng.uniform(0.5, 1.0, len(b)), rng.uniform(0.1, 0.6, n_fp)])
-        feats = np.vstack([ident[keep3], rng.normal(size=(n_fp, 16))]) + rng.normal(0, 0.3, (len(boxes), 16))
+        feats = np.vstack([ident[keep3], rng.normal(size=(n_fp, 16))]) + rng.normal(
+            0, 0.3, (len(boxes), 16)
+        )
         b2 = _shrink(model.project(boxes)[0], hull_scale)
         b2 = b2 + rng.normal(0, 2.0, b2.shape)
         lost = truth[lost3d]

@@ -163,3 +163,34 @@ def test_box_models_report_hulls_in_their_image_convention():
             scaled.canonical(seam + [1128.0, 0, 1128.0, 0]),
             inner.canonical(seam + [1128.0, 0, 1128.0, 0]),
         )
+
+
+def test_sum_rule_adds_the_costs_and_falls_back_to_iou_per_cluster():
+    """Rule 'sum': the marginals see IoU + appearance per pair; a cluster holding a track
+    without a feature sees its IoU cost alone, the other cluster is unaffected."""
+    gate = np.array([[True, True, False], [True, True, False], [False, False, True]])
+    clusters = gate_clusters(gate)  # tracks {0, 1} and {2}
+    ti, dj = np.nonzero(gate)
+    iou_c = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
+    seen = []
+
+    def marginals(c):
+        seen.append(c.copy())
+        beta = np.zeros((3, 3))
+        beta[ti, dj] = c
+        return beta, np.zeros(3)
+
+    both = CostChoice(lambda t, d: iou_c, lambda t, d: np.array([1.0, 2.0, 3.0, 4.0, 5.0]), "sum")
+    both.marginals(ti, dj, clusters, marginals)
+    np.testing.assert_allclose(seen[-1], [1.1, 2.2, 3.3, 4.4, 5.5])
+    nan_in_2 = CostChoice(
+        lambda t, d: iou_c, lambda t, d: np.array([1.0, 2.0, 3.0, 4.0, np.nan]), "sum"
+    )
+    nan_in_2.marginals(ti, dj, clusters, marginals)
+    np.testing.assert_allclose(seen[-1], [1.1, 2.2, 3.3, 4.4, 0.5])
+    nan_in_01 = CostChoice(
+        lambda t, d: iou_c, lambda t, d: np.array([np.nan, 2.0, 3.0, 4.0, 5.0]), "sum"
+    )
+    nan_in_01.marginals(ti, dj, clusters, marginals)
+    np.testing.assert_allclose(seen[-1], [0.1, 0.2, 0.3, 0.4, 5.5])
+    assert len(seen) == 3  # one marginal computation per call

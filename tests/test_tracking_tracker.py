@@ -156,6 +156,7 @@ def appearance_scene(cost: str) -> dict:
 def test_appearance_keeps_identities_where_motion_alone_swaps_them():
     assert appearance_scene("appearance") == {0: {1}, 1: {2}}
     assert appearance_scene("entropy") == {0: {1}, 1: {2}}
+    assert appearance_scene("sum") == {0: {1}, 1: {2}}
     assert appearance_scene("iou") != {0: {1}, 1: {2}}
 
 
@@ -412,3 +413,42 @@ def test_motion_yaw_against_a_loop():
         motion_yaw(np.array([0.5, 0.5]), np.array([[0.0, 1.0], [-1.0, 0.0]]), 1.0),
         [np.pi / 2, -np.pi],
     )
+
+
+def test_appearance_offset_and_temperature_validated():
+    """The 'sum' cost's offset is any finite number; the temperature a number > 0."""
+    cfg = TrackerConfig().override(
+        {"association.cost": "sum", "association.appearance_offset": -0.5}
+    )
+    assert cfg.association.appearance_offset == -0.5
+    for bad in (float("nan"), float("inf"), "near", True):
+        with pytest.raises(
+            ConfigError, match=r"association\.appearance_offset: .* must be a finite number"
+        ):
+            TrackerConfig().override({"association.appearance_offset": bad})
+    for bad in (0, -0.2, float("nan")):
+        with pytest.raises(ConfigError, match=r"association\.appearance_temperature: .* > 0"):
+            TrackerConfig().override({"association.appearance_temperature": bad})
+
+
+def test_sum_cost_adds_the_offset_appearance_term_to_the_iou_term():
+    """cost 'sum': pair cost = (1 - IoU) / T_iou + (d2 - offset) / T_app; the offset only
+    applies to 'sum' (the other rules compare or replace costs, an offset changes nothing)."""
+    from tracking.costs import appearance_cost, iou3d_cost
+
+    box = np.array([[10.0, 0.0, -0.8, 0.8, 0.6, 1.7, 0.0]])
+    f0, f1 = np.array([[0.6, 0.8]]), np.array([[1.0, 0.0]])
+    over = {"association.appearance_temperature": 0.2, "association.appearance_offset": 1.5}
+    for cost in ("sum", "entropy"):
+        trk = Tracker(load_preset("kitti").override({"association.cost": cost, **over}))
+        trk.step(FrameInput(0, Detections3D(box, np.ones(1), None, f0)))
+        moved = box + np.array([[0.2, 0.1, 0, 0, 0, 0, 0]])
+        choice = trk._cost_3d(Detections3D(moved, np.ones(1), None, f1))
+        pair = np.zeros(1, dtype=np.int64)
+        d2 = float(appearance_cost(f0, f1)[0])
+        want = (d2 - 1.5) / 0.2 if cost == "sum" else d2 / 0.2
+        assert choice.appearance(pair, pair)[0] == pytest.approx(want)
+        assert choice.rule == cost
+        iou_t = trk.cfg.association.iou_temperature
+        want_iou = iou3d_cost(trk._tracks.x[:1, :7], moved)[0] / iou_t
+        assert choice.iou(pair, pair)[0] == pytest.approx(want_iou)

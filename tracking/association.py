@@ -99,7 +99,9 @@ class CostChoice:
 
     iou: the IoU cost; appearance: the feature-distance cost (NaN where a track has no feature
     yet), or None: the IoU cost everywhere. rule 'entropy': per cluster the cost whose marginals
-    have the lower entropy (the paper's rule); 'appearance': the appearance cost. Either way a
+    have the lower entropy (the paper's rule); 'appearance': the appearance cost; 'sum': both
+    costs added, i.e. the two negative log-likelihoods of one joint likelihood that treats the
+    overlap and the feature distance as independent cues (not in the paper). Either way a
     cluster holding a pair without an appearance cost uses the IoU cost.
     """
 
@@ -114,6 +116,8 @@ class CostChoice:
             return marginals(self.iou(track, det))
         app = self.appearance(track, det)
         finite = np.isfinite(app)
+        if self.rule == "sum":
+            return self._summed(track, det, app, finite, clusters, marginals)
         beta_a, beta0_a = marginals(np.where(finite, app, 0.0))
         bad_cl = np.unique(clusters.track_label[track[~finite]])
         if self.rule == "appearance" and not len(bad_cl):
@@ -129,6 +133,22 @@ class CostChoice:
         rows = use_a[clusters.track_label]
         beta[rows], beta0[rows] = beta_a[rows], beta0_a[rows]
         return beta, beta0
+
+    def _summed(
+        self,
+        track: np.ndarray,
+        det: np.ndarray,
+        app: FloatArray,
+        finite: np.ndarray,
+        clusters: Clusters,
+        marginals: Marginals,
+    ) -> tuple[FloatArray, FloatArray]:
+        """Rule 'sum': IoU + appearance cost per pair; clusters with a pair lacking an
+        appearance cost take the IoU cost alone (as the other rules do)."""
+        iou = self.iou(track, det)
+        bad_cl = np.unique(clusters.track_label[track[~finite]])
+        ok = ~np.isin(clusters.track_label[track], bad_cl)
+        return marginals(np.where(ok, iou + np.where(finite, app, 0.0), iou))
 
 
 def distinct_rows(track: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:

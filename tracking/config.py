@@ -7,6 +7,7 @@ Each behaviour that deliberately differs from the paper is an option whose comme
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,13 +56,19 @@ class AssociationConfig:
 
     gate_probability: float = 0.95  # chi2 quantile of the Mahalanobis gate (paper: 0.95)
     # 'entropy': per cluster the cost (appearance or 3D IoU) whose marginals have lower entropy
-    # (paper); 'iou' or 'appearance': one fixed cost everywhere (ablation)
+    # (paper); 'iou' or 'appearance': one fixed cost everywhere (ablation); 'sum': both costs
+    # added per pair, one joint likelihood of overlap and feature distance (not in the paper;
+    # round 1 only, with the fused feature's fit, tracking/appearance_llr.py; round 2 keeps
+    # 'entropy')
     cost: str = "entropy"
     use_appearance: bool = True  # False: 3D IoU only (ablation; also automatic without features)
     detection_prob: float = 0.9  # P_D of the missed-detection term
     clutter_density: float = 0.1  # lambda of the clutter term, per unit cost
     iou_temperature: float = 0.25  # cost (1 - IoU) / T is a negative log-likelihood
     appearance_temperature: float = 0.5  # squared L2 feature distance / T
+    # subtracted from the squared feature distance before / T (cost 'sum' only): the distance
+    # at which appearance is neutral, so a near feature lowers a pair's cost and a far one raises it
+    appearance_offset: float = 0.0
     # not in the paper: adds 0.5 * w * Mahalanobis^2 to the pair cost, so overlapping clusters
     # still prefer kinematically closer detections (0 = paper); the 3D round and Tracker2D (the
     # 3D tracker's 2D-only round ignores it)
@@ -199,7 +206,7 @@ class TrackerConfig:
 
 
 _CHOICES = {
-    "cost": ("entropy", "iou", "appearance"),
+    "cost": ("entropy", "iou", "appearance", "sum"),
     "method": ("auto", "exact", "mbest"),
     "box2d": ("projected", "detection"),
     "box3d": ("filtered", "detection"),
@@ -240,11 +247,12 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
 
 _POSITIVE = {
     KalmanConfig: ("frame_period_s",),
-    AssociationConfig: ("huge_cluster_tracks", "huge_cluster_m_best"),
+    AssociationConfig: ("huge_cluster_tracks", "huge_cluster_m_best", "appearance_temperature"),
     LifecycleConfig: ("max_gap_s",),
     OutputConfig: ("yaw_from_motion_speed",),
 }
 _NONE_ALLOWED = ("max_gap_s", "yaw_from_motion_speed")
+_FINITE = {AssociationConfig: ("appearance_offset",)}
 
 
 def _check_positive(out: Any, where: str) -> None:
@@ -256,6 +264,10 @@ def _check_positive(out: Any, where: str) -> None:
             continue
         if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
             raise ConfigError(f"{where}.{key}: {v!r} must be a number > 0")
+    for key in _FINITE.get(type(out), ()):
+        v = getattr(out, key)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise ConfigError(f"{where}.{key}: {v!r} must be a finite number")
 
 
 def parse_overrides(items: Iterable[str]) -> dict[str, Any]:

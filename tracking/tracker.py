@@ -397,7 +397,8 @@ class Tracker:
             return CostChoice(iou)
 
         def app(ti: np.ndarray, dj: np.ndarray) -> FloatArray:
-            return appearance_cost(feat[ti], dfeat[dj]) / ac.appearance_temperature
+            off = ac.appearance_offset if ac.cost == "sum" else 0.0
+            return (appearance_cost(feat[ti], dfeat[dj]) - off) / ac.appearance_temperature
 
         return CostChoice(iou, app, ac.cost)
 
@@ -525,7 +526,9 @@ class Tracker:
         def app(li: np.ndarray, dj: np.ndarray) -> FloatArray:
             return appearance_cost(f2[cand[li]], df2[dj]) / ac.appearance_temperature
 
-        return CostChoice(iou, app, ac.cost)
+        # 'sum' is calibrated on the fused feature (appearance_llr); the 2D-only round compares
+        # re-id features, whose distances have another scale, so it keeps the paper's rule
+        return CostChoice(iou, app, "entropy" if ac.cost == "sum" else ac.cost)
 
     # ------------------------------------------------------------------ births and output
     def _birth(self, d: Detections3D) -> None:

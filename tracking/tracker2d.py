@@ -48,7 +48,7 @@ MIN_SIZE_PX = 1.0  # a PDA update must not shrink a box below one pixel
 # TrackerConfig keys of the 3D tracker that this variant has no counterpart for (its noise is
 # ``Pixel2DNoise``; there is no 3D box, hull, second round or per-cluster entropy choice).
 # ``association.cost`` 'entropy' (the default) here means the appearance cost where features
-# are given, as 'appearance' does.
+# are given, as 'appearance' does; 'sum' adds the IoU and appearance costs, as in the 3D tracker.
 UNHONOURED_KEYS = (
     "kalman.init_std",
     "kalman.process_std",
@@ -255,7 +255,7 @@ class Tracker2D:
         def app(ti: np.ndarray, dj: np.ndarray) -> FloatArray:
             return appearance_cost(feat[ti], feats[dj]) / ac.appearance_temperature
 
-        return CostChoice(iou, app, "appearance")
+        return CostChoice(iou, app, "sum" if ac.cost == "sum" else "appearance")
 
     def _update(self, assoc: Association) -> None:
         tr, rows = self._tracks, assoc.rows

@@ -1,0 +1,142 @@
+"""The appearance cost as a log-likelihood ratio, fitted on labelled detections.
+
+JPDA pair costs are negative log-likelihoods; the squared feature distance d2 of a track and a
+detection is evidence for "same person" against "another person close by" with the log ratio
+``LLR(d2) = log p(d2 | same) - log p(d2 | other)``. Measured on the benchmark's fused features,
+LLR is close to a line in d2 where both densities are supported, so association cost ``'sum'``
+adds ``-LLR ~ (d2 - offset) / temperature`` to the IoU cost (``AssociationConfig``): ``offset``
+is the distance at which a feature says nothing, ``temperature`` the distance per unit of
+evidence. ``fit_appearance_llr`` fits the line on histograms of distances of labelled pairs
+(``labelled_pair_distances``); ``scripts/tune_jrdb.py --calibrate-appearance`` runs both on saved
+detections of a labelled split.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class AppearanceLLR:
+    """``-LLR(d2) ~ (d2 - offset) / temperature``, from ``n_same`` / ``n_other`` labelled pairs;
+    ``auc``: the probability that a same-person pair is nearer than an other-person pair."""
+
+    temperature: float
+    offset: float
+    n_same: int
+    n_other: int
+    auc: float
+
+    def overrides(self) -> dict[str, object]:
+        """Tracker overrides (``TrackerConfig.override``) that use this fit."""
+        return {
+            "association.cost": "sum",
+            "association.appearance_temperature": round(self.temperature, 4),
+            "association.appearance_offset": round(self.offset, 4),
+        }
+
+
+def pair_auc(same: FloatArray, other: FloatArray) -> float:
+    """P(a same-person distance < an other-person distance), ties counted half (Mann-Whitney)."""
+    x = np.concatenate([same, other])
+    ranks = _average_ranks(x)
+    n1, n2 = len(same), len(other)
+    u = ranks[:n1].sum() - n1 * (n1 + 1) / 2  # pairs where same > other, plus half the ties
+    return float(1.0 - u / (n1 * n2))
+
+
+def _average_ranks(x: FloatArray) -> FloatArray:
+    order = np.argsort(x, kind="stable")
+    ranks = np.empty(len(x))
+    ranks[order] = np.arange(1, len(x) + 1)
+    values, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
+    if len(values) < len(x):  # ties share their mean rank
+        ranks = (np.bincount(inverse, ranks) / counts)[inverse]
+    return ranks
+
+
+def fit_appearance_llr(
+    same: Sequence[float] | FloatArray,
+    other: Sequence[float] | FloatArray,
+    edges: FloatArray | None = None,
+    min_density: float = 0.02,
+) -> AppearanceLLR:
+    """Fit ``-LLR(d2) = (d2 - offset) / temperature`` to squared distances of same-person pairs
+    (``same``) and other-person pairs (``other``).
+
+    Both samples are binned on ``edges`` (default 40 bins over [0, 4], unit-length features);
+    bins where both densities exceed ``min_density`` give ``log(p_same / p_other)``, fitted by
+    least squares weighted by the smaller density. ValueError when either sample is empty, fewer
+    than 3 bins are supported, or the fitted line does not fall with distance (no evidence)."""
+    s = np.asarray(same, dtype=np.float64).ravel()
+    o = np.asarray(other, dtype=np.float64).ravel()
+    if not len(s) or not len(o):
+        raise ValueError(f"appearance LLR: {len(s)} same and {len(o)} other pairs; need both")
+    if not (np.isfinite(s).all() and np.isfinite(o).all()):
+        raise ValueError("appearance LLR: non-finite distances")
+    edges = np.linspace(0.0, 4.0, 41) if edges is None else np.asarray(edges, dtype=np.float64)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    p_same = np.histogram(s, edges, density=True)[0]
+    p_other = np.histogram(o, edges, density=True)[0]
+    ok = (p_same > min_density) & (p_other > min_density)
+    if ok.sum() < 3:
+        raise ValueError(f"appearance LLR: {int(ok.sum())} bins hold both samples; need 3")
+    llr = np.log(p_same[ok] / p_other[ok])
+    w = np.sqrt(np.minimum(p_same[ok], p_other[ok]))
+    design = np.stack([centres[ok], np.ones(int(ok.sum()))], axis=1)
+    slope, intercept = np.linalg.lstsq(design * w[:, None], llr * w, rcond=None)[0]
+    if not slope < 0:
+        raise ValueError(f"appearance LLR: slope {slope:.3g} >= 0, features carry no evidence")
+    return AppearanceLLR(
+        temperature=float(-1.0 / slope),
+        offset=float(-intercept / slope),
+        n_same=len(s),
+        n_other=len(o),
+        auc=pair_auc(s, o),
+    )
+
+
+@dataclass(frozen=True)
+class LabelledFrame:
+    """One frame's detections that matched a labelled person: ids (N,) the person's label id,
+    features (N, F) as the tracker sees them, xy (N, 2) ground-frame positions (metres)."""
+
+    frame: int
+    ids: NDArray[np.int64]
+    features: NDArray[np.floating]
+    xy: FloatArray
+
+
+def labelled_pair_distances(
+    frames: Sequence[LabelledFrame],
+    gaps: Sequence[int] = (1, 5, 10),
+    radius_m: float = 2.0,
+    stride: int = 3,
+) -> tuple[FloatArray, FloatArray]:
+    """Squared feature distances of detection pairs ``gap`` frames apart (every ``stride``-th
+    start frame of one sequence): (same person, another person within ``radius_m``). The
+    others are the people an association could confuse; far ones the gate already separates."""
+    by_frame = {f.frame: f for f in frames}
+    same: list[FloatArray] = []
+    other: list[FloatArray] = []
+    for start in sorted(by_frame)[::stride]:
+        a = by_frame[start]
+        for gap in gaps:
+            b = by_frame.get(start + gap)
+            if b is None or not len(a.ids) or not len(b.ids):
+                continue
+            fa = np.asarray(a.features, dtype=np.float64)
+            fb = np.asarray(b.features, dtype=np.float64)
+            d2 = ((fa[:, None, :] - fb[None, :, :]) ** 2).sum(-1)
+            near = np.linalg.norm(a.xy[:, None, :] - b.xy[None, :, :], axis=-1) < radius_m
+            is_same = a.ids[:, None] == b.ids[None, :]
+            same.append(d2[is_same])
+            other.append(d2[~is_same & near])
+    empty = np.zeros(0)
+    return (np.concatenate(same) if same else empty, np.concatenate(other) if other else empty)
