@@ -19,6 +19,19 @@
 # - lifecycle.n_term 5 -> 10: the detector finds about 6 of 10 people in a crowd, so a track
 #   must outlive runs of misses (val with the yaw rule: 5 31.42, 8 33.96, 10 35.24, 12 34.69,
 #   16 35.29, 20 33.84 HOTA; MOTA 49.65, 50.16, 49.92, 48.97, 47.30, 43.57)
+# Two more (2026-12-24), for the appearance cost, on the same VAL split with the run4 bundle of
+# training seed 0 (tune_jrdb.py on its saved val detections, detector score 0.1):
+# - association.cost sum, appearance_temperature 0.1656, appearance_offset 1.229: the fused
+#   feature distance enters as a log-likelihood ratio added to the IoU cost instead of replacing
+#   it per cluster by entropy. Both numbers are FITTED, not swept (tune_jrdb.py
+#   --calibrate-appearance: same-person vs near other-person pairs, AUC 0.950); the fit on
+#   training seed 1's val detections is in docs/benchmark.md (val with offset 1.24 and momentum
+#   0.9 at T 0.12 / 0.17 / 0.25: 34.58 / 34.60 / 33.19 HOTA: the fit sits at the optimum)
+# - association.appearance_momentum 0.9: the track feature is a running mean of its matches
+#   (val with offset 1.24, T 0.17: 0 28.89, 0.5 31.96, 0.8 33.68, 0.9 34.60, 0.95 34.12,
+#   0.98 32.94 HOTA; momentum alone under the entropy rule: 0 30.57, 0.8 31.70, 0.9 32.01).
+#   Together, as in this file: val HOTA 30.57 -> 34.55, MOTA 44.32 -> 47.06, IDSW 272 -> 262
+#   (AB3DMOT-style, which uses no appearance: 30.40 / 45.31)
 kalman:
   frame_period_s: 0.0666667
   init_std: [0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.3, 1.5, 1.5]
@@ -31,6 +44,10 @@ association:
   p_assn: 0.6
   clutter_density: 0.05
   iou_temperature: 0.1
+  cost: sum
+  appearance_temperature: 0.1656
+  appearance_offset: 1.229
+  appearance_momentum: 0.9
 lifecycle:
   n_init: 3
   n_term: 10
