@@ -88,6 +88,9 @@ TINY_TRAIN = {
 # epoch instead of the whole val split (~20,000), which cost more than its training; the
 # detector on 40 val frames spread over the 4 val rooms (the demo's 20 were one sparse room).
 # Detector val AP50 (20 frames) after 2 / 3 / 4 epochs: 0.77 / 0.91 / 0.86; ~40 s per epoch.
+# F-PointNet at 16 x 30 steps, the rate down x0.3 after 10 (seed 0, 2026-12-24): val mean 3D IoU
+# of the kept checkpoint (best AP3D@0.5) 0.569 -> 0.626, AP3D@0.5 0.834 -> 0.891, for ~200 s
+# more per seed (8 x 30 with the step after 5: the 2026-12-23 runs).
 BENCH_TRAIN = {
     "detector": [
         "trainer.max_epochs=6",
@@ -95,10 +98,10 @@ BENCH_TRAIN = {
         "data.max_val_frames=40",
     ],
     "fpointnet": [
-        "trainer.max_epochs=8",
+        "trainer.max_epochs=16",
         "+trainer.limit_train_batches=30",
         "+trainer.limit_val_batches=40",
-        "model.scheduler.step_size=5",
+        "model.scheduler.step_size=10",
         "model.scheduler.gamma=0.3",
     ],
 }

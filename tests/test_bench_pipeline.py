@@ -199,12 +199,13 @@ def test_demo_config_sets_seed_budget_and_variants(bp):
 
 def test_bench_budget_trains_the_box_stages_longer(bp):
     """The default budget: the demo's step limits except the detector and F-PointNet (the two
-    stages that decide the boxes), which train 6 and 8 epochs of 30 batches."""
+    stages that decide the boxes), which train 6 and 16 epochs of 30 batches."""
     demo, bench = bp.demo_config("demo", 0), bp.demo_config("bench", 0)
     assert "trainer.max_epochs=2" in demo["train"]["detector"]["overrides"]
     assert "trainer.max_epochs=6" in bench["train"]["detector"]["overrides"]
     assert "trainer.max_epochs=4" in demo["train"]["fpointnet"]["overrides"]
-    assert "trainer.max_epochs=8" in bench["train"]["fpointnet"]["overrides"]
+    assert "trainer.max_epochs=16" in bench["train"]["fpointnet"]["overrides"]
+    assert "model.scheduler.step_size=10" in bench["train"]["fpointnet"]["overrides"]
     for model in ("reid", "fusion"):
         assert bench["train"][model]["overrides"] == demo["train"][model]["overrides"]
     with pytest.raises(ValueError, match="budget 'huge'"):
