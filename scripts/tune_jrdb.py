@@ -117,7 +117,7 @@ def diagnose(root: Path, sequences: list[tuple[str, list[FrameInput]]]) -> dict:
                 rows.append((d.scores[i], best[i], float(np.hypot(*d.boxes[i, :2]))))
     a = np.array(rows).reshape(-1, 3)
     tp = a[:, 1] >= 0.3
-    out = {"n_dets": len(a), "n_gt_near": n_gt, "n_tp_iou0.3": int(tp.sum())}
+    out: dict[str, object] = {"n_dets": len(a), "n_gt_near": n_gt, "n_tp_iou0.3": int(tp.sum())}
     for thr in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8):
         k = a[:, 0] >= thr
         out[f"score>={thr}"] = {"tp": int((tp & k).sum()), "fp": int((~tp & k).sum())}
@@ -182,15 +182,18 @@ def calibrate_appearance(
     from tracking.io.jrdb.labels import read_labels_2d
 
     same, other = [], []
+    unusable = 0  # frames with detections but no features or no 2D boxes
     for name, frames in sequences:
         labels = read_labels_2d(root / "labels" / "labels_2d_stitched" / f"{name}.json")
         labelled = []
         for fr in threshold_frames(frames, score_threshold):
             d, lab = fr.dets3d, labels.get(fr.frame)
-            if lab is None or not len(lab.boxes) or not len(d) or d.features is None:
+            if lab is None or not len(lab.boxes) or not len(d):
                 continue
-            has2d = np.isfinite(d.boxes2d).all(axis=1) if d.boxes2d is not None else []
-            rows = np.flatnonzero(has2d)
+            if d.features is None or d.boxes2d is None:
+                unusable += 1  # no appearance or no 2D box to match a label with
+                continue
+            rows = np.flatnonzero(np.isfinite(d.boxes2d).all(axis=1))
             iou = iou2d(d.boxes2d[rows], np.asarray(lab.boxes, dtype=np.float64))
             r, c = linear_sum_assignment(-iou)
             keep = iou[r, c] >= 0.5
@@ -205,6 +208,7 @@ def calibrate_appearance(
         **dataclasses.asdict(fit),
         "overrides": fit.overrides(),
         "score_threshold": score_threshold,
+        "frames_without_features_or_2d_boxes": unusable,
     }
 
 

@@ -59,3 +59,8 @@ def test_calibration_matches_labels_and_skips_false_positives(tune, tmp_path):
     assert got["offset"] == pytest.approx(want.offset, rel=1e-12)
     assert got["overrides"] == want.overrides()
     assert got["overrides"]["association.cost"] == "sum"
+    assert got["frames_without_features_or_2d_boxes"] == 0
+    # a frame without features is counted, not silently dropped
+    bare = [FrameInput(0, Detections3D(frames[0].dets3d.boxes, frames[0].dets3d.scores))]
+    counted = tune.calibrate_appearance(tmp_path, [("seq", bare + frames[1:])], 0.3)
+    assert counted["frames_without_features_or_2d_boxes"] == 1
