@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.stats import rankdata
 
 FloatArray = NDArray[np.float64]
 
@@ -44,21 +45,10 @@ class AppearanceLLR:
 
 def pair_auc(same: FloatArray, other: FloatArray) -> float:
     """P(a same-person distance < an other-person distance), ties counted half (Mann-Whitney)."""
-    x = np.concatenate([same, other])
-    ranks = _average_ranks(x)
+    ranks = rankdata(np.concatenate([same, other]))  # ties share their mean rank
     n1, n2 = len(same), len(other)
     u = ranks[:n1].sum() - n1 * (n1 + 1) / 2  # pairs where same > other, plus half the ties
     return float(1.0 - u / (n1 * n2))
-
-
-def _average_ranks(x: FloatArray) -> FloatArray:
-    order = np.argsort(x, kind="stable")
-    ranks = np.empty(len(x))
-    ranks[order] = np.arange(1, len(x) + 1)
-    values, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
-    if len(values) < len(x):  # ties share their mean rank
-        ranks = (np.bincount(inverse, ranks) / counts)[inverse]
-    return ranks
 
 
 def fit_appearance_llr(
@@ -127,11 +117,11 @@ def labelled_pair_distances(
     other: list[FloatArray] = []
     for start in sorted(by_frame)[::stride]:
         a = by_frame[start]
+        fa = np.asarray(a.features, dtype=np.float64)
         for gap in gaps:
             b = by_frame.get(start + gap)
             if b is None or not len(a.ids) or not len(b.ids):
                 continue
-            fa = np.asarray(a.features, dtype=np.float64)
             fb = np.asarray(b.features, dtype=np.float64)
             d2 = ((fa[:, None, :] - fb[None, :, :]) ** 2).sum(-1)
             near = np.linalg.norm(a.xy[:, None, :] - b.xy[None, :, :], axis=-1) < radius_m

@@ -116,10 +116,12 @@ class CostChoice:
             return marginals(self.iou(track, det))
         app = self.appearance(track, det)
         finite = np.isfinite(app)
+        bad_cl = np.unique(clusters.track_label[track[~finite]])  # clusters lacking a feature
         if self.rule == "sum":
-            return self._summed(track, det, app, finite, clusters, marginals)
+            keep = ~np.isin(clusters.track_label[track], bad_cl)
+            iou = self.iou(track, det)
+            return marginals(np.where(keep, iou + np.where(finite, app, 0.0), iou))
         beta_a, beta0_a = marginals(np.where(finite, app, 0.0))
-        bad_cl = np.unique(clusters.track_label[track[~finite]])
         if self.rule == "appearance" and not len(bad_cl):
             return beta_a, beta0_a  # no cluster needs the IoU marginals
         beta, beta0 = marginals(self.iou(track, det))
@@ -133,22 +135,6 @@ class CostChoice:
         rows = use_a[clusters.track_label]
         beta[rows], beta0[rows] = beta_a[rows], beta0_a[rows]
         return beta, beta0
-
-    def _summed(
-        self,
-        track: np.ndarray,
-        det: np.ndarray,
-        app: FloatArray,
-        finite: np.ndarray,
-        clusters: Clusters,
-        marginals: Marginals,
-    ) -> tuple[FloatArray, FloatArray]:
-        """Rule 'sum': IoU + appearance cost per pair; clusters with a pair lacking an
-        appearance cost take the IoU cost alone (as the other rules do)."""
-        iou = self.iou(track, det)
-        bad_cl = np.unique(clusters.track_label[track[~finite]])
-        ok = ~np.isin(clusters.track_label[track], bad_cl)
-        return marginals(np.where(ok, iou + np.where(finite, app, 0.0), iou))
 
 
 def distinct_rows(track: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
