@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 import os
 import subprocess
@@ -22,12 +21,8 @@ SCRIPT = ROOT / "scripts" / "bench_pipeline.py"
 
 
 @pytest.fixture(scope="module")
-def bp():
-    spec = importlib.util.spec_from_file_location("bench_pipeline", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bp(load_script):
+    return load_script("bench_pipeline")
 
 
 @pytest.fixture(scope="module")

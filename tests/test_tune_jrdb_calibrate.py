@@ -3,9 +3,6 @@ overlap; false positives and low scores stay out; the fit equals one on the true
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -13,16 +10,10 @@ from tracking.appearance_llr import LabelledFrame, fit_appearance_llr, labelled_
 from tracking.io.jrdb.labels import JRDBBoxes2D, write_labels_2d
 from tracking.types import Detections2D, Detections3D, FrameInput
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "tune_jrdb.py"
-
 
 @pytest.fixture(scope="module")
-def tune():
-    spec = importlib.util.spec_from_file_location("tune_jrdb", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def tune(load_script):
+    return load_script("tune_jrdb")
 
 
 def test_calibration_matches_labels_and_skips_false_positives(tune, tmp_path):
