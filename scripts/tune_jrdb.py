@@ -193,6 +193,12 @@ def calibrate_appearance(
             if d.features is None or d.boxes2d is None:
                 unusable += 1  # no appearance or no 2D box to match a label with
                 continue
+            bad = ~np.isfinite(d.features).all(axis=1)
+            if bad.any():
+                raise SystemExit(
+                    f"{name}.npz: frame {fr.frame}: field 'features': {int(bad.sum())} rows "
+                    "with NaN or inf values; re-dump the detections"
+                )
             rows = np.flatnonzero(np.isfinite(d.boxes2d).all(axis=1))
             iou = iou2d(d.boxes2d[rows], np.asarray(lab.boxes, dtype=np.float64))
             r, c = linear_sum_assignment(-iou)

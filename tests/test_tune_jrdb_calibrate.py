@@ -55,3 +55,14 @@ def test_calibration_matches_labels_and_skips_false_positives(tune, tmp_path):
     bare = [FrameInput(0, Detections3D(frames[0].dets3d.boxes, frames[0].dets3d.scores))]
     counted = tune.calibrate_appearance(tmp_path, [("seq", bare + frames[1:])], 0.3)
     assert counted["frames_without_features_or_2d_boxes"] == 1
+
+
+def test_calibration_names_the_frame_and_field_of_non_finite_features(tune, tmp_path):
+    box = np.array([[100.0, 50.0, 140.0, 150.0]])
+    labels = {3: JRDBBoxes2D(np.array(["pedestrian:1"]), np.array([1]), box, np.zeros(1, int),
+                             np.zeros(1, bool))}  # fmt: skip
+    write_labels_2d(tmp_path / "labels" / "labels_2d_stitched" / "seq.json", labels)
+    feat = np.full((1, 4), np.nan)
+    frame = FrameInput(3, Detections3D(np.zeros((1, 7)), np.ones(1), box, feat), Detections2D())
+    with pytest.raises(SystemExit, match=r"seq\.npz: frame 3: field 'features': 1 rows"):
+        tune.calibrate_appearance(tmp_path, [("seq", [frame])], 0.3)
