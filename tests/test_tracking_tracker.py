@@ -452,3 +452,22 @@ def test_sum_cost_adds_the_offset_appearance_term_to_the_iou_term():
         iou_t = trk.cfg.association.iou_temperature
         want_iou = iou3d_cost(trk._tracks.x[:1, :7], moved)[0] / iou_t
         assert choice.iou(pair, pair)[0] == pytest.approx(want_iou)
+
+
+def test_cost_rule_of_each_round():
+    """'sum' reaches the 2D variant's association as 'sum'; the 3D tracker's 2D-only round keeps
+    the paper's 'entropy' (the fit is the fused feature's); 'appearance' passes through both."""
+    from tracking.tracker2d import Tracker2D
+
+    b = np.array([[100.0, 100, 160, 150]])
+    feats = np.array([[1.0, 0.0]])
+    for cost, want in (("sum", "sum"), ("entropy", "appearance"), ("appearance", "appearance")):
+        trk = Tracker2D(load_preset("kitti").override({"association.cost": cost}))
+        trk.step(FrameInput(0, dets2d=Detections2D(b, np.ones(1), feats)))
+        assert trk._cost(Detections2D(b, np.ones(1), feats)).rule == want
+    for cost, want in (("sum", "entropy"), ("appearance", "appearance")):
+        trk3 = Tracker(load_preset("kitti").override({"association.cost": cost}))
+        f2 = Detections2D(b, np.ones(1), feats)
+        trk3._tracks.ensure("feat2d", 2)
+        choice = trk3._cost_2d(f2, np.zeros(0, dtype=np.int64), np.zeros((0, 4)))
+        assert choice.rule == want
