@@ -248,6 +248,8 @@ def _track_variant_from_detections(
         str(out),
         "--preset",
         d.cfg["track"]["preset"],
+        "--bundle",  # the appearance fit, where the preset takes it from the bundle
+        str(d.bundle),
         *variant_argv(spec),
     ]
     if track_cli.main(argv) != 0:

@@ -113,6 +113,13 @@ def build_parser() -> argparse.ArgumentParser:
         default="fused",
         help="feature of 3D rows: 'features' (fused), 'f2d' or 'f3d' (raw mode's --appearance)",
     )
+    n.add_argument(
+        "--bundle",
+        type=Path,
+        default=None,
+        help="the bundle that made the detections: its appearance fit, for a preset with "
+        "association.appearance_calibration=bundle",
+    )
     _tracker_args(n, "jrdb")
 
     j = sub.add_parser(
@@ -221,6 +228,14 @@ def _run_base_frame(args, sequences) -> int:
     if args.strict:
         overrides["on_bad_detection"] = "raise"
     cfg = load_preset(args.preset).override(overrides)
+    if cfg.association.appearance_calibration == "bundle":
+        from models.fusion.calibration import calibrated_overrides
+
+        bundle = getattr(args, "bundle", None)  # only `npz` has one; the others carry no features
+        overrides = calibrated_overrides(
+            cfg, overrides, bundle, getattr(args, "appearance", "fused")
+        )
+        cfg = load_preset(args.preset).override(overrides)
     camera = None
     if args.jrdb_calib is not None:
         from tracking.io.jrdb.calibration import read_jrdb_calibration

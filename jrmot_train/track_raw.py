@@ -246,7 +246,7 @@ def _run(args: argparse.Namespace) -> int:
     from tracking.pipeline.run import write_report
 
     formats = _output_formats(args.formats)
-    overrides = parse_overrides(args.set)
+    overrides = _tracker_overrides(args)
     if args.threads is not None:
         import torch
 
@@ -313,6 +313,33 @@ def _require_leaderboard_input(args: argparse.Namespace) -> None:
         check_leaderboard_sequences(_sequences(args))
     except ValueError as err:
         raise SystemExit(f"--formats leaderboard: {err}") from err
+
+
+def _stand_ins(args: argparse.Namespace) -> list[str]:
+    """The flags that replace a bundle stage the ``--appearance`` feature is made of."""
+    uses = {"fused": ("reid", "box3d", "fusion"), "reid": ("reid",), "f3d": ("box3d",)}
+    trained = {"reid": "bundle", "box3d": "fpointnet", "fusion": "bundle"}
+    return [
+        f"--{k} {getattr(args, k)}" for k in uses[args.appearance] if getattr(args, k) != trained[k]
+    ]
+
+
+def _tracker_overrides(args: argparse.Namespace) -> dict:
+    """--set overrides, with the bundle's appearance fit beneath them where the preset asks for
+    it (``association.appearance_calibration: bundle``); exits when that fit cannot describe
+    the features this run makes (a stand-in stage replaced a trained one)."""
+    from models.fusion.calibration import calibrated_overrides
+    from tracking.config import load_preset
+
+    overrides = parse_overrides(args.set)
+    cfg = load_preset(args.preset).override(overrides)
+    if cfg.association.appearance_calibration == "bundle" and _stand_ins(args):
+        raise SystemExit(
+            f"--preset {args.preset}: association.appearance_calibration=bundle fits the bundle's "
+            f"trained features, but {', '.join(_stand_ins(args))} replaces one of them; add "
+            "--set association.appearance_calibration=preset"
+        )
+    return calibrated_overrides(cfg, overrides, args.bundle, args.appearance)
 
 
 def _detection_block(args: argparse.Namespace, device: torch.device) -> DetectionBlock:

@@ -19,7 +19,9 @@ from typing import Any
 
 import torch
 
+from models.fusion.calibration import calibrated_overrides
 from models.stages import build_block, resolve_device
+from tracking.config import load_preset
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import RigidTransform
 from tracking.io.jrdb import JRDBCalibration, read_jrdb_calibration
@@ -76,7 +78,9 @@ class Pipeline:
     ) -> Pipeline:
         """The bundle's detector, re-id, F-PointNet and fusion models on ``device`` ("auto": the
         GPU when torch sees one) and a tracker from ``preset`` (``tracking/presets`` name or a
-        YAML path) with dotted ``overrides`` ({"lifecycle.n_init": 2}).
+        YAML path) with dotted ``overrides`` ({"lifecycle.n_init": 2}); a preset with
+        ``association.appearance_calibration: bundle`` takes the appearance cost's numbers from
+        the bundle's fit for ``appearance`` (``models.fusion.calibration``).
 
         appearance: the feature 3D detections carry, "fused" (the paper), "reid" or "f3d".
         detector: your own 2D detector instead of the bundle's (``image -> (boxes (N, 4) xyxy
@@ -95,7 +99,10 @@ class Pipeline:
         if detector is not None:
             block.detector = detector
         camera = calib.stitched_camera()
-        tracker = make_tracker(camera, str(preset), dict(overrides) if overrides else None)
+        cfg = load_preset(str(preset)).override(dict(overrides or {}))
+        tracker = make_tracker(
+            camera, str(preset), calibrated_overrides(cfg, overrides, bundle_dir, appearance)
+        )
         lidar_to_base = {k: calib.lidar_to_base(k) for k in LIDARS}
         return cls(block, tracker, camera, lidar_to_base, dev)
 

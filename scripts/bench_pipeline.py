@@ -712,6 +712,23 @@ def cmd_run(args) -> int:
     return 0 if not failed and table else 1
 
 
+def require_appearance_fits(preset: str, bundles: list[Path]) -> None:
+    """Exit before any tracking when ``preset`` takes the appearance cost from the bundle
+    (``association.appearance_calibration: bundle``) and a bundle lacks the fit of a feature
+    the variants use (fused, re-id alone, F-PointNet alone), naming the bundle and metric."""
+    from models.fusion.calibration import APPEARANCE_SUFFIX, bundle_appearance_fit
+    from tracking.config import ConfigError, load_preset
+
+    if load_preset(preset).association.appearance_calibration != "bundle":
+        return
+    for bundle in bundles:
+        for appearance in APPEARANCE_SUFFIX:
+            try:
+                bundle_appearance_fit(bundle, appearance)
+            except ConfigError as err:
+                raise SystemExit(f"--preset {preset}: {err}") from err
+
+
 def cmd_retrack(args) -> int:
     """Re-track a finished run's tracker-only variants from its saved detections with the code
     and ``--preset`` of now (no training, no detection block), score them, and write
@@ -724,6 +741,9 @@ def cmd_retrack(args) -> int:
     body = read_bench_json(run, args.partial)
     data, test = Path(body["data"]), body["test_sequences"]
     tag = args.tag or args.preset
+    require_appearance_fits(
+        args.preset, [run / f"seed_{s}" / "bundle" for s in body["training_seeds"]]
+    )
     per_seed: dict[int, dict] = {}
     kept_as_run: dict[int, list[str]] = {}
     for s in body["training_seeds"]:

@@ -78,7 +78,9 @@ def run_and_score(
     preset: str,
     overrides: dict,
     score_threshold: float,
+    bundle: Path | None = None,
 ) -> dict:
+    from models.fusion.calibration import calibrated_overrides
     from tracking.box_models import CylindricalBoxModel
     from tracking.config import load_preset
     from tracking.pipeline.evaluate import evaluate_run
@@ -87,6 +89,7 @@ def run_and_score(
     from tracking.tracker import Tracker
 
     cfg = load_preset(preset).override(overrides)
+    cfg = load_preset(preset).override(calibrated_overrides(cfg, overrides, bundle))
     with tempfile.TemporaryDirectory() as tmp:
         for name, frames in sequences:
             frames = threshold_frames(frames, score_threshold)
@@ -232,6 +235,11 @@ def main() -> None:
     ap.add_argument("--variants", action="store_true", help="the demo's variants and ablations")
     ap.add_argument("--diagnose", action="store_true")
     ap.add_argument(
+        "--bundle", type=Path, default=None,
+        help="the bundle that made the detections: its appearance fit, for a preset with "
+        "association.appearance_calibration=bundle (jrdb_bench)",
+    )  # fmt: skip
+    ap.add_argument(
         "--calibrate-appearance", action="store_true",
         help="print the appearance cost's LLR fit (tracking/appearance_llr.py) on the split's "
         "labelled detections (score >= the first --score-threshold), then exit",
@@ -271,7 +279,9 @@ def main() -> None:
         runs = [("run", base)]
     for thr in args.score_threshold:
         for name, ov in runs:
-            scores = run_and_score(args.root, args.split, sequences, camera, args.preset, ov, thr)
+            scores = run_and_score(
+                args.root, args.split, sequences, camera, args.preset, ov, thr, args.bundle
+            )
             line = {"name": name, "split": args.split, "preset": args.preset,
                     "score_threshold": thr, "overrides": ov, **scores}  # fmt: skip
             print(json.dumps(line), flush=True)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from datamodules.sample.bench import PRESETS, bench_splits, generate_bench_set
 from tracking.io.jrdb import JRDBDataset
@@ -268,19 +269,34 @@ def test_tiny_budget_end_to_end(tmp_path):
     assert json.loads((out / "bench.json").read_text())["summary"] == body["summary"]
     assert "| jrmot |" in again.stdout and "acceptance:" in again.stdout
     assert "| jrmot minus | HOTA | MOTA | IDSW |" in again.stdout
-    # `retrack`: the tracker-only variants again from the saved detections, another preset
+    # `retrack` with jrdb_bench, which takes the appearance fit from the bundle: the tiny
+    # fusion training's val split is too small to fit one, so it refuses before tracking
+    retrack = [sys.executable, str(SCRIPT), "retrack", "--run", str(out)]
     rt = subprocess.run(
-        [sys.executable, str(SCRIPT), "retrack", "--run", str(out), "--preset", "jrdb_bench"],
+        [*retrack, "--preset", "jrdb_bench"],
+        capture_output=True, text=True, env=env, cwd=ROOT, timeout=600,
+    )  # fmt: skip
+    assert rt.returncode != 0
+    assert "manifest.json: entry 'fusion' has no metric val/llr_temperature" in rt.stderr
+    assert not (out / "seed_0" / "retrack_jrdb_bench").exists()
+    # the same preset with its own numbers: the tracker-only variants again from the saved
+    # detections, another preset
+    own = tmp_path / "bench_own_numbers.yaml"
+    bench = yaml.safe_load((ROOT / "tracking" / "presets" / "jrdb_bench.yaml").read_text())
+    bench["association"]["appearance_calibration"] = "preset"
+    own.write_text(yaml.safe_dump(bench))
+    rt = subprocess.run(
+        [*retrack, "--preset", str(own), "--tag", "own"],
         capture_output=True, text=True, env=env, cwd=ROOT, timeout=600,
     )  # fmt: skip
     assert rt.returncode == 0, rt.stdout[-2000:] + rt.stderr[-2000:]
-    redo = json.loads((out / "bench_jrdb_bench.json").read_text())
-    assert redo["preset"] == "jrdb_bench" and set(redo["summary"]) == set(body["summary"])
+    redo = json.loads((out / "bench_own.json").read_text())
+    assert redo["preset"] == str(own) and set(redo["summary"]) == set(body["summary"])
     assert redo["scored_as_the_run_tracked_them"] == {}  # oracle_2d's detections were saved
     manifest = json.loads(
-        (out / "seed_0" / "retrack_jrdb_bench" / "jrmot" / "run_manifest.json").read_text()
+        (out / "seed_0" / "retrack_own" / "jrmot" / "run_manifest.json").read_text()
     )
-    assert "jrdb_bench" in json.dumps(manifest)
+    assert str(own) in json.dumps(manifest)
 
 
 def test_report_reads_the_partial_file_of_an_unfinished_run(bp, tmp_path, capsys):

@@ -106,12 +106,13 @@ class LabelledFrame:
 def labelled_pair_distances(
     frames: Sequence[LabelledFrame],
     gaps: Sequence[int] = (1, 5, 10),
-    radius_m: float = 2.0,
+    radius_m: float | None = 2.0,
     stride: int = 3,
 ) -> tuple[FloatArray, FloatArray]:
     """Squared feature distances of detection pairs ``gap`` frames apart (every ``stride``-th
     start frame of one sequence): (same person, another person within ``radius_m``). The
-    others are the people an association could confuse; far ones the gate already separates."""
+    others are the people an association could confuse; far ones the gate already separates.
+    ``radius_m`` None: every other person of the frame counts (``xy`` is then not read)."""
     by_frame = {f.frame: f for f in frames}
     same: list[FloatArray] = []
     other: list[FloatArray] = []
@@ -124,9 +125,48 @@ def labelled_pair_distances(
                 continue
             fb = np.asarray(b.features, dtype=np.float64)
             d2 = ((fa[:, None, :] - fb[None, :, :]) ** 2).sum(-1)
-            near = np.linalg.norm(a.xy[:, None, :] - b.xy[None, :, :], axis=-1) < radius_m
+            if radius_m is None:
+                near = np.ones(d2.shape, dtype=bool)
+            else:
+                near = np.linalg.norm(a.xy[:, None, :] - b.xy[None, :, :], axis=-1) < radius_m
             is_same = a.ids[:, None] == b.ids[None, :]
             same.append(d2[is_same])
             other.append(d2[~is_same & near])
+    empty = np.zeros(0)
+    return (np.concatenate(same) if same else empty, np.concatenate(other) if other else empty)
+
+
+def sequence_pair_distances(
+    features: NDArray[np.floating],
+    ids: NDArray[np.integer],
+    frames: NDArray[np.integer],
+    sequences: NDArray[np.integer],
+    gaps: Sequence[int] = (1, 2, 3),
+) -> tuple[FloatArray, FloatArray]:
+    """``labelled_pair_distances`` over rows of labelled boxes without positions, one row per
+    box: features (N, F) unit rows, ids (N,) person labels, frames (N,) frame numbers (any
+    increasing code within a sequence; ``gaps`` count in its units), sequences (N,) codes.
+    Pairs never cross sequences; every start frame is used and every other person is a
+    negative (no ``radius_m``)."""
+    f = np.asarray(features, dtype=np.float64)
+    ids, frames, sequences = (np.asarray(a).reshape(-1) for a in (ids, frames, sequences))
+    if not (len(f) == len(ids) == len(frames) == len(sequences)):
+        raise ValueError(
+            f"sequence_pair_distances: {len(f)} feature rows, {len(ids)} ids, {len(frames)} "
+            f"frames, {len(sequences)} sequences; need one of each per box"
+        )
+    same: list[FloatArray] = []
+    other: list[FloatArray] = []
+    no_xy = np.zeros((0, 2))
+    for seq in np.unique(sequences):
+        rows = np.nonzero(sequences == seq)[0]
+        labelled = [
+            LabelledFrame(int(t), ids[rows[m]].astype(np.int64), f[rows[m]], no_xy)
+            for t in np.unique(frames[rows])
+            for m in [frames[rows] == t]
+        ]
+        s, o = labelled_pair_distances(labelled, gaps, radius_m=None, stride=1)
+        same.append(s)
+        other.append(o)
     empty = np.zeros(0)
     return (np.concatenate(same) if same else empty, np.concatenate(other) if other else empty)

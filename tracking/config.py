@@ -69,6 +69,12 @@ class AssociationConfig:
     # subtracted from the squared feature distance before / T (cost 'sum' only): the distance
     # at which appearance is neutral, so a near feature lowers a pair's cost and a far one raises it
     appearance_offset: float = 0.0
+    # where appearance_temperature and appearance_offset come from: 'preset' (the numbers above)
+    # or 'bundle' (the fit the fusion training measured on its val split for the feature in use,
+    # stored in the bundle's manifest; models/fusion/calibration.py). The Tracker itself only
+    # reads the two numbers: 'bundle' is resolved by whatever builds it from a bundle
+    # (jrmot-track, Pipeline.from_bundle), which refuses when the bundle has no fit
+    appearance_calibration: str = "preset"
     # not in the paper: adds 0.5 * w * Mahalanobis^2 to the pair cost, so overlapping clusters
     # still prefer kinematically closer detections (0 = paper); the 3D round and Tracker2D (the
     # 3D tracker's 2D-only round ignores it)
@@ -207,6 +213,7 @@ class TrackerConfig:
 
 _CHOICES = {
     "cost": ("entropy", "iou", "appearance", "sum"),
+    "appearance_calibration": ("preset", "bundle"),
     "method": ("auto", "exact", "mbest"),
     "box2d": ("projected", "detection"),
     "box3d": ("filtered", "detection"),

@@ -1,6 +1,7 @@
 """The fusion recipe: JRMOT's 3-layer MLP on cached [f2D, f3D] features, trained with FaceNet's
 semi-hard triplet loss on P identities x K detections batches. Validation ranks same-identity
-detections across frames (rank-1 / mAP) with the fused embedding and with each input alone."""
+detections across frames (rank-1 / mAP) with the fused embedding and with each input alone, and
+fits the tracker's appearance cost for each of the three (``models.fusion.calibration``)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import torch.nn.functional as F
 from jrmot_train.modules.base import ExportableModule, plain_config
 from models.bundle import ExportArtifact
 from models.fusion import build_fusion, cross_frame_retrieval
+from models.fusion.calibration import llr_metrics
 from models.losses import SemiHardTripletLoss
 
 
@@ -69,9 +71,12 @@ class FusionModule(ExportableModule):
         }
         metrics = {}
         for suffix, feats in features.items():
-            r = cross_frame_retrieval(feats.double().numpy(), ids, frames, seqs)
+            unit = feats.double().numpy()
+            r = cross_frame_retrieval(unit, ids, frames, seqs)
             metrics[f"val/rank1{suffix}"] = r.rank1
             metrics[f"val/mAP{suffix}"] = r.mAP
+            # the tracker's appearance cost for this feature, shipped in the bundle's manifest
+            metrics |= llr_metrics(unit, ids, frames, seqs, suffix)
         for name, value in metrics.items():
             self.log(name, value, prog_bar=name == "val/mAP")
         if not self.trainer.sanity_checking:

@@ -39,7 +39,15 @@ kalman:
   meas_std_3d: [0.15, 0.15, 0.15, 0.1, 0.1, 0.1, 0.3]
   meas_std_2d_px: 53.0
   hull_scale_2d: [0.55, 0.75]
+# One more (2026-12-24, later): appearance_calibration bundle. The two numbers above were fitted
+# once, on one bundle; a retrained model moves them. The fusion recipe now fits them on its val
+# split for each feature (fused, re-id alone, F-PointNet alone; models/fusion/calibration.py)
+# and the bundle carries the fit, which replaces the numbers here (kept for
+# appearance_calibration=preset). Val HOTA with each bundle's own fit against these numbers:
+# run5 seed 0 38.17 vs 38.22, run4 seed 1 38.13 vs 38.11, run4 seed 0 (where these numbers were
+# fitted) 34.35 vs 34.55: the same within 0.2, with no number carried by hand
 association:
+  appearance_calibration: bundle
   gate_probability: 0.95
   p_assn: 0.6
   clutter_density: 0.05
