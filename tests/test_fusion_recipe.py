@@ -58,6 +58,9 @@ def test_fusion_fast_dev_run_on_cached_features_export_and_bundle(tiny_root, tmp
         "val/mAP_3d",
     ):
         assert 0.0 <= float(metrics[name]) <= 1.0, name
+    # the tiny val split (one sequence, a few people) holds too little evidence for the
+    # appearance fit: no val/llr_* metric rather than a wrong one (tests/test_fusion_calibration)
+    assert not [k for k in objects["model"].export_metrics if "llr" in k]
     module = objects["model"].eval()
     assert module.net.dim_2d == 512 and module.net.dim_3d == 64  # resnet18 / F-PointNet features
     # a second setup reuses the cache instead of recomputing the features
