@@ -39,6 +39,9 @@ sys.path.insert(0, str(ROOT))
 METRICS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW")
 GT3D = "gt3d_noisy"
 GT3D_JRDB = "gt3d_noisy_jrdb_preset"  # the same boxes through the untuned `jrdb` preset
+# oracle_2d's saved detections through AB3DMOT-style association: with the 2D detector taken
+# out, what the tracking block's association adds (oracle_2d minus this; both share every box)
+ORACLE_AB3D = "oracle_2d_ab3dmot_style"
 
 # tracker overrides (tracking/config.py) and pipeline switches (jrmot-track raw flags) per variant;
 # the first is the full pipeline, whose saved detections the tracker-only variants re-track
@@ -298,6 +301,17 @@ def track_gt3d(d, data: Path, sequences: list[str], seed: int) -> None:
     _track_variant_from_detections(other, GT3D_JRDB, GT3D_SPEC, dets)
 
 
+def track_oracle_baseline(d, tracks_root: Path | None = None) -> Path | None:
+    """``ORACLE_AB3D`` from oracle_2d's saved detections; its folder, or None without them."""
+    from jrmot_train.demo import _track_variant_from_detections
+
+    dets = d.out / "tracks" / "oracle_2d" / "detections"
+    if not dets.is_dir():
+        return None
+    _track_variant_from_detections(d, ORACLE_AB3D, VARIANTS["ab3dmot_style"], dets, tracks_root)
+    return (tracks_root or d.out / "tracks") / ORACLE_AB3D
+
+
 # ------------------------------------------------------------------------ scoring
 
 
@@ -399,16 +413,22 @@ def acceptance(per_seed: dict[int, dict], table: dict, n_boot: int, seed: int) -
 CONTRAST_METRICS = ("HOTA", "MOTA", "IDSW")
 
 
-def contrasts(per_seed: dict[int, dict], n_boot: int, seed: int, full: str = "jrmot") -> dict:
-    """What each part adds: ``full`` minus every other learned variant, paired per seed and
-    sequence (``paired_difference``), for ``CONTRAST_METRICS``; variants missing from a seed that
-    has ``full`` are left out."""
+def contrasts(
+    per_seed: dict[int, dict],
+    n_boot: int,
+    seed: int,
+    full: str = "jrmot",
+    against: tuple[str, ...] = tuple(VARIANTS),
+) -> dict:
+    """What each part adds: ``full`` minus every variant of ``against`` (default: the other
+    learned ones), paired per seed and sequence (``paired_difference``), for
+    ``CONTRAST_METRICS``; variants missing from a seed that has ``full`` are left out."""
     seeds = [s for s in per_seed if full in per_seed[s]]
     if not seeds:
         return {}
     seqs = sorted(per_seed[seeds[0]][full])
     out: dict = {}
-    for v in VARIANTS:
+    for v in against:
         if v == full or not all(v in per_seed[s] for s in seeds):
             continue
         out[v] = {
@@ -430,6 +450,9 @@ def summary_and_acceptance(per_seed: dict[int, dict], n_boot: int, seed: int) ->
     accept = acceptance(per_seed, table, n_boot, seed)
     if accept:
         accept["contrasts"] = contrasts(per_seed, n_boot, seed)
+        at_oracle = contrasts(per_seed, n_boot, seed, "oracle_2d", (ORACLE_AB3D,))
+        if at_oracle:
+            accept["contrasts_at_oracle_2d"] = at_oracle
     return table, accept
 
 
@@ -451,8 +474,11 @@ def print_summary(table: dict, accept: dict) -> None:
     if accept.get("contrasts"):
         print()
         print(format_contrasts(accept["contrasts"]))
+    if accept.get("contrasts_at_oracle_2d"):
+        print()
+        print(format_contrasts(accept["contrasts_at_oracle_2d"], "oracle_2d"))
     if accept:
-        rest = {k: v for k, v in accept.items() if k != "contrasts"}
+        rest = {k: v for k, v in accept.items() if not k.startswith("contrasts")}
         print("acceptance: " + json.dumps(rest))
 
 
@@ -548,6 +574,8 @@ def _raw_detections(tracks_root: Path, variant: str, name: str) -> dict | None:
         folder = tracks_root / f"{GT3D}_detections"
     elif variant in VARIANTS and not _replayable(VARIANTS[variant]):
         folder = tracks_root / variant / "detections"  # its own detection block's output
+    elif variant == ORACLE_AB3D:
+        folder = tracks_root / "oracle_2d" / "detections"
     else:
         folder = tracks_root / "jrmot" / "detections"  # tracker-only: the full pipeline's
     p = folder / f"{name}.npz"
@@ -613,6 +641,7 @@ def run_result(
             **VARIANTS,
             GT3D: {**GT3D_SPEC, "noise": GT3D_NOISE},
             GT3D_JRDB: {**GT3D_SPEC, "noise": GT3D_NOISE, "preset": "jrdb"},
+            ORACLE_AB3D: {**VARIANTS["ab3dmot_style"], "detections": "oracle_2d"},
         },
         "summary": table,
         "acceptance": accept,
@@ -678,10 +707,11 @@ def cmd_run(args) -> int:
         ):
             t0 = time.perf_counter()
             track_gt3d(d, data, test, args.seed)
+            track_oracle_baseline(d)
             seconds[s][GT3D] = round(time.perf_counter() - t0, 1)
         per_seed[s] = {
             v: per_sequence_metrics(data, d.out / "tracks" / v, test)
-            for v in [*VARIANTS, GT3D, GT3D_JRDB]
+            for v in [*VARIANTS, GT3D, GT3D_JRDB, ORACLE_AB3D]
             if (d.out / "tracks" / v / "jrdb").is_dir()
         }
         write_partial(out, run_result(args, data, test, list(per_seed), env, per_seed))
@@ -771,6 +801,9 @@ def cmd_retrack(args) -> int:
             _track_variant_from_detections(d, GT3D, GT3D_SPEC, gt_dets, root)
             folders[GT3D] = root / GT3D
             folders[GT3D_JRDB] = seed_dir / "tracks" / GT3D_JRDB
+        oracle_baseline = track_oracle_baseline(d, root)
+        if oracle_baseline is not None:
+            folders[ORACLE_AB3D] = oracle_baseline
         per_seed[s] = {v: per_sequence_metrics(data, f, test) for v, f in folders.items()}
     table, accept = summary_and_acceptance(per_seed, args.bootstrap, args.seed)
     result = {

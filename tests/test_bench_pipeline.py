@@ -169,6 +169,26 @@ def test_contrasts_pair_every_variant_with_the_full_pipeline(bp):
     )
 
 
+def test_association_margin_at_the_oracle_detector_is_its_own_contrast(bp):
+    """oracle_2d minus oracle_2d_ab3dmot_style (the same boxes, AB3DMOT-style association)
+    comes out beside the full pipeline's contrasts, not among them."""
+    per_seed: dict = {}
+    for s in (0, 1):
+        full = {q: dict.fromkeys(bp.METRICS, 40.0 + s) for q in "ab"}
+        lower = {q: {m: v - 3.0 for m, v in r.items()} for q, r in full.items()}
+        oracle = {q: {m: v + 10.0 for m, v in r.items()} for q, r in full.items()}
+        oracle_ab3d = {q: {m: v + 6.0 for m, v in r.items()} for q, r in full.items()}
+        per_seed[s] = {"jrmot": full, "ab3dmot_style": lower, "oracle_2d": oracle,
+                       bp.ORACLE_AB3D: oracle_ab3d}  # fmt: skip
+    _, accept = bp.summary_and_acceptance(per_seed, 100, 0)
+    assert set(accept["contrasts"]) == {"ab3dmot_style", "oracle_2d"}
+    margin = accept["contrasts_at_oracle_2d"][bp.ORACLE_AB3D]
+    assert margin["HOTA"]["mean"] == pytest.approx(4.0)
+    assert margin["MOTA"]["ci95"] == pytest.approx([4.0, 4.0])
+    del per_seed[1][bp.ORACLE_AB3D]  # missing from one seed: not paired at all
+    assert "contrasts_at_oracle_2d" not in bp.summary_and_acceptance(per_seed, 100, 0)[1]
+
+
 def test_summarise_keeps_variants_and_counts(bp):
     per_seed = {
         s: {"a": {q: dict.fromkeys(bp.METRICS, float(s + k)) for k, q in enumerate("xy")}}
@@ -256,8 +276,12 @@ def test_tiny_budget_end_to_end(tmp_path):
     assert body["reproducibility"]["torch_num_threads"] == 2
     assert any((out / "tb").iterdir())
     assert (out / "pictures" / "jrmot" / "tiny-000_0" / "id_timeline.png").exists()
-    assert set(body["acceptance"]) == {"baseline", "HOTA", "MOTA", "HOTA_at_least", "contrasts"}
-    learned = set(body["summary"]) - {"jrmot", "gt3d_noisy", "gt3d_noisy_jrdb_preset"}
+    assert set(body["acceptance"]) == {
+        "baseline", "HOTA", "MOTA", "HOTA_at_least", "contrasts", "contrasts_at_oracle_2d"
+    }  # fmt: skip
+    oracle_ab3d = "oracle_2d_ab3dmot_style"  # oracle_2d's boxes, AB3DMOT-style association
+    assert set(body["acceptance"]["contrasts_at_oracle_2d"]) == {oracle_ab3d}
+    learned = set(body["summary"]) - {"jrmot", "gt3d_noisy", "gt3d_noisy_jrdb_preset", oracle_ab3d}
     assert set(body["acceptance"]["contrasts"]) == learned  # every learned-detector variant
     assert not (out / "bench.partial.json").exists()  # superseded by bench.json
     # `report` rebuilds the same summary from the per-sequence values in bench.json
