@@ -94,11 +94,15 @@ TINY_TRAIN = {
 # F-PointNet at 16 x 30 steps, the rate down x0.3 after 10 (seed 0, 2026-12-24): val mean 3D IoU
 # of the kept checkpoint (best AP3D@0.5) 0.569 -> 0.626, AP3D@0.5 0.834 -> 0.891, for ~200 s
 # more per seed (8 x 30 with the step after 5: the 2026-12-23 runs).
+# Detector at 12 x 30 steps, the rate down x0.3 after 7 (seed 0, 2026-12-24): val AP50 (40
+# frames) of the kept checkpoint 0.666 -> 0.711, AP 0.254 -> 0.301; at a constant rate it had
+# levelled off after 4 epochs (0.665 / 0.666 / 0.639); ~4 min more per seed.
 BENCH_TRAIN = {
     "detector": [
-        "trainer.max_epochs=6",
+        "trainer.max_epochs=12",
         "+trainer.limit_train_batches=30",
         "data.max_val_frames=40",
+        "model.scheduler={_target_:torch.optim.lr_scheduler.StepLR,_partial_:true,step_size:7,gamma:0.3}",
     ],
     "fpointnet": [
         "trainer.max_epochs=16",

@@ -213,12 +213,21 @@ def test_demo_config_sets_seed_budget_and_variants(bp):
     assert any("max_time" in o for o in capped["train"]["reid"]["overrides"])
 
 
-def test_bench_budget_trains_the_box_stages_longer(bp):
+def test_bench_budget_trains_the_box_stages_longer(bp, tmp_path):
     """The default budget: the demo's step limits except the detector and F-PointNet (the two
-    stages that decide the boxes), which train 6 and 16 epochs of 30 batches."""
+    stages that decide the boxes), which train 12 and 16 epochs of 30 batches with the rate
+    stepped down; the detector's override composes into a StepLR the recipe builds."""
+    from tests.test_fpointnet_recipe import compose_recipe
+
     demo, bench = bp.demo_config("demo", 0), bp.demo_config("bench", 0)
     assert "trainer.max_epochs=2" in demo["train"]["detector"]["overrides"]
-    assert "trainer.max_epochs=6" in bench["train"]["detector"]["overrides"]
+    assert "trainer.max_epochs=12" in bench["train"]["detector"]["overrides"]
+    cfg = compose_recipe("sample_detector", tmp_path, bp.BENCH_TRAIN["detector"])
+    assert cfg.trainer.max_epochs == 12
+    assert cfg.model.scheduler == {
+        "_target_": "torch.optim.lr_scheduler.StepLR", "_partial_": True, "step_size": 7,
+        "gamma": 0.3,
+    }  # fmt: skip
     assert "trainer.max_epochs=4" in demo["train"]["fpointnet"]["overrides"]
     assert "trainer.max_epochs=16" in bench["train"]["fpointnet"]["overrides"]
     assert "model.scheduler.step_size=10" in bench["train"]["fpointnet"]["overrides"]
