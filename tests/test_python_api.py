@@ -137,3 +137,27 @@ def test_tracking_api_imports_no_torch():
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def test_from_bundle_takes_the_appearance_fit_a_preset_asks_for(world, tmp_path):
+    """preset jrdb_bench (appearance_calibration: bundle): the tracker gets the bundle's numbers
+    for the chosen feature; a bundle without the fit is refused, naming manifest and metric."""
+    import dataclasses
+
+    from tracking.config import ConfigError
+
+    calib = world / "data" / "sample_jrdb" / "calibration"
+    with pytest.raises(ConfigError, match=r"manifest.json: entry 'fusion' has no metric"):
+        Pipeline.from_bundle(world / "bundle", calib, device="cpu", preset="jrdb_bench")
+    fit = {"val/llr_temperature_2d": 0.3, "val/llr_offset_2d": 0.9, "val/llr_auc_2d": 0.8}
+    arts = [
+        dataclasses.replace(a, metrics=fit) if a.name == "fusion" else a for a in tiny_artifacts()
+    ]
+    write_bundle(tmp_path / "b", arts)
+    p = Pipeline.from_bundle(
+        tmp_path / "b", calib, device="cpu", preset="jrdb_bench", appearance="reid"
+    )
+    assert (
+        p.tracker.cfg.association.appearance_temperature,
+        p.tracker.cfg.association.appearance_offset,
+    ) == (0.3, 0.9)
