@@ -119,19 +119,25 @@ def _find_checkpoint(run_dir: Path) -> Path | None:
     return (best or cks)[-1]
 
 
+def train_overrides(d: Demo, model: str) -> list[str]:
+    """The Hydra overrides ``model``'s training stage passes: the experiment, the run's folders
+    and the config's overrides with ``{out}``, ``{data}``, ``{python}`` and ``{run_dir}`` filled
+    in (a literal brace, as in a Hydra dict value, is written doubled: ``{{``)."""
+    c = d.cfg["train"][model]
+    run_dir = d.out / "train" / model
+    return [
+        f"experiment={c['experiment']}",
+        f"paths.data_dir={d.data.parent}",
+        f"hydra.run.dir={run_dir}",
+        *[d.fmt(o, run_dir=run_dir) for o in c.get("overrides", [])],
+    ]
+
+
 def train_stage(model: str) -> Callable[[Demo], None]:
     def run(d: Demo) -> None:
         c = d.cfg["train"][model]
         run_dir = d.out / "train" / model
-        argv = [
-            d.python,
-            "-m",
-            "jrmot_train.train",
-            f"experiment={c['experiment']}",
-            f"paths.data_dir={d.data.parent}",
-            f"hydra.run.dir={run_dir}",
-            *[d.fmt(o, run_dir=run_dir) for o in c.get("overrides", [])],
-        ]
+        argv = [d.python, "-m", "jrmot_train.train", *train_overrides(d, model)]
         if model == "fusion":  # the fusion MLP learns on features of the two models exported above
             argv += [f"data.bundle_dir={d.bundle}"]
         if model == "detector" and d.results.get("coco_weights") is False:

@@ -102,7 +102,9 @@ BENCH_TRAIN = {
         "trainer.max_epochs=12",
         "+trainer.limit_train_batches=30",
         "data.max_val_frames=40",
-        "model.scheduler={_target_:torch.optim.lr_scheduler.StepLR,_partial_:true,step_size:7,gamma:0.3}",
+        # braces doubled: the stage fills {out}-style fields in (jrmot_train.demo.train_overrides)
+        "model.scheduler={{_target_:torch.optim.lr_scheduler.StepLR,_partial_:true,"
+        "step_size:7,gamma:0.3}}",
     ],
     "fpointnet": [
         "trainer.max_epochs=16",

@@ -222,7 +222,12 @@ def test_bench_budget_trains_the_box_stages_longer(bp, tmp_path):
     demo, bench = bp.demo_config("demo", 0), bp.demo_config("bench", 0)
     assert "trainer.max_epochs=2" in demo["train"]["detector"]["overrides"]
     assert "trainer.max_epochs=12" in bench["train"]["detector"]["overrides"]
-    cfg = compose_recipe("sample_detector", tmp_path, bp.BENCH_TRAIN["detector"])
+    from jrmot_train.demo import Demo, train_overrides
+
+    # the overrides as the training stage passes them (its {field} filling included)
+    passed = train_overrides(Demo(tmp_path / "run", bench), "detector")
+    assert passed[0] == "experiment=sample_detector"
+    cfg = compose_recipe("sample_detector", tmp_path, passed[3:])
     assert cfg.trainer.max_epochs == 12
     assert cfg.model.scheduler == {
         "_target_": "torch.optim.lr_scheduler.StepLR", "_partial_": True, "step_size": 7,
