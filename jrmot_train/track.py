@@ -218,8 +218,8 @@ def write_summary(out: Path, summary: dict) -> Path:
 
 def _run_base_frame(args, sequences) -> int:
     """Track (name, frames) sequences in a base/ground frame and write npz + result files."""
+    from models.fusion.calibration import calibrated_preset
     from tracking.box_models import CylindricalBoxModel
-    from tracking.config import load_preset
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import SequenceTracks
     from tracking.tracker import Tracker
@@ -227,15 +227,9 @@ def _run_base_frame(args, sequences) -> int:
     overrides = parse_overrides(args.set)
     if args.strict:
         overrides["on_bad_detection"] = "raise"
-    cfg = load_preset(args.preset).override(overrides)
-    if cfg.association.appearance_calibration == "bundle":
-        from models.fusion.calibration import calibrated_overrides
-
-        bundle = getattr(args, "bundle", None)  # only `npz` has one; the others carry no features
-        overrides = calibrated_overrides(
-            cfg, overrides, bundle, getattr(args, "appearance", "fused")
-        )
-        cfg = load_preset(args.preset).override(overrides)
+    # only `npz` has a bundle and features; the others' presets must not ask for the fit
+    bundle, appearance = getattr(args, "bundle", None), getattr(args, "appearance", "fused")
+    cfg, _ = calibrated_preset(args.preset, overrides, bundle, appearance)
     camera = None
     if args.jrdb_calib is not None:
         from tracking.io.jrdb.calibration import read_jrdb_calibration

@@ -328,7 +328,7 @@ def _tracker_overrides(args: argparse.Namespace) -> dict:
     """--set overrides, with the bundle's appearance fit beneath them where the preset asks for
     it (``association.appearance_calibration: bundle``); exits when that fit cannot describe
     the features this run makes (a stand-in stage replaced a trained one)."""
-    from models.fusion.calibration import calibrated_overrides
+    from models.fusion.calibration import calibrated_preset
     from tracking.config import load_preset
 
     overrides = parse_overrides(args.set)
@@ -339,7 +339,7 @@ def _tracker_overrides(args: argparse.Namespace) -> dict:
             f"trained features, but {', '.join(_stand_ins(args))} replaces one of them; add "
             "--set association.appearance_calibration=preset"
         )
-    return calibrated_overrides(cfg, overrides, args.bundle, args.appearance)
+    return calibrated_preset(args.preset, overrides, args.bundle, args.appearance)[1]
 
 
 def _detection_block(args: argparse.Namespace, device: torch.device) -> DetectionBlock:

@@ -19,9 +19,8 @@ from typing import Any
 
 import torch
 
-from models.fusion.calibration import calibrated_overrides
+from models.fusion.calibration import calibrated_preset
 from models.stages import build_block, resolve_device
-from tracking.config import load_preset
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import RigidTransform
 from tracking.io.jrdb import JRDBCalibration, read_jrdb_calibration
@@ -99,10 +98,8 @@ class Pipeline:
         if detector is not None:
             block.detector = detector
         camera = calib.stitched_camera()
-        cfg = load_preset(str(preset)).override(dict(overrides or {}))
-        tracker = make_tracker(
-            camera, str(preset), calibrated_overrides(cfg, overrides, bundle_dir, appearance)
-        )
+        _, ov = calibrated_preset(preset, overrides, bundle_dir, appearance)
+        tracker = make_tracker(camera, str(preset), ov)
         lidar_to_base = {k: calib.lidar_to_base(k) for k in LIDARS}
         return cls(block, tracker, camera, lidar_to_base, dev)
 

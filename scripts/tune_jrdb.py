@@ -80,16 +80,14 @@ def run_and_score(
     score_threshold: float,
     bundle: Path | None = None,
 ) -> dict:
-    from models.fusion.calibration import calibrated_overrides
+    from models.fusion.calibration import calibrated_preset
     from tracking.box_models import CylindricalBoxModel
-    from tracking.config import load_preset
     from tracking.pipeline.evaluate import evaluate_run
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import SequenceTracks
     from tracking.tracker import Tracker
 
-    cfg = load_preset(preset).override(overrides)
-    cfg = load_preset(preset).override(calibrated_overrides(cfg, overrides, bundle))
+    cfg, _ = calibrated_preset(preset, overrides, bundle)
     with tempfile.TemporaryDirectory() as tmp:
         for name, frames in sequences:
             frames = threshold_frames(frames, score_threshold)

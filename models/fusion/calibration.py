@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tracking.appearance_llr import fit_appearance_llr, sequence_pair_distances
-from tracking.config import ConfigError, TrackerConfig
+from tracking.config import ConfigError, TrackerConfig, load_preset
 
 log = logging.getLogger(__name__)
 
@@ -119,3 +119,18 @@ def calibrated_overrides(
         "association.appearance_offset": fit["offset"],
         **out,
     }
+
+
+def calibrated_preset(
+    preset: str | os.PathLike[str],
+    overrides: Mapping[str, Any] | None,
+    bundle_dir: str | os.PathLike[str] | None,
+    appearance: str = "fused",
+) -> tuple[TrackerConfig, dict[str, Any]]:
+    """``preset`` (a name or YAML path) with ``overrides`` and, where it asks for it, the
+    bundle's appearance fit beneath them (``calibrated_overrides``): the config and the
+    overrides that build it."""
+    name = preset if isinstance(preset, str) else Path(preset)
+    cfg = load_preset(name).override(dict(overrides or {}))
+    out = calibrated_overrides(cfg, overrides, bundle_dir, appearance)
+    return (cfg if out == dict(overrides or {}) else load_preset(name).override(out)), out
