@@ -328,18 +328,19 @@ def _tracker_overrides(args: argparse.Namespace) -> dict:
     """--set overrides, with the bundle's appearance fit beneath them where the preset asks for
     it (``association.appearance_calibration: bundle``); exits when that fit cannot describe
     the features this run makes (a stand-in stage replaced a trained one)."""
-    from models.fusion.calibration import calibrated_preset
+    from models.fusion.calibration import calibrated_overrides
     from tracking.config import load_preset
 
     overrides = parse_overrides(args.set)
     cfg = load_preset(args.preset).override(overrides)
-    if cfg.association.appearance_calibration == "bundle" and _stand_ins(args):
+    stand_ins = _stand_ins(args)
+    if cfg.association.appearance_calibration == "bundle" and stand_ins:
         raise SystemExit(
             f"--preset {args.preset}: association.appearance_calibration=bundle fits the bundle's "
-            f"trained features, but {', '.join(_stand_ins(args))} replaces one of them; add "
+            f"trained features, but {', '.join(stand_ins)} replaces one of them; add "
             "--set association.appearance_calibration=preset"
         )
-    return calibrated_preset(args.preset, overrides, args.bundle, args.appearance)[1]
+    return calibrated_overrides(cfg, overrides, args.bundle, args.appearance)
 
 
 def _detection_block(args: argparse.Namespace, device: torch.device) -> DetectionBlock:

@@ -145,7 +145,10 @@ def _entry_from_json(name: str, raw: Any, manifest: Path) -> BundleEntry:
     )
 
 
-def _read_manifest(directory: Path) -> dict[str, BundleEntry]:
+def read_manifest(directory: str | os.PathLike[str]) -> dict[str, BundleEntry]:
+    """The manifest's entries (configs, metrics, checksums), without reading or verifying the
+    weights (``load_bundle`` does both); BundleError naming the manifest and field."""
+    directory = Path(directory)
     manifest = directory / MANIFEST_NAME
     if not manifest.is_file():
         raise BundleError(f"{directory}: no {MANIFEST_NAME}; not an exported bundle")
@@ -333,7 +336,7 @@ def load_bundle(directory: str | os.PathLike[str]) -> Bundle:
     """Read and verify a bundle: schema version, every weights file present with its sha256."""
     directory = Path(directory)
     _recover_interrupted_swap(directory)
-    entries = _read_manifest(directory)
+    entries = read_manifest(directory)
     for entry in entries.values():
         path = directory / entry.weights_file
         if not path.is_file():

@@ -713,8 +713,10 @@ def cmd_run(args) -> int:
         ):
             t0 = time.perf_counter()
             track_gt3d(d, data, test, args.seed)
-            track_oracle_baseline(d)
             seconds[s][GT3D] = round(time.perf_counter() - t0, 1)
+            t0 = time.perf_counter()
+            if track_oracle_baseline(d) is not None:
+                seconds[s][ORACLE_AB3D] = round(time.perf_counter() - t0, 1)
         per_seed[s] = {
             v: per_sequence_metrics(data, d.out / "tracks" / v, test)
             for v in [*VARIANTS, GT3D, GT3D_JRDB, ORACLE_AB3D]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -293,7 +294,7 @@ def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
     return out
 
 
-def load_preset(name_or_path: str | Path) -> TrackerConfig:
+def load_preset(name_or_path: str | os.PathLike[str]) -> TrackerConfig:
     """A preset by name ('kitti', 'kitti_car', 'jrdb', ...) or a YAML path."""
     path = Path(name_or_path)
     if not path.suffix:

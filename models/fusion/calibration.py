@@ -69,18 +69,18 @@ def bundle_appearance_fit(
 ) -> dict[str, float]:
     """``{"temperature", "offset", "auc"}`` of ``appearance``'s fit in the bundle's manifest;
     ConfigError naming the manifest, entry and metric when it is not there."""
-    from models.bundle import MANIFEST_NAME, load_bundle
+    from models.bundle import MANIFEST_NAME, read_manifest
 
     if appearance not in APPEARANCE_SUFFIX:
         raise ConfigError(f"appearance {appearance!r}: expected one of {list(APPEARANCE_SUFFIX)}")
-    bundle = load_bundle(bundle_dir)
+    entries = read_manifest(bundle_dir)  # metrics only: the weights need no reading here
     manifest = Path(bundle_dir) / MANIFEST_NAME
-    if FUSION_ENTRY not in bundle.names:
+    if FUSION_ENTRY not in entries:
         raise ConfigError(
             f"{manifest}: no '{FUSION_ENTRY}' entry, so no appearance fit for "
             "association.appearance_calibration=bundle (set it to 'preset')"
         )
-    metrics = bundle.entry(FUSION_ENTRY).metrics
+    metrics = entries[FUSION_ENTRY].metrics
     suffix = APPEARANCE_SUFFIX[appearance]
     missing = [llr_metric(k, suffix) for k in LLR_FIELDS if llr_metric(k, suffix) not in metrics]
     if missing:
@@ -130,7 +130,7 @@ def calibrated_preset(
     """``preset`` (a name or YAML path) with ``overrides`` and, where it asks for it, the
     bundle's appearance fit beneath them (``calibrated_overrides``): the config and the
     overrides that build it."""
-    name = preset if isinstance(preset, str) else Path(preset)
-    cfg = load_preset(name).override(dict(overrides or {}))
-    out = calibrated_overrides(cfg, overrides, bundle_dir, appearance)
-    return (cfg if out == dict(overrides or {}) else load_preset(name).override(out)), out
+    given = dict(overrides or {})
+    cfg = load_preset(preset).override(given)
+    out = calibrated_overrides(cfg, given, bundle_dir, appearance)
+    return cfg.override({k: v for k, v in out.items() if k not in given}), out
