@@ -97,6 +97,12 @@ TINY_TRAIN = {
 # Detector at 12 x 30 steps, the rate down x0.3 after 7 (seed 0, 2026-12-24): val AP50 (40
 # frames) of the kept checkpoint 0.666 -> 0.711, AP 0.254 -> 0.301; at a constant rate it had
 # levelled off after 4 epochs (0.665 / 0.666 / 0.639); ~4 min more per seed.
+# Detector letterbox 256 x 512 instead of the recipe's 160 x 320 (seed 0, 2026-12-24): a 960 x 480
+# tile of the benchmark's panorama is seen at 0.53 of its pixels instead of 0.33 (it fills either
+# letterbox without padding), so a person 80-160 px tall, whom the 160-row letterbox found 55% of
+# the time, is 43-85 px to the network instead of 27-53. Val AP50 (40 frames) of the kept
+# checkpoint (epoch 9 of 12) 0.711 -> 0.810, AP 0.301 -> 0.377, for ~2.2x the detector's
+# compute (~73 s per epoch on 2 cores, 14.7 min in all, instead of ~33 s).
 BENCH_TRAIN = {
     "detector": [
         "trainer.max_epochs=12",
@@ -105,6 +111,7 @@ BENCH_TRAIN = {
         # braces doubled: the stage fills {out}-style fields in (jrmot_train.demo.train_overrides)
         "model.scheduler={{_target_:torch.optim.lr_scheduler.StepLR,_partial_:true,"
         "step_size:7,gamma:0.3}}",
+        "model.net.input_size=[256,512]",
     ],
     "fpointnet": [
         "trainer.max_epochs=16",

@@ -216,7 +216,8 @@ def test_demo_config_sets_seed_budget_and_variants(bp):
 def test_bench_budget_trains_the_box_stages_longer(bp, tmp_path):
     """The default budget: the demo's step limits except the detector and F-PointNet (the two
     stages that decide the boxes), which train 12 and 16 epochs of 30 batches with the rate
-    stepped down; the detector's override composes into a StepLR the recipe builds."""
+    stepped down, the detector at a 256 x 512 letterbox; its overrides compose into a StepLR
+    and an input size the recipe builds."""
     from tests.test_fpointnet_recipe import compose_recipe
 
     demo, bench = bp.demo_config("demo", 0), bp.demo_config("bench", 0)
@@ -229,6 +230,10 @@ def test_bench_budget_trains_the_box_stages_longer(bp, tmp_path):
     assert passed[0] == "experiment=sample_detector"
     cfg = compose_recipe("sample_detector", tmp_path, passed[3:])
     assert cfg.trainer.max_epochs == 12
+    # a larger letterbox of the tile's own 2:1 shape: the 960 x 480 bench tile at 0.53, no padding
+    assert list(cfg.model.net.input_size) == [256, 512]
+    assert not any("input_size" in o for o in demo["train"]["detector"]["overrides"])
+    assert list(compose_recipe("sample_detector", tmp_path, []).model.net.input_size) == [160, 320]
     assert cfg.model.scheduler == {
         "_target_": "torch.optim.lr_scheduler.StepLR", "_partial_": True, "step_size": 7,
         "gamma": 0.3,
