@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tracking.geometry.boxes import box3d_corners
+from tracking.geometry.boxes import box3d_corners, points_in_boxes3d
 from tracking.geometry.projection import CylindricalCamera, project_boxes3d_cylindrical
 from tracking.pipeline.crops import crop_panorama
 from tracking.pipeline.detection_block import DetectionBlock, PipelineError
@@ -104,9 +104,13 @@ def test_block_splits_3d_and_2d_only_detections_and_times_every_stage():
     assert out.has3d.tolist() == [True, False]
     assert out.features.shape == (2, 48 + 6) and out.f2d.shape == (2, 48)
     assert set(timer.summary_ms()) == {"detect", "crop", "reid", "frustum3d", "fusion"}
+    # the LiDAR evidence of each 3D box (lifecycle.min_box_points), 0 for the 2D-only row
+    assert out.box_points is not None and out.box_points[1] == 0
+    assert out.box_points[0] == points_in_boxes3d(pts[:, :3], out.boxes3d[:1]).sum() > 0
     fi = out.to_frame_input(5) if _has_tracker_types() else None
     if fi is not None:
         assert fi.frame == 5 and len(fi.dets3d) == 1 and len(fi.dets2d) == 1
+        assert fi.dets3d.points is not None and fi.dets3d.points.tolist() == [out.box_points[0]]
 
 
 def _has_tracker_types() -> bool:

@@ -98,3 +98,23 @@ def test_observation_angle_is_ry_minus_the_ray_angle_wrapped():
     # [h, w, l, x, y, z, ry]: straight ahead alpha = ry; 45 degrees to the right, alpha = ry - pi/4
     k = np.array([[1.5, 1.6, 4.0, 0.0, 1.0, 10.0, 0.3], [1.5, 1.6, 4.0, 5.0, 1.0, 5.0, -3.0]])
     np.testing.assert_allclose(observation_angle(k), [0.3, -3.0 - np.pi / 4 + 2 * np.pi])
+
+
+def test_box_point_counts_match_a_loop_and_ignore_the_chunk_size():
+    from tracking.geometry.boxes import box_point_counts
+
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.uniform(-4, 4, (500, 3)), rng.uniform(0, 1, 500)])
+    boxes = np.array([[0.0, 0, 0, 2, 1, 1.8, 0.4], [2.0, -1, 0.5, 1, 1, 1, -1.0]])
+    slow = [
+        sum(
+            abs(np.cos(b[6]) * (p[0] - b[0]) + np.sin(b[6]) * (p[1] - b[1])) <= b[3] / 2
+            and abs(-np.sin(b[6]) * (p[0] - b[0]) + np.cos(b[6]) * (p[1] - b[1])) <= b[4] / 2
+            and abs(p[2] - b[2]) <= b[5] / 2
+            for p in pts
+        )
+        for b in boxes
+    ]
+    assert box_point_counts(pts, boxes).tolist() == slow and min(slow) > 0
+    assert box_point_counts(pts, boxes, chunk=7).tolist() == slow
+    assert box_point_counts(np.zeros((0, 4)), boxes).tolist() == [0, 0]

@@ -43,6 +43,32 @@ def test_npz_round_trip(tmp_path):
     assert len(back[1].dets3d) == 0 and len(back[2].dets3d) == 1
 
 
+def test_npz_round_trip_keeps_box_point_counts(tmp_path):
+    b3 = np.array([[5.0, 1, 0, 1, 1, 1, 0.2], [7.0, -1, 0, 2, 1, 1, 0.0]])
+    b2 = np.array([[1.0, 2, 3, 4], [5.0, 6, 7, 8]])
+    frames = [
+        FrameInput(0, Detections3D(b3, np.ones(2), b2, points=np.array([3, 40])),
+                   Detections2D(np.array([[5.0, 5, 9, 9]]), np.array([0.5]))),
+        FrameInput(1),
+        FrameInput(2, Detections3D(b3[:1], np.ones(1), b2[:1], points=np.array([7]))),
+    ]  # fmt: skip
+    write_detections_npz(tmp_path / "s.npz", frames, "s")
+    with np.load(tmp_path / "s.npz") as z:
+        assert z["box_points"].tolist() == [3, 40, 0, 7]  # the 2D-only row counts 0
+    _, back = read_detections_npz(tmp_path / "s.npz")
+    assert back[0].dets3d.points.tolist() == [3, 40] and back[2].dets3d.points.tolist() == [7]
+    assert back[1].dets3d.points.tolist() == []
+    # files without the key (saved before 2026-12-24) read as unknown counts
+    frames[0].dets3d.points = frames[2].dets3d.points = None
+    write_detections_npz(tmp_path / "old.npz", frames, "old")
+    _, old = read_detections_npz(tmp_path / "old.npz")
+    assert old[0].dets3d.points is None
+    z = dict(np.load(tmp_path / "s.npz"))
+    np.savez(tmp_path / "bad.npz", **{**z, "box_points": np.full(4, 1.5)})
+    with pytest.raises(DetectionsFileError, match="bad.npz: key 'box_points' must hold integer"):
+        read_detections_npz(tmp_path / "bad.npz")
+
+
 def test_npz_errors_name_file_and_key(tmp_path):
     p = tmp_path / "bad.npz"
     np.savez(p, frame=np.array([0, 1]), scores=np.ones(2))

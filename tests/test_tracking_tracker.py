@@ -471,3 +471,77 @@ def test_cost_rule_of_each_round():
         trk3._tracks.ensure("feat2d", 2)
         choice = trk3._cost_2d(f2, np.zeros(0, dtype=np.int64), np.zeros((0, 4)))
         assert choice.rule == want
+
+
+def _thin_frame(f, m, points):
+    """One car's 3D detection with its projected 2D box and ``points`` LiDAR points in its box."""
+    b = cars(f, 1)[0]
+    b2, _ = m.project(b)
+    return FrameInput(f, Detections3D(b, np.full(1, 5.0), b2, points=np.array([points])))
+
+
+def test_thin_boxes_become_2d_only_detections():
+    """lifecycle.min_box_points: a 3D box with fewer LiDAR points starts no track and, through
+    the 2D-only round, still keeps a track alive; the same box with enough points starts one."""
+    m = model()
+    cfg = load_preset("kitti").override({"lifecycle.min_box_points": 10})
+    trk = Tracker(cfg, m)
+    for f in range(3):
+        trk.step(_thin_frame(f, m, 3))
+    assert trk.stats.births == 0 and trk.stats.thin_boxes_to_2d == 3
+    trk.step(_thin_frame(3, m, 10))  # 10 points: a 3D detection
+    assert trk.stats.births == 1
+    for f in range(4, 10):  # thin from here on: 2D-only round matches keep the track
+        trk.step(_thin_frame(f, m, 2))
+    assert trk.num_tracks == 1 and trk.stats.births == 1 and trk.stats.thin_boxes_to_2d == 9
+    # without the 2D-only round the same thin boxes let the track end after n_term misses
+    off = Tracker(cfg.override({"association.second_round_2d": False}), m)
+    off.step(_thin_frame(0, m, 50))
+    for f in range(1, 5):
+        off.step(_thin_frame(f, m, 2))
+    assert off.num_tracks == 0
+    # off by default, and rows without a count are kept
+    default = Tracker(load_preset("kitti"), m)
+    default.step(_thin_frame(0, m, 0))
+    counted = Tracker(cfg, m)
+    b = cars(0, 1)[0]
+    counted.step(FrameInput(0, Detections3D(b, np.full(1, 5.0))))
+    assert default.stats.births == 1 and counted.stats.births == 1
+
+
+def test_thin_boxes_without_a_2d_box_are_dropped_and_counted():
+    cfg = load_preset("kitti").override({"lifecycle.min_box_points": 10})
+    trk = Tracker(cfg, model())
+    b = np.concatenate([cars(0, 2)[0]])
+    b2, _ = model().project(b)
+    b2[1] = np.nan  # the second has no 2D box
+    trk.step(FrameInput(0, Detections3D(b, np.full(2, 5.0), b2, points=np.array([1, 2]))))
+    assert trk.stats.thin_boxes_to_2d == 2 and trk.stats.thin_boxes_dropped == 1
+    assert trk.stats.births == 0
+
+
+def test_thin_box_features_join_the_2d_only_detections_or_raise():
+    m = model()
+    cfg = load_preset("kitti").override({"lifecycle.min_box_points": 10})
+    b = cars(0, 1)[0]
+    b2, _ = m.project(b)
+    other = Detections2D(b2 + [300, 0, 300, 0], np.ones(1), np.ones((1, 4)))
+    thin = Detections3D(b, np.ones(1), b2, points=np.array([1]))
+    with pytest.raises(TrackerInputError, match="min_box_points.*features2d"):
+        Tracker(cfg, m).step(FrameInput(0, thin, other))
+    trk = Tracker(cfg, m)
+    d3, d2 = trk._demote_thin_boxes(
+        Detections3D(b, np.ones(1), b2, features2d=np.full((1, 4), 2.0), points=np.array([1])),
+        other,
+        0,
+    )
+    assert len(d3) == 0 and d2.boxes.tolist() == [other.boxes[0].tolist(), b2[0].tolist()]
+    assert d2.features is not None and d2.features[:, 0].tolist() == [1.0, 2.0]
+
+
+def test_point_counts_must_be_integers_of_one_per_row():
+    trk = Tracker(load_preset("kitti"))
+    b = cars(0, 2)[0]
+    for bad in (np.array([1.5, 2.0]), np.array([1])):
+        with pytest.raises(TrackerInputError, match="dets3d.points"):
+            trk.step(FrameInput(0, Detections3D(b, np.ones(2), points=bad)))

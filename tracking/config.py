@@ -121,6 +121,14 @@ class LifecycleConfig:
     # paper: two detections splitting one track's probability no longer count as a miss)
     hit_min_prob: float | None = None
     min_det_score: float = float("-inf")  # 3D detections below this are dropped on input
+    # a 3D detection whose box holds fewer LiDAR points than this (``Detections3D.points``, which
+    # the detection block counts) has no usable 3D box: it becomes a 2D-only detection (its 2D box
+    # and 2D feature join the 2D-only round, which updates tracks and starts none) or, without a
+    # 2D box, is dropped; both counted in ``TrackerStats``. 0: off; rows without a count are kept.
+    # Why: on the benchmark's generated set, F-PointNet boxes (score >= 0.3) holding < 20 points
+    # overlap a person's label (3D IoU >= 0.5) 3% (val) / 4% (test) of the time, those with >= 40
+    # points 85%
+    min_box_points: int = 0
     # a gap of more than this many seconds between two frames (timestamps, or frame index
     # difference x frame_period_s without them) ends every track: the constant-velocity
     # prediction over a long dropout is meaningless and its covariance opens gates over the whole

@@ -87,6 +87,8 @@ class TrackerStats:
     gaps: int = 0  # frames after a gap longer than lifecycle.max_gap_s (every track ended)
     ended_by_gap: int = 0  # tracks those gaps ended
     huge_clusters: int = 0  # clusters over association.huge_cluster_tracks (few joint events)
+    thin_boxes_to_2d: int = 0  # 3D detections under lifecycle.min_box_points made 2D-only
+    thin_boxes_dropped: int = 0  # ... of those, the ones without a 2D box (dropped)
 
 
 class Tracker:
@@ -139,9 +141,60 @@ class Tracker:
         feats = self._check_feat3d(d.features, n, frame, keep)
         b2 = self._check_boxes2d_of_3d(d.boxes2d, n, frame)
         f2 = self._check_feat2d(d.features2d, n, frame, "dets3d.features2d")
-        out = Detections3D(boxes, scores, b2, feats, f2)
+        pts = self._check_points(d.points, n, frame)
+        out = Detections3D(boxes, scores, b2, feats, f2, pts)
         keep &= scores >= self.cfg.lifecycle.min_det_score
         return out if keep.all() else out.select(keep)
+
+    def _check_points(self, points: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
+        """(n,) int64 LiDAR point counts of the 3D boxes, else TrackerInputError."""
+        if points is None:
+            return None
+        arr = np.asarray(points)
+        if arr.shape != (n,) or (n and not np.issubdtype(arr.dtype, np.integer)):
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.points must be ({n},) integer point counts, got "
+                f"{arr.shape} {arr.dtype}"
+            )
+        return arr.astype(np.int64)
+
+    def _demote_thin_boxes(
+        self, d3: Detections3D, d2: Detections2D, frame: int
+    ) -> tuple[Detections3D, Detections2D]:
+        """3D detections whose box holds fewer than ``lifecycle.min_box_points`` LiDAR points
+        become 2D-only detections (appended after ``d2``'s rows); those without a 2D box are
+        dropped. Both counted in ``stats``."""
+        k = self.cfg.lifecycle.min_box_points
+        if k <= 0 or d3.points is None or not len(d3):
+            return d3, d2
+        thin = d3.points < k
+        if not thin.any():
+            return d3, d2
+        moved = d3.select(thin)
+        has2d: np.ndarray = np.zeros(len(moved), dtype=bool)
+        if moved.boxes2d is not None:
+            has2d = np.asarray(np.isfinite(moved.boxes2d).all(axis=1), dtype=bool)
+        self.stats.thin_boxes_to_2d += int(thin.sum())
+        self.stats.thin_boxes_dropped += int((~has2d).sum())
+        moved = moved.select(has2d)
+        if not len(moved):
+            return d3.select(~thin), d2
+        if len(d2) and (d2.features is None) != (moved.features2d is None):
+            raise TrackerInputError(
+                f"frame {frame}: lifecycle.min_box_points makes {len(moved)} 3D detections "
+                "2D-only, but only one of dets2d.features and dets3d.features2d is given "
+                "(give both or neither)"
+            )
+        assert moved.boxes2d is not None
+        feats = moved.features2d
+        if len(d2) and feats is not None:
+            feats = np.concatenate([np.asarray(d2.features, np.float64), feats])
+        merged = Detections2D(
+            np.concatenate([d2.boxes, moved.boxes2d]),
+            np.concatenate([d2.scores, moved.scores]),
+            feats,
+        )
+        return d3.select(~thin), merged
 
     def _check_boxes3d(self, d: Detections3D, frame: int) -> tuple[FloatArray, FloatArray]:
         """(N, 7) boxes and (N,) scores as float64, else TrackerInputError."""
@@ -281,6 +334,7 @@ class Tracker:
             )
         d3 = self._clean3d(frame.dets3d, f)
         d2 = self._clean2d(frame.dets2d, f)
+        d3, d2 = self._demote_thin_boxes(d3, d2, f)
         when = self.clock.advance(f, frame.timestamp, lambda m: self._bad(m, "bad_timestamps"))
         self._last_frame = f
         self.stats.frames += 1

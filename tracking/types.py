@@ -33,6 +33,8 @@ class Detections3D:
     features: (N, F) float32/float64 appearance embedding (fused 2D+3D), or None.
     features2d: (N, F2) the 2D (re-id) embedding of the same boxes, or None: it keeps the tracks'
         2D appearance current for the 2D-only round.
+    points: (N,) int64 LiDAR points inside each 3D box (the detection block counts them), or
+        None: unknown (``lifecycle.min_box_points`` then keeps every row).
     """
 
     boxes: FloatArray = field(default_factory=lambda: _empty(7))
@@ -40,6 +42,7 @@ class Detections3D:
     boxes2d: FloatArray | None = None
     features: np.ndarray | None = None
     features2d: np.ndarray | None = None
+    points: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.boxes)
@@ -51,6 +54,7 @@ class Detections3D:
             None if self.boxes2d is None else self.boxes2d[keep],
             None if self.features is None else self.features[keep],
             None if self.features2d is None else self.features2d[keep],
+            None if self.points is None else self.points[keep],
         )
 
 

@@ -92,6 +92,19 @@ def points_in_boxes3d(points: NDArray, boxes: NDArray) -> NDArray[np.bool_]:
     )
 
 
+def box_point_counts(points: NDArray, boxes: NDArray, chunk: int = 65536) -> NDArray[np.int64]:
+    """(N,) int64 number of ``points`` (P, >= 3; xyz first) inside each of ``boxes`` (N, 7),
+    boundary included; both in one frame. Points go through ``chunk`` at a time (memory N x
+    chunk booleans)."""
+    pts = np.asarray(points, dtype=np.float64)
+    pts = pts.reshape(len(pts), -1)[:, :3] if len(pts) else np.zeros((0, 3))
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    counts = np.zeros(len(b), dtype=np.int64)
+    for start in range(0, len(pts), chunk):
+        counts += points_in_boxes3d(pts[start : start + chunk], b).sum(axis=1)
+    return counts
+
+
 def kitti_camera_to_ground(hwl_xyz_ry: NDArray) -> FloatArray:
     """KITTI label boxes (N, 7) [h, w, l, x, y, z, ry] (camera, bottom centre) -> canonical (N, 7)."""
     k = np.asarray(hwl_xyz_ry, dtype=np.float64).reshape(-1, 7)

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tracking.costs import unit_rows
+from tracking.geometry.boxes import box_point_counts
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import FloatArray
 from tracking.pipeline.crops import crop_panorama
@@ -43,6 +44,8 @@ class FrameDetections:
     has3d: (N,) bool, a 3D box was estimated. boxes3d: (N, 7) float64 [x, y, z, l, w, h, yaw],
     NaN rows where ``has3d`` is False. f3d: (N, D3) float32 (zeros where not has3d).
     features: (N, D) float32 the appearance the tracker uses for 3D detections (fused by default).
+    box_points: (N,) int64 LiDAR points (both scans, base frame) inside each 3D box, 0 where not
+        has3d; None where unknown (detections saved before 2026-12-24).
     timestamp: sensor seconds of the frame, where ``run_sequence`` kept the detections for
         saving (the block itself does not know the clock); None otherwise.
     """
@@ -54,6 +57,7 @@ class FrameDetections:
     boxes3d: FloatArray
     f3d: NDArray[np.float32]
     features: NDArray[np.float32]
+    box_points: NDArray[np.int64] | None = None
     timestamp: float | None = None
 
     def __len__(self) -> int:
@@ -76,6 +80,7 @@ class FrameDetections:
             features=unit_rows(self.features[m]),
             # keeps the tracks' 2D appearance current for the 2D-only round
             features2d=f2[m] if len(f2) else None,
+            points=None if self.box_points is None else self.box_points[m],
         )
         d2 = Detections2D(boxes=self.boxes2d[~m], scores=self.scores[~m], features=f2[~m])
         return FrameInput(frame=frame, dets3d=d3, dets2d=d2, timestamp=timestamp)
@@ -155,6 +160,10 @@ class DetectionBlock:
                 b3 = np.where(valid[:, None], b3, np.nan)
             else:
                 b3, f3, valid = np.zeros((0, 7)), np.zeros((0, 0), np.float32), np.zeros(0, bool)
+            # the evidence behind each box, for lifecycle.min_box_points
+            box_points = np.zeros(n, np.int64)
+            if valid.any():
+                box_points[valid] = box_point_counts(points_base, b3[valid])
         with timer.time("fusion"):
             if not n:
                 feats = np.zeros((0, 0), np.float32)
@@ -168,4 +177,4 @@ class DetectionBlock:
                 feats = _check(
                     np.asarray(self.fusion(f2d, f3), dtype=np.float32), (n, None), "fusion", where
                 )
-        return FrameDetections(boxes, scores, f2d, valid, b3, f3, feats)
+        return FrameDetections(boxes, scores, f2d, valid, b3, f3, feats, box_points)

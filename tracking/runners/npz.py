@@ -13,6 +13,8 @@ over all frames, one per detection:
     f2d       (R, F2) float   2D appearance feature (optional; used by the 2D-only round and
                               to keep tracks' 2D appearance current; read as unit rows)
     f3d       (R, F3) float   3D shape feature (optional; F-PointNet's penultimate layer)
+    box_points (R,)  int64    LiDAR points inside the 3D box (optional; what
+                              ``lifecycle.min_box_points`` reads; absent: no row is thin)
     sequence  ()     str      sequence name (optional; the file stem otherwise)
     timestamp_frames (K,) int64   frames with a timestamp (optional, with ``timestamps``; older
     timestamps       (K,) float64 files have neither: the tracker then uses the fixed frame rate)
@@ -104,6 +106,11 @@ def _read_npz(p: Path, n_frames: int | None, appearance: str) -> tuple[str, list
             )
         feats = _get(z, p, key, (), n, False) if key in z.files else None
         f2d = _get(z, p, "f2d", (), n, False) if "f2d" in z.files else None
+        box_points = _get(z, p, "box_points", (), n, False)
+        if box_points is not None and not np.issubdtype(box_points.dtype, np.integer):
+            raise DetectionsFileError(
+                f"{p}: key 'box_points' must hold integer counts, got {box_points.dtype}"
+            )
         name = str(z["sequence"]) if "sequence" in z.files else p.stem
         stamps = _read_timestamps(z, p)
     if (frame < 0).any():
@@ -139,6 +146,7 @@ def _read_npz(p: Path, n_frames: int | None, appearance: str) -> tuple[str, list
             None if boxes2d is None else boxes2d[i3].astype(np.float64),
             None if feats is None else feats[i3],
             None if f2d is None else f2d[i3],
+            None if box_points is None else box_points[i3].astype(np.int64),
         )
         d2 = Detections2D()
         if len(i2):
@@ -203,8 +211,19 @@ def write_detections_npz(path: str | Path, frames: list[FrameInput], sequence: s
     arrays: dict[str, np.ndarray] = {
         k: np.concatenate(v) if v else np.zeros(0) for k, v in rows.items()
     }
+    with3d = [fr.dets3d for fr in frames if len(fr.dets3d)]
+    if with3d and all(d.points is not None for d in with3d):  # 2D-only rows count 0
+        per_frame = [(_points_of(fr.dets3d), np.zeros(len(fr.dets2d), np.int64)) for fr in frames]
+        arrays["box_points"] = np.concatenate([np.concatenate(p) for p in per_frame])
     arrays.update(timestamp_arrays((fr.frame, fr.timestamp) for fr in frames))
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     with open(p, "wb") as fh:
         np.savez(fh, sequence=np.array(sequence or p.stem), **arrays)  # type: ignore[arg-type]
+
+
+def _points_of(d3: Detections3D) -> np.ndarray:
+    """(N,) int64 point counts of ``d3`` (zeros for an empty frame without counts)."""
+    if d3.points is None:
+        return np.zeros(len(d3), np.int64)
+    return np.asarray(d3.points, np.int64).reshape(len(d3))
