@@ -46,7 +46,18 @@ kalman:
 # appearance_calibration=preset). Val HOTA with each bundle's own fit against these numbers:
 # run5 seed 0 38.17 vs 38.22, run4 seed 1 38.13 vs 38.11, run4 seed 0 (where these numbers were
 # fitted) 34.35 vs 34.55: the same within 0.2, with no number carried by hand
+# Two more (2026-12-24, last), on the same VAL split with the run5 bundle of training seed 0 (its
+# saved val detections, the LiDAR point count of each F-PointNet box added; tune_jrdb.py --bundle):
+# - lifecycle.min_box_points 20: an F-PointNet box holding fewer than 20 LiDAR points overlaps a
+#   person's label (3D IoU >= 0.5) 3% of the time on val (>= 40 points: 85%); such a detection
+#   is a 2D-only detection (val HOTA 38.17 -> 38.39, MOTA 52.71 -> 54.53, false positives 2006
+#   -> 1669; 10 points: 38.07 / 54.00)
+# - association.second_round_2d false: given those 2D-only detections, the 2D-only round cost
+#   0.29 HOTA and 2.45 MOTA on val (38.10 / 52.08 with it): it keeps tracks alive on 2D evidence
+#   alone, false positives 1669 -> 2001, identity switches 245 -> 230. Before this rule every
+#   detection had a 3D box and the round had nothing to do
 association:
+  second_round_2d: false
   appearance_calibration: bundle
   gate_probability: 0.95
   p_assn: 0.6
@@ -61,6 +72,7 @@ lifecycle:
   n_term: 10
   max_gap_s: 1.0
   min_det_score: 0.3
+  min_box_points: 20
 output:
   max_misses: 4
   yaw_from_motion_speed: 0.3
