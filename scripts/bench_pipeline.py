@@ -58,6 +58,9 @@ VARIANTS: dict[str, dict] = {
     "no_2d_update": {"tracker": {"association.update_2d": False}},
     "no_appearance": {"tracker": {"association.use_appearance": False}},
     "no_second_round": {"tracker": {"association.second_round_2d": False}},
+    # jrdb_bench turns the 2D-only round off (its thin-box 2D-only detections made it cost HOTA
+    # and MOTA on val): this variant turns it back on, so "jrmot minus it" is what that gains
+    "with_2d_only_round": {"tracker": {"association.second_round_2d": True}},
     "reid_feature_only": {"pipeline": {"appearance": "reid"}},
     "f3d_feature_only": {"pipeline": {"appearance": "f3d"}},
     "oracle_2d": {"pipeline": {"detector": "labels"}},
