@@ -114,3 +114,29 @@ def test_kitti_cli_on_one_real_sequence(shared_data, tmp_path):
     ped = [ln.split() for ln in lines if ln.split()[2] == "Pedestrian"]
     assert min(int(r[1]) for r in ped) > 1_000_000  # class offset keeps ids distinct
     assert len(ped) > 200  # 0017 is the crowded pedestrian sequence
+
+
+def test_block_detections_save_their_box_point_counts(tmp_path):
+    """The detection block's saved file keeps ``box_points`` (also a file of empty frames only,
+    whose empty column is not an integer array) and the replay hands them to the tracker."""
+    from tracking.pipeline.detection_block import FrameDetections
+    from tracking.pipeline.results import write_detections_npz as write_block
+
+    def frame(n, counts):
+        f = np.zeros((n, 2), np.float32)
+        b3 = np.tile([5.0, 1, 0, 1, 1, 1, 0], (n, 1))
+        b2 = np.tile([1.0, 2, 3, 4], (n, 1))
+        return FrameDetections(b2, np.ones(n), f, np.ones(n, bool), b3, f, f, counts)
+
+    write_block(
+        tmp_path / "s.npz",
+        "s",
+        [0, 1],
+        [frame(2, np.array([4, 30])), frame(0, np.zeros(0, np.int64))],
+    )
+    _, back = read_detections_npz(tmp_path / "s.npz")
+    assert back[0].dets3d.points.tolist() == [4, 30]
+    write_block(tmp_path / "e.npz", "e", [0], [frame(0, np.zeros(0, np.int64))])
+    with np.load(tmp_path / "e.npz") as z:
+        assert "box_points" in z.files and len(z["box_points"]) == 0
+    read_detections_npz(tmp_path / "e.npz")  # no dtype error on the empty column

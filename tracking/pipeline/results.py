@@ -70,12 +70,6 @@ def write_jrdb(path: Path, tracks: SequenceTracks) -> None:
     atomic_write_text(path, format_jrdb_tracking_file(rows))
 
 
-def cat_optional(parts: list, dtype: type) -> NDArray:
-    """The non-empty ``parts`` concatenated as ``dtype`` ((0,) when all are empty)."""
-    kept: list[NDArray] = [np.asarray(p, dtype) for p in parts if len(p)]
-    return np.concatenate(kept) if kept else np.zeros(0, dtype)
-
-
 def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: list) -> None:
     """The detection block's per-frame output, concatenated with a ``frame`` column.
 
@@ -86,9 +80,19 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
     """
     from tracking.runners.npz import timestamp_arrays
 
-    rows: dict[str, list[NDArray]] = {
-        k: [] for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "f2d", "f3d", "features")
-    }
+    keys: tuple[str, ...] = (
+        "frame",
+        "boxes2d",
+        "scores",
+        "has3d",
+        "boxes3d",
+        "f2d",
+        "f3d",
+        "features",
+    )
+    if all(d.box_points is not None for d in dets):  # lifecycle.min_box_points replays too
+        keys += ("box_points",)
+    rows: dict[str, list[NDArray]] = {k: [] for k in keys}
     for f, d in zip(frame_ids, dets, strict=True):
         rows["frame"].append(np.full(len(d), f, np.int64))
         for k in list(rows)[1:]:
@@ -100,8 +104,6 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
 
     # the reader's optional clock keys: a replay predicts over the same dt
     arrays = {k: cat(k) for k in rows}
-    if all(d.box_points is not None for d in dets):  # lifecycle.min_box_points replays too
-        arrays["box_points"] = cat_optional([d.box_points for d in dets], np.int64)
     arrays.update(timestamp_arrays((f, d.timestamp) for f, d in zip(frame_ids, dets, strict=True)))
 
     def write(p: Path) -> None:

@@ -107,7 +107,11 @@ def _read_npz(p: Path, n_frames: int | None, appearance: str) -> tuple[str, list
         feats = _get(z, p, key, (), n, False) if key in z.files else None
         f2d = _get(z, p, "f2d", (), n, False) if "f2d" in z.files else None
         box_points = _get(z, p, "box_points", (), n, False)
-        if box_points is not None and not np.issubdtype(box_points.dtype, np.integer):
+        if (
+            box_points is not None
+            and len(box_points)
+            and not np.issubdtype(box_points.dtype, np.integer)
+        ):
             raise DetectionsFileError(
                 f"{p}: key 'box_points' must hold integer counts, got {box_points.dtype}"
             )
