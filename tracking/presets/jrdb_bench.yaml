@@ -35,7 +35,7 @@
 kalman:
   frame_period_s: 0.0666667
   init_std: [0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.3, 1.5, 1.5]
-  process_std: [0.1, 0.1, 0.05, 0.05, 0.05, 0.05, 0.1, 0.5, 0.5]
+  process_std: [0.1, 0.1, 0.05, 0.05, 0.05, 0.05, 0.1, 0.1, 0.1]
   meas_std_3d: [0.15, 0.15, 0.15, 0.1, 0.1, 0.1, 0.3]
   meas_std_2d_px: 53.0
   hull_scale_2d: [0.55, 0.75]
@@ -56,8 +56,35 @@ kalman:
 #   0.29 HOTA and 2.45 MOTA on val (38.10 / 52.08 with it): it keeps tracks alive on 2D evidence
 #   alone, false positives 1669 -> 2001, identity switches 245 -> 230. Before this rule every
 #   detection had a 3D box and the round had nothing to do
+# Three more (2026-12-24, stop 22), on two VAL bundles: run5 training seed 0 and run4 training
+# seed 1 (their saved val detections with LiDAR point counts; tune_jrdb.py --bundle). Val HOTA /
+# MOTA, mean of the two: 38.41 / 55.10 -> 40.84 / 57.38; AB3DMOT-style association under the same
+# settings 34.58 / 52.38 -> 34.19 / 50.87, so the lead grows from +3.83 / +2.72 to +6.65 / +6.51:
+# - lifecycle.hit_min_prob 0.5: a frame is a hit when the track's JPDA detection probability
+#   1 - beta0 reaches 0.5, not only when its Hungarian match reaches p_assn: in a crowd two
+#   close detections split one track's probability and each falls below p_assn, which counted as
+#   a miss (mean of the two bundles at n_term 10: none 38.41 / 55.10, 0.4 39.43 / 55.26, 0.5
+#   39.24 / 55.47, 0.6 38.60 / 55.25)
+# - lifecycle.n_term 10 -> 14: with those hits a track outlives longer detector gaps, and the
+#   appearance cost re-finds it (means: 10 39.24 / 55.47, 12 40.02 / 56.03, 14 40.49 / 55.95,
+#   16 40.24 / 54.75, 20 41.09 / 53.83, 25 41.23 / 52.89: past 14 MOTA falls)
+# - kalman.process_std velocity 0.5 -> 0.1 m/s per frame: FITTED, not swept: the per-frame change
+#   of the labelled walkers' velocity on the TRAIN split has std 0.095 / 0.111 m/s (x / y); a
+#   0.5 random walk lets a coasting track drift (means: 0.5 40.49 / 55.95, 0.3 41.09 / 56.24, 0.2
+#   41.00 / 56.79, 0.1 40.84 / 57.38)
+# and one for the 2D-only round, which stays off:
+# - association.iou2d_temperature 0.25 -> 0.05, so that the with_2d_only_round variant measures
+#   the round at its best: at 0.25 (the KITTI default) the round's 2D IoU cost is flat, and its
+#   updates move tracks away from their people (run5 bundle, these settings: mean distance to
+#   the nearest label 0.325 -> 0.340 m, 53% of updates worse, mean weight 0.38); the round costs
+#   1.31 HOTA / 3.71 MOTA (means). At 0.1 the updates are neutral (0.288 -> 0.288 m) and it costs
+#   0.45 / 1.43; at 0.05 it is nearly inert (mean weight 0.07) and costs 0.08 / 0.10. It stays
+#   off: its detections are the thin boxes above, and only 44% of their 2D boxes overlap a
+#   label's hull at 2D IoU >= 0.5 (81% of the other detections'), while a 2D box fixes azimuth,
+#   not range
 association:
   second_round_2d: false
+  iou2d_temperature: 0.05
   appearance_calibration: bundle
   gate_probability: 0.95
   p_assn: 0.6
@@ -69,10 +96,11 @@ association:
   appearance_momentum: 0.9
 lifecycle:
   n_init: 3
-  n_term: 10
+  n_term: 14
   max_gap_s: 1.0
   min_det_score: 0.3
   min_box_points: 20
+  hit_min_prob: 0.5
 output:
   max_misses: 4
   yaw_from_motion_speed: 0.3
