@@ -138,6 +138,15 @@ class LifecycleConfig:
     # preset's n_term of frames (JRDB 5 at 15 fps = 0.33 s, KITTI up to 8 at 10 Hz = 0.8 s), so
     # a sequence without gaps never reaches it
     max_gap_s: float | None = 1.0
+    # re-identification of ended tracks (tracking/lost_tracks.py; not in the paper). None: off.
+    # A number: a confirmed track that ends is kept this many seconds; a newly confirmed track
+    # takes its id when their features' log-likelihood ratio (the 'sum' cost's fit) is at least
+    # reid_min_llr nats and it is within reid_radius_m + reid_max_speed_mps x the time since the
+    # ended track's last match. Needs association.cost 'sum' (the fit that makes the LLR)
+    reid_window_s: float | None = None
+    reid_min_llr: float = 3.0
+    reid_radius_m: float = 1.0
+    reid_max_speed_mps: float = 2.0
 
 
 @dataclass
@@ -264,11 +273,11 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
 _POSITIVE = {
     KalmanConfig: ("frame_period_s",),
     AssociationConfig: ("huge_cluster_tracks", "huge_cluster_m_best", "appearance_temperature"),
-    LifecycleConfig: ("max_gap_s",),
+    LifecycleConfig: ("max_gap_s", "reid_window_s", "reid_radius_m", "reid_max_speed_mps"),
     OutputConfig: ("yaw_from_motion_speed",),
 }
-_NONE_ALLOWED = ("max_gap_s", "yaw_from_motion_speed")
-_FINITE = {AssociationConfig: ("appearance_offset",)}
+_NONE_ALLOWED = ("max_gap_s", "yaw_from_motion_speed", "reid_window_s")
+_FINITE = {AssociationConfig: ("appearance_offset",), LifecycleConfig: ("reid_min_llr",)}
 
 
 def _check_positive(out: Any, where: str) -> None:

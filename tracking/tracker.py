@@ -32,13 +32,14 @@ from tracking.association import (
     distinct_rows,
 )
 from tracking.box_models import BoxModel, ScaledHullModel
-from tracking.config import TrackerConfig
+from tracking.config import ConfigError, TrackerConfig
 from tracking.costs import appearance_cost, iou2d_cost, iou3d_cost
 from tracking.geometry.boxes import BOX2D_FIELDS, BOX3D_FIELDS
 from tracking.geometry.transforms import FloatArray
 from tracking.lifecycle import (
     CONFIRMED,
     DELETED,
+    TENTATIVE,
     FrameClock,
     FrameTime,
     Lifecycle,
@@ -47,6 +48,7 @@ from tracking.lifecycle import (
     column,
     optional_column,
 )
+from tracking.lost_tracks import LostTracks, max_feature_distance2
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackerInputError, TrackSet
 
 log = logging.getLogger(__name__)
@@ -70,6 +72,8 @@ class _Tracks(TrackTable):
     box2d: FloatArray = column(4)  # (T, 4) 2D box of this frame's matched detection, NaN if none
     box3d: FloatArray = column(7)  # (T, 7) 3D box of this frame's matched detection, NaN if none
     matched: np.ndarray = column(dtype=bool)  # (T,) matched in the current frame
+    hit_xy: FloatArray = column(2)  # (T, 2) ground position (m) after the last match
+    hit_t: FloatArray = column()  # (T,) tracker clock (s) of the last match
 
 
 @dataclass
@@ -89,6 +93,7 @@ class TrackerStats:
     huge_clusters: int = 0  # clusters over association.huge_cluster_tracks (few joint events)
     thin_boxes_to_2d: int = 0  # 3D detections under lifecycle.min_box_points made 2D-only
     thin_boxes_dropped: int = 0  # ... of those, the ones without a 2D box (dropped)
+    reidentified: int = 0  # new tracks that took an ended track's id (lifecycle.reid_window_s)
 
 
 class Tracker:
@@ -114,7 +119,24 @@ class Tracker:
             config.lifecycle.n_init, config.lifecycle.n_term, config.lifecycle.tentative_n_term
         )
         self.clock = FrameClock(kc.frame_period_s, config.lifecycle.max_gap_s)
+        self._reid_max_d2 = self._reid_threshold(config)
         self.reset()
+
+    @staticmethod
+    def _reid_threshold(cfg: TrackerConfig) -> float | None:
+        """The squared feature distance re-identification accepts; None: re-identification off
+        (``lifecycle.reid_window_s`` None, or a tracker that uses no appearance)."""
+        lc, ac = cfg.lifecycle, cfg.association
+        if lc.reid_window_s is None or not ac.use_appearance or ac.cost == "iou":
+            return None
+        if ac.cost != "sum":
+            raise ConfigError(
+                f"lifecycle.reid_window_s={lc.reid_window_s} needs association.cost 'sum' (its "
+                f"appearance fit gives the log-likelihood ratio), got {ac.cost!r}"
+            )
+        return max_feature_distance2(
+            ac.appearance_offset, ac.appearance_temperature, lc.reid_min_llr
+        )
 
     def reset(self) -> None:
         self._tracks = _Tracks.empty()
@@ -123,6 +145,8 @@ class Tracker:
         self._feat_dim: int | None = None
         self._feat2d_dim: int | None = None
         self.clock.reset()
+        self._now_s = 0.0
+        self._lost = LostTracks()
         self.stats = TrackerStats()
 
     # ------------------------------------------------------------------ input checks
@@ -337,6 +361,7 @@ class Tracker:
         d3, d2 = self._demote_thin_boxes(d3, d2, f)
         when = self.clock.advance(f, frame.timestamp, lambda m: self._bad(m, "bad_timestamps"))
         self._last_frame = f
+        self._now_s += when.dt_s
         self.stats.frames += 1
         if when.gap:
             self._end_all(f, when)
@@ -357,6 +382,7 @@ class Tracker:
                 frame, when.dt_s, self.cfg.lifecycle.max_gap_s, when.timed_by, n,
             )  # fmt: skip
         self._tracks = _Tracks.empty()
+        self._lost = LostTracks()
 
     def _predict(self, when: FrameTime) -> None:
         tr = self._tracks
@@ -389,9 +415,14 @@ class Tracker:
     def _advance_lifecycle(self, gate3: np.ndarray, d3: Detections3D) -> None:
         """State machine, deletions, then births from the 3D detections outside every gate."""
         tr = self._tracks
+        before = tr.state
         tr.state, tr.hits, tr.misses = self.lifecycle.advance(
             tr.state, tr.hits, tr.misses, tr.matched
         )
+        tr.hit_xy[tr.matched] = tr.x[tr.matched, :2]
+        tr.hit_t[tr.matched] = self._now_s
+        if self._reid_max_d2 is not None and tr.feat is not None:
+            self._reidentify(before)
         alive = tr.state != DELETED
         if not alive.all():
             self._tracks = tr.select(alive)
@@ -399,6 +430,27 @@ class Tracker:
             born = birth_mask(gate3, d3.scores, self.cfg.lifecycle.birth_min_score)
             if born.any():
                 self._birth(d3.select(born))
+
+    def _reidentify(self, before: np.ndarray) -> None:
+        """Ended confirmed tracks join the pool of lost tracks; tracks confirmed in this frame
+        take the id of the lost track they match (``tracking.lost_tracks``)."""
+        tr, lc = self._tracks, self.cfg.lifecycle
+        assert tr.feat is not None and self._reid_max_d2 is not None
+        assert lc.reid_window_s is not None
+        ended = (before == CONFIRMED) & (tr.state == DELETED)
+        if ended.any():
+            self._lost.add(tr.ids[ended], tr.feat[ended], tr.hit_xy[ended], tr.hit_t[ended])
+        self._lost.expire(self._now_s, lc.reid_window_s)
+        new = np.flatnonzero((before == TENTATIVE) & (tr.state == CONFIRMED))
+        if not len(new) or not len(self._lost):
+            return
+        old = self._lost.claim(
+            tr.feat[new], tr.x[new, :2], self._now_s,
+            self._reid_max_d2, lc.reid_radius_m, lc.reid_max_speed_mps,
+        )  # fmt: skip
+        took = old >= 0
+        tr.ids[new[took]] = old[took]
+        self.stats.reidentified += int(took.sum())
 
     def _pda(
         self,
@@ -607,6 +659,8 @@ class Tracker:
             box2d=b2,
             box3d=d.boxes.copy(),
             matched=np.ones(n, bool),
+            hit_xy=x[:, :2].copy(),
+            hit_t=np.full(n, self._now_s),
         )
         self._tracks = self._tracks.append(new)
         self.stats.births += n

@@ -82,6 +82,14 @@ kalman:
 #   off: its detections are the thin boxes above, and only 44% of their 2D boxes overlap a
 #   label's hull at 2D IoU >= 0.5 (81% of the other detections'), while a 2D box fixes azimuth,
 #   not range
+# And one new rule (2026-12-24, stop 22; tracking/lost_tracks.py), on the same two val bundles:
+# - lifecycle.reid_window_s 5: a confirmed track that ends is kept 5 s; a newly confirmed track
+#   takes its id when their features' LLR (the bundle's appearance fit) is at least 3 nats
+#   (reid_min_llr) and it is within 1 m + 2 m/s x the time since the last match. Means of the
+#   two bundles: off 40.84 / 57.38; LLR 2 41.48 / 57.52, 3 42.01 / 57.51, 4 41.44 / 57.45, 6 (no
+#   pair passes) 40.84 / 57.38; at LLR 3 a window of 3 s 41.92 / 57.50, 10 s 41.99 / 57.51; LLR
+#   2.5 41.95, 3.5 41.97 HOTA. Identity switches 354 -> 303. AB3DMOT-style and no_appearance use
+#   no appearance, so the rule is off there
 association:
   second_round_2d: false
   iou2d_temperature: 0.05
@@ -101,6 +109,7 @@ lifecycle:
   min_det_score: 0.3
   min_box_points: 20
   hit_min_prob: 0.5
+  reid_window_s: 5.0
 output:
   max_misses: 4
   yaw_from_motion_speed: 0.3
