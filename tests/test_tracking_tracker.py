@@ -102,6 +102,24 @@ def test_2d_only_detections_keep_a_track_alive():
         assert trk.num_tracks == alive
 
 
+def test_2d_only_detections_below_their_score_rule_are_dropped():
+    """lifecycle.min_det_score_2d filters 2D-only rows (score 1.0 here); min_det_score, a rule
+    on 3D detections, does not."""
+    m = model()
+    for over, alive in (
+        ({"lifecycle.min_det_score_2d": 0.5}, 1),
+        ({"lifecycle.min_det_score_2d": 1.5}, 0),
+        ({"lifecycle.min_det_score": 1.5}, 1),  # the 3D rows score 5.0; the 2D rows are kept
+    ):
+        trk = Tracker(load_preset("kitti").override(over), m)
+        for f in range(5):
+            trk.step(frame_of(f, cars(f, 1)[0], m=m))
+        for f in range(5, 9):
+            b2, _ = m.project(cars(f, 1)[0])
+            trk.step(FrameInput(f, Detections3D(), Detections2D(b2, np.ones(1))))
+        assert trk.num_tracks == alive, over
+
+
 def test_lifecycle_state_machine():
     lc = Lifecycle(n_init=2, n_term=2, tentative_n_term=1)
     state, hits, misses = lc.born(3)

@@ -121,6 +121,12 @@ class LifecycleConfig:
     # paper: two detections splitting one track's probability no longer count as a miss)
     hit_min_prob: float | None = None
     min_det_score: float = float("-inf")  # 3D detections below this are dropped on input
+    # 2D-only detections (FrameInput.dets2d) below this are dropped on input, in the 2D
+    # detector's own units (ScoresConfig calibrates 3D scores only). min_det_score does not apply
+    # to them: a saved file's 2D-only rows scoring 0.1-0.3 fed the 2D-only round (at its default
+    # iou2d_temperature) and cost 13 MOTA on the benchmark's val split. Thin boxes
+    # (min_box_points) are 3D detections that passed min_det_score; this rule does not see them
+    min_det_score_2d: float = float("-inf")
     # a 3D detection whose box holds fewer LiDAR points than this (``Detections3D.points``, which
     # the detection block counts) has no usable 3D box: it becomes a 2D-only detection (its 2D box
     # and 2D feature join the 2D-only round, which updates tracks and starts none) or, without a

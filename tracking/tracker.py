@@ -321,6 +321,8 @@ class Tracker:
         return arr
 
     def _clean2d(self, d: Detections2D, frame: int) -> Detections2D:
+        """Checked 2D-only detections; bad rows skipped (or raised), rows below
+        ``lifecycle.min_det_score_2d`` dropped."""
         boxes = np.asarray(d.boxes, dtype=np.float64)
         if boxes.size == 0:
             boxes = boxes.reshape(0, 4)
@@ -346,7 +348,8 @@ class Tracker:
                 "skipped_rows_2d",
             )
         out = Detections2D(boxes, scores, f2)
-        return out.select(~bad) if bad.any() else out
+        keep = ~bad & (scores >= self.cfg.lifecycle.min_det_score_2d)
+        return out if keep.all() else out.select(keep)
 
     # ------------------------------------------------------------------ the frame
     def step(self, frame: FrameInput) -> TrackSet:

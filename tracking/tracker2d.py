@@ -64,6 +64,7 @@ UNHONOURED_KEYS = (
     "association.count_2d_only_as_hit",
     "lifecycle.hit_min_prob",
     "lifecycle.min_det_score",
+    "lifecycle.min_det_score_2d",
     "lifecycle.reid_window_s",
     "output.box2d",
     "output.box3d",
