@@ -154,3 +154,22 @@ def test_reid_is_off_without_appearance_and_refused_without_the_llr_fit():
         Tracker2D(reid_cfg())
     with pytest.raises(ConfigError, match="reid_window_s"):
         reid_cfg(**{"lifecycle.reid_window_s": 0})
+
+
+def test_ids_stay_unique_per_frame_when_people_come_and_go():
+    """Six walkers, each seen in a random half of the frames, with two looks between them (so
+    many pairs pass the LLR): ids are re-identified, and every frame's reported ids are
+    distinct."""
+    rng = np.random.default_rng(3)
+    looks = np.eye(3)[:2]
+    trk = Tracker(reid_cfg(**{"lifecycle.reid_window_s": 1.0}))
+    start = rng.uniform(-4, 4, (6, 2))
+    for f in range(80):
+        seen = rng.random(6) < 0.5
+        b = np.tile(PERSON, (6, 1))
+        b[:, :2] = start + 0.05 * f
+        b[:, 1] += np.arange(6) * 1.5
+        k = np.flatnonzero(seen)
+        out = trk.step(FrameInput(f, Detections3D(b[k], np.ones(len(k)), None, looks[k % 2])))
+        assert len(set(out.ids.tolist())) == len(out)
+    assert trk.stats.reidentified > 0
