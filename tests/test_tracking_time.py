@@ -54,6 +54,16 @@ def test_clock_uses_timestamps_and_flags_a_gap_beyond_the_horizon():
     assert c.advance(30, None, _never).gap is True  # 27 frames at the fixed rate: 2.7 s
 
 
+def test_clock_now_is_the_sum_of_its_steps_and_restarts_on_reset():
+    c = FrameClock(0.1, 1.0)
+    c.advance(0, 50.0, _never)  # one period
+    c.advance(1, 50.25, _never)  # 0.25 s by the stamps
+    c.advance(4, None, _never)  # 3 frames at the fixed rate
+    assert c.now_s == pytest.approx(0.1 + 0.25 + 0.3)
+    c.reset()
+    assert c.now_s == 0.0
+
+
 @pytest.mark.parametrize("bad_stamp", [10.0, 9.0, float("nan"), float("inf")])
 def test_clock_reports_a_bad_timestamp_and_falls_back_to_the_rate(bad_stamp):
     c = FrameClock(0.1, 1.0)

@@ -75,6 +75,9 @@ class FrameClock:
     ``bad(message)`` (which raises or counts, per ``on_bad_detection``); if ``bad`` returns, the
     frame is timed by the fixed rate and the clock restarts from the next frame's timestamp (so a
     clock reset or one glitched stamp costs two fixed-rate steps, never a huge dt).
+
+    ``now_s``: seconds since the first frame's start, the sum of every step's ``dt_s`` (the
+    first frame counts one period): the time in which ``tracking.lost_tracks`` waits.
     """
 
     def __init__(self, frame_period_s: float, max_gap_s: float | None) -> None:
@@ -85,6 +88,7 @@ class FrameClock:
     def reset(self) -> None:
         self._frame: int | None = None
         self._stamp: float | None = None  # the previous frame's usable timestamp
+        self.now_s = 0.0
 
     def advance(self, frame: int, timestamp: float | None, bad: Callable[[str], None]) -> FrameTime:
         """FrameTime from the previous frame to ``frame`` (index strictly increasing, checked by
@@ -109,6 +113,7 @@ class FrameClock:
             out = FrameTime(dt, dt / self.frame_period_s, False, "timestamp")
         else:
             out = FrameTime(self.frame_period_s * steps, steps, False, "frame_rate")
+        self.now_s += out.dt_s
         if not first and self.max_gap_s is not None and out.dt_s > self.max_gap_s:
             return FrameTime(out.dt_s, out.periods, True, out.timed_by)
         return out

@@ -145,7 +145,6 @@ class Tracker:
         self._feat_dim: int | None = None
         self._feat2d_dim: int | None = None
         self.clock.reset()
-        self._now_s = 0.0
         self._lost = LostTracks()
         self.stats = TrackerStats()
 
@@ -364,7 +363,6 @@ class Tracker:
         d3, d2 = self._demote_thin_boxes(d3, d2, f)
         when = self.clock.advance(f, frame.timestamp, lambda m: self._bad(m, "bad_timestamps"))
         self._last_frame = f
-        self._now_s += when.dt_s
         self.stats.frames += 1
         if when.gap:
             self._end_all(f, when)
@@ -423,7 +421,7 @@ class Tracker:
             tr.state, tr.hits, tr.misses, tr.matched
         )
         tr.hit_xy[tr.matched] = tr.x[tr.matched, :2]
-        tr.hit_t[tr.matched] = self._now_s
+        tr.hit_t[tr.matched] = self.clock.now_s
         if self._reid_max_d2 is not None and tr.feat is not None:
             self._reidentify(before)
         alive = tr.state != DELETED
@@ -443,12 +441,12 @@ class Tracker:
         ended = (before == CONFIRMED) & (tr.state == DELETED)
         if ended.any():
             self._lost.add(tr.ids[ended], tr.feat[ended], tr.hit_xy[ended], tr.hit_t[ended])
-        self._lost.expire(self._now_s, lc.reid_window_s)
+        self._lost.expire(self.clock.now_s, lc.reid_window_s)
         new = np.flatnonzero((before == TENTATIVE) & (tr.state == CONFIRMED))
         if not len(new) or not len(self._lost):
             return
         old = self._lost.claim(
-            tr.feat[new], tr.x[new, :2], self._now_s,
+            tr.feat[new], tr.x[new, :2], self.clock.now_s,
             self._reid_max_d2, lc.reid_radius_m, lc.reid_max_speed_mps,
         )  # fmt: skip
         took = old >= 0
@@ -663,7 +661,7 @@ class Tracker:
             box3d=d.boxes.copy(),
             matched=np.ones(n, bool),
             hit_xy=x[:, :2].copy(),
-            hit_t=np.full(n, self._now_s),
+            hit_t=np.full(n, self.clock.now_s),
         )
         self._tracks = self._tracks.append(new)
         self.stats.births += n
