@@ -58,8 +58,9 @@ VARIANTS: dict[str, dict] = {
     "no_2d_update": {"tracker": {"association.update_2d": False}},
     "no_appearance": {"tracker": {"association.use_appearance": False}},
     "no_second_round": {"tracker": {"association.second_round_2d": False}},
-    # jrdb_bench turns the 2D-only round off (its thin-box 2D-only detections made it cost HOTA
-    # and MOTA on val): this variant turns it back on, so "jrmot minus it" is what that gains
+    # jrdb_bench turns the 2D-only round off (on its thin-box 2D-only detections it helps nowhere
+    # on val: at iou2d_temperature 0.25 it cost HOTA and MOTA, at 0.05 it is nearly inert): this
+    # variant turns it back on, so "jrmot minus it" is what turning it off gains
     "with_2d_only_round": {"tracker": {"association.second_round_2d": True}},
     "reid_feature_only": {"pipeline": {"appearance": "reid"}},
     "f3d_feature_only": {"pipeline": {"appearance": "f3d"}},
