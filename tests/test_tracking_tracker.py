@@ -220,6 +220,11 @@ def test_config_rejects_unknown_keys_and_bad_choices():
         TrackerConfig.from_dict({"association": {"cost": "magic"}})
     with pytest.raises(ConfigError, match="not found"):
         load_preset("nope")
+    # a NaN score rule would drop everything without a word (every comparison is False)
+    for key in ("lifecycle.min_det_score", "lifecycle.min_det_score_2d", "output.min_mean_score"):
+        with pytest.raises(ConfigError, match=f"{key.split('.')[1]}: nan must be a number"):
+            load_preset("kitti").override({key: float("nan")})
+    assert load_preset("kitti").override({"lifecycle.min_det_score": float("-inf")})
     assert (
         load_preset("jrdb").lifecycle.n_term == 5
         and load_preset("kitti").association.p_assn == 0.65

@@ -284,11 +284,18 @@ _POSITIVE = {
 }
 _NONE_ALLOWED = ("max_gap_s", "yaw_from_motion_speed", "reid_window_s")
 _FINITE = {AssociationConfig: ("appearance_offset",), LifecycleConfig: ("reid_min_llr",)}
+# score thresholds: -inf (keep all) and inf are meaningful, NaN is not (every comparison with it
+# is False, so a NaN rule would silently drop every detection or track)
+_NOT_NAN = {
+    LifecycleConfig: ("birth_min_score", "min_det_score", "min_det_score_2d"),
+    OutputConfig: ("min_mean_score", "min_track_score"),
+}
 
 
 def _check_positive(out: Any, where: str) -> None:
     """ConfigError naming a key of ``_POSITIVE`` that is not a number > 0 (NaN included; None
-    allowed for the keys of ``_NONE_ALLOWED``, whose type is ``float | None``)."""
+    allowed for the keys of ``_NONE_ALLOWED``, whose type is ``float | None``), of ``_FINITE``
+    that is not finite, or of ``_NOT_NAN`` that is NaN."""
     for key in _POSITIVE.get(type(out), ()):
         v = getattr(out, key)
         if v is None and key in _NONE_ALLOWED:
@@ -299,6 +306,10 @@ def _check_positive(out: Any, where: str) -> None:
         v = getattr(out, key)
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise ConfigError(f"{where}.{key}: {v!r} must be a finite number")
+    for key in _NOT_NAN.get(type(out), ()):
+        v = getattr(out, key)
+        if isinstance(v, bool) or not isinstance(v, int | float) or math.isnan(v):
+            raise ConfigError(f"{where}.{key}: {v!r} must be a number (inf and -inf allowed)")
 
 
 def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
