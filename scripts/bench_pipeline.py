@@ -62,6 +62,12 @@ VARIANTS: dict[str, dict] = {
     # on val: at iou2d_temperature 0.25 it cost HOTA and MOTA, at 0.05 it is nearly inert): this
     # variant turns it back on, so "jrmot minus it" is what turning it off gains
     "with_2d_only_round": {"tracker": {"association.second_round_2d": True}},
+    # jrdb_bench stands every 3D box on the ground with its height from the column's top point
+    # (tracking/ground.py); this variant keeps the F-PointNet's own z and height
+    "no_ground": {"tracker": {"ground.z_m": None}},
+    # ... and centres every 3D box on its LiDAR points (tracking/centroid.py); this variant keeps
+    # the F-PointNet's own centre
+    "no_centroid": {"tracker": {"centroid.radial_offset_m": None}},
     "reid_feature_only": {"pipeline": {"appearance": "reid"}},
     "f3d_feature_only": {"pipeline": {"appearance": "f3d"}},
     "oracle_2d": {"pipeline": {"detector": "labels"}},

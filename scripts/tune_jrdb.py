@@ -166,6 +166,64 @@ def calibrate_hull(root: Path, split: str = "train") -> dict:
             round(float(sv), 3)], "residual_mean_px": r.mean(axis=0).round(2).tolist()}  # fmt: skip
 
 
+def calibrate_boxes(root: Path, split: str = "train", frame_stride: int = 5) -> dict:
+    """The ``ground.*`` and ``centroid.*`` numbers measured on a split's 3D labels and scans.
+
+    ``ground.z_m``: the median bottom ``z - h / 2`` of the labelled boxes. ``top_offset_m``: the
+    median of ``h - (top - z_m)`` over the labels whose column holds a point, ``top`` being the
+    highest point in the label box's column (``box_top_z``, as the detection block measures it
+    on a detector's box). ``min_height_m`` / ``max_height_m``: the labels' lowest and highest
+    height, each widened by three robust standard deviations of that residual, so a real head
+    that the beams catch a little low or high is kept. ``centroid.radial_offset_m``: the median,
+    over labels holding at least ``MIN_CENTROID_POINTS`` points, of the distance along the
+    sensor ray from the centroid of the points inside the label box to its centre. Every
+    ``frame_stride``-th labelled frame."""
+    from tracking.geometry.boxes import box_centroid_xy, box_point_counts, box_top_z
+    from tracking.io.jrdb.labels import read_labels_3d
+    from tracking.io.jrdb.splits import read_split
+    from tracking.sources.jrdb_folder import JrdbFolderSource
+
+    boxes, tops, cents, counts = [], [], [], []
+    for name in read_split(root, split):
+        labels = read_labels_3d(root / "labels" / "labels_3d" / f"{name}.json")
+        src = JrdbFolderSource(root, name)
+        for f in sorted(labels)[::frame_stride]:
+            b = labels[f].boxes
+            if len(b):
+                pts = src.points_base(f)
+                boxes.append(b)
+                tops.append(box_top_z(pts, b))
+                cents.append(box_centroid_xy(pts, b))
+                counts.append(box_point_counts(pts, b))
+    b, top = np.concatenate(boxes), np.concatenate(tops)
+    cent, count = np.concatenate(cents), np.concatenate(counts)
+    z_m = float(np.median(b[:, 2] - b[:, 5] / 2))
+    has = np.isfinite(top)
+    resid = b[has, 5] - (top[has] - z_m)
+    offset = float(np.median(resid))
+    spread = 1.4826 * float(np.median(np.abs(resid - offset)))
+    lo, hi = float(b[:, 5].min()) - 3 * spread, float(b[:, 5].max()) + 3 * spread
+    many = count >= MIN_CENTROID_POINTS
+    ray = cent[many] / np.hypot(cent[many, 0], cent[many, 1])[:, None]
+    depth = np.sum((b[many, :2] - cent[many]) * ray, axis=1)
+    return {
+        "split": split, "n_boxes": len(b), "with_top_point": int(has.sum()),
+        "bottom_std_m": round(float(np.std(b[:, 2] - b[:, 5] / 2)), 4),
+        "top_residual_robust_std_m": round(spread, 4),
+        "with_centroid": int(many.sum()),
+        "centroid_depth_robust_std_m": round(
+            1.4826 * float(np.median(np.abs(depth - np.median(depth)))), 4),
+        "overrides": {"ground.z_m": round(z_m, 3), "ground.top_offset_m": round(offset, 3),
+                      "ground.min_height_m": round(lo, 2), "ground.max_height_m": round(hi, 2),
+                      "centroid.radial_offset_m": round(float(np.median(depth)), 3)},
+    }  # fmt: skip
+
+
+# labels with fewer LiDAR points than this do not enter the centroid offset's fit (their mean is
+# a few returns; the benchmark's jrdb_bench makes boxes under 20 points 2D-only detections anyway)
+MIN_CENTROID_POINTS = 20
+
+
 def calibrate_appearance(
     root: Path, sequences: list[tuple[str, list[FrameInput]]], score_threshold: float
 ) -> dict:
@@ -246,6 +304,11 @@ def main() -> None:
         "--calibrate-hull", action="store_true",
         help="print kalman.hull_scale_2d measured on the train split's labels, then exit",
     )  # fmt: skip
+    ap.add_argument(
+        "--calibrate-boxes", action="store_true",
+        help="print the ground.* and centroid.* overrides measured on the train split's labels "
+        "and scans (tracking/ground.py, tracking/centroid.py), then exit",
+    )  # fmt: skip
     args = ap.parse_args()
 
     import torch
@@ -255,6 +318,9 @@ def main() -> None:
     torch.set_num_threads(1)
     if args.calibrate_hull:
         print(json.dumps({"calibrate_hull": calibrate_hull(args.root)}), flush=True)
+        return
+    if args.calibrate_boxes:
+        print(json.dumps({"calibrate_boxes": calibrate_boxes(args.root)}), flush=True)
         return
     sequences = load_sequences(args.detections)
     if args.calibrate_appearance:

@@ -107,10 +107,18 @@ def test_block_splits_3d_and_2d_only_detections_and_times_every_stage():
     # the LiDAR evidence of each 3D box (lifecycle.min_box_points), 0 for the 2D-only row
     assert out.box_points is not None and out.box_points[1] == 0
     assert out.box_points[0] == points_in_boxes3d(pts[:, :3], out.boxes3d[:1]).sum() > 0
+    # and the highest point of its column (ground.z_m), NaN for the 2D-only row
+    assert out.box_top_z is not None and np.isnan(out.box_top_z[1])
+    col = out.boxes3d[:1].copy()
+    col[:, 3:5] += 0.1
+    col[:, 2] += 0.25
+    col[:, 5] += 0.5
+    assert out.box_top_z[0] == pts[points_in_boxes3d(pts[:, :3], col)[0], 2].max()
     fi = out.to_frame_input(5) if _has_tracker_types() else None
     if fi is not None:
         assert fi.frame == 5 and len(fi.dets3d) == 1 and len(fi.dets2d) == 1
         assert fi.dets3d.points is not None and fi.dets3d.points.tolist() == [out.box_points[0]]
+        assert fi.dets3d.top_z is not None and fi.dets3d.top_z.tolist() == [out.box_top_z[0]]
 
 
 def _has_tracker_types() -> bool:

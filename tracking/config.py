@@ -187,6 +187,47 @@ class OutputConfig:
 
 
 @dataclass
+class GroundConfig:
+    """People stand on a flat ground of known height (``tracking/ground.py``; not in the paper).
+
+    With ``z_m`` set, every 3D detection that carries ``Detections3D.top_z`` (the highest LiDAR
+    point in its box's column, which the detection block measures) is rebuilt on input: height
+    ``h = top_z + top_offset_m - z_m`` where that lies in [min_height_m, max_height_m] (else the
+    detector's own height), and centre ``z = z_m + h / 2``, so the box stands on the ground.
+    Detections without ``top_z`` (older files, boxes from elsewhere) are left as they are, and
+    counted. Why: on the benchmark's generated set the F-PointNet height is close to noise (error
+    std 0.13 m, the labels' own spread 0.14 m) and its bottom is off by 0.12 m std, while the
+    highest point in the column misses the head's top by 0.10 m with a robust std of 0.06 m.
+    Fit all four numbers on a split's labels: ``scripts/tune_jrdb.py --calibrate-boxes``.
+    """
+
+    z_m: float | None = None  # ground-frame z of the ground (JRDB: base frame, metres); None: off
+    top_offset_m: float = 0.1  # head top above the highest point in the column (beam spacing)
+    min_height_m: float = 1.0  # a column-top height outside [min, max]: not the person's head
+    max_height_m: float = 2.2
+
+
+@dataclass
+class CentroidConfig:
+    """3D boxes centred on their LiDAR points (``tracking/centroid.py``; not in the paper).
+
+    With ``radial_offset_m`` set, every 3D detection that carries ``Detections3D.centroid`` (the
+    mean [x, y] of the LiDAR points inside its box, which the detection block measures) moves its
+    ground centre to ``weight * (centroid + radial_offset_m * ray) + (1 - weight) * centre``,
+    ``ray`` the unit ground direction from the sensor (the frame's origin: JRDB's two LiDARs sit
+    on the base frame's z axis) to the centroid. The points lie on the person's near surface, so
+    their mean is short of the centre by about half the body's depth. Why: on the benchmark's val
+    split the shifted centroid of an F-PointNet box's points is closer to the label's centre
+    than F-PointNet's own (radial error std 0.042 vs 0.059 m, lateral 0.038 vs 0.051 m).
+    Detections without ``centroid`` are left as they are, and counted. Fit the offset on a
+    split's labels: ``scripts/tune_jrdb.py --calibrate-boxes`` (it reports both rules).
+    """
+
+    radial_offset_m: float | None = None  # None: off
+    weight: float = 1.0  # in (0, 1]: 1 puts the box on the shifted centroid
+
+
+@dataclass
 class ScoresConfig:
     """Detector score calibration (``tracking.scores``): which detector the preset's score rules
     were fitted for, and that detector's raw scores at the quantile levels 0, 1/K, ..., 1.
@@ -210,6 +251,8 @@ class TrackerConfig:
     lifecycle: LifecycleConfig = field(default_factory=LifecycleConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     scores: ScoresConfig = field(default_factory=ScoresConfig)
+    ground: GroundConfig = field(default_factory=GroundConfig)
+    centroid: CentroidConfig = field(default_factory=CentroidConfig)
     on_bad_detection: str = "skip"  # 'skip': drop the row, count and log it; 'raise'
 
     @staticmethod
@@ -273,6 +316,13 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
         ):  # fmt: skip
             if len(getattr(out, key)) != n:
                 raise ConfigError(f"{where}.{key}: expected {n} values")
+    if isinstance(out, GroundConfig) and not out.min_height_m < out.max_height_m:
+        raise ConfigError(
+            f"{where}: min_height_m {out.min_height_m!r} must be below max_height_m "
+            f"{out.max_height_m!r}"
+        )
+    if isinstance(out, CentroidConfig) and not out.weight <= 1.0:
+        raise ConfigError(f"{where}.weight: {out.weight!r} must be in (0, 1]")
     return out
 
 
@@ -281,9 +331,16 @@ _POSITIVE = {
     AssociationConfig: ("huge_cluster_tracks", "huge_cluster_m_best", "appearance_temperature"),
     LifecycleConfig: ("max_gap_s", "reid_window_s", "reid_radius_m", "reid_max_speed_mps"),
     OutputConfig: ("yaw_from_motion_speed",),
+    GroundConfig: ("min_height_m", "max_height_m"),
+    CentroidConfig: ("weight",),
 }
-_NONE_ALLOWED = ("max_gap_s", "yaw_from_motion_speed", "reid_window_s")
-_FINITE = {AssociationConfig: ("appearance_offset",), LifecycleConfig: ("reid_min_llr",)}
+_NONE_ALLOWED = ("max_gap_s", "yaw_from_motion_speed", "reid_window_s", "z_m", "radial_offset_m")
+_FINITE = {
+    AssociationConfig: ("appearance_offset",),
+    LifecycleConfig: ("reid_min_llr",),
+    GroundConfig: ("z_m", "top_offset_m"),
+    CentroidConfig: ("radial_offset_m",),
+}
 # score thresholds: -inf (keep all) and inf are meaningful, NaN is not (every comparison with it
 # is False, so a NaN rule would silently drop every detection or track)
 _NOT_NAN = {
@@ -304,6 +361,8 @@ def _check_positive(out: Any, where: str) -> None:
             raise ConfigError(f"{where}.{key}: {v!r} must be a number > 0")
     for key in _FINITE.get(type(out), ()):
         v = getattr(out, key)
+        if v is None and key in _NONE_ALLOWED:
+            continue
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise ConfigError(f"{where}.{key}: {v!r} must be a finite number")
     for key in _NOT_NAN.get(type(out), ()):

@@ -17,6 +17,7 @@ One instance tracks one sequence; track ids come from its own counter.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 
@@ -32,10 +33,12 @@ from tracking.association import (
     distinct_rows,
 )
 from tracking.box_models import BoxModel, ScaledHullModel
+from tracking.centroid import move_to_centroid
 from tracking.config import ConfigError, TrackerConfig
 from tracking.costs import appearance_cost, iou2d_cost, iou3d_cost
 from tracking.geometry.boxes import BOX2D_FIELDS, BOX3D_FIELDS
 from tracking.geometry.transforms import FloatArray
+from tracking.ground import stand_on_ground
 from tracking.lifecycle import (
     CONFIRMED,
     DELETED,
@@ -94,6 +97,16 @@ class TrackerStats:
     thin_boxes_to_2d: int = 0  # 3D detections under lifecycle.min_box_points made 2D-only
     thin_boxes_dropped: int = 0  # ... of those, the ones without a 2D box (dropped)
     reidentified: int = 0  # new tracks that took an ended track's id (lifecycle.reid_window_s)
+    # ground.z_m: 3D detections whose height came from their column's top point, those that
+    # kept their own (empty column or a height out of range), and rows left as they were
+    # because their frame carried no top_z
+    ground_top_heights: int = 0
+    ground_own_heights: int = 0
+    ground_rows_without_top_z: int = 0
+    # centroid.radial_offset_m: 3D detections moved onto their points' shifted centroid, and
+    # rows left as they were (an empty box, or a frame that carried no centroid)
+    centroid_moved: int = 0
+    centroid_rows_kept: int = 0
 
 
 class Tracker:
@@ -165,9 +178,88 @@ class Tracker:
         b2 = self._check_boxes2d_of_3d(d.boxes2d, n, frame)
         f2 = self._check_feat2d(d.features2d, n, frame, "dets3d.features2d")
         pts = self._check_points(d.points, n, frame)
-        out = Detections3D(boxes, scores, b2, feats, f2, pts)
+        top = self._check_top_z(d.top_z, n, frame)
+        cen = self._check_centroid(d.centroid, n, frame)
+        out = Detections3D(boxes, scores, b2, feats, f2, pts, top, cen)
         keep &= scores >= self.cfg.lifecycle.min_det_score
-        return out if keep.all() else out.select(keep)
+        out = out if keep.all() else out.select(keep)
+        if self.cfg.centroid.radial_offset_m is not None:
+            out = self._move_to_centroid(out)
+        return self._stand_on_ground(out) if self.cfg.ground.z_m is not None else out
+
+    def _check_centroid(self, c: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
+        """(n, 2) float64 point centroids of the 3D boxes (NaN rows: empty box), else
+        TrackerInputError naming the first row with an infinite or half-NaN value."""
+        if c is None:
+            return None
+        arr = np.asarray(c)
+        if arr.shape != (n, 2) or (n and arr.dtype.kind not in "fiu"):
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.centroid must be ({n}, 2) numbers, got {arr.shape} "
+                f"{arr.dtype}"
+            )
+        arr = arr.astype(np.float64)
+        nan = np.isnan(arr)
+        bad = np.flatnonzero(np.isinf(arr).any(axis=1) | (nan.any(axis=1) & ~nan.all(axis=1)))
+        if len(bad):
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.centroid row {bad[0]} is {arr[bad[0]].tolist()} (a NaN "
+                "row marks an empty box; each value must be finite otherwise)"
+            )
+        return arr
+
+    def _move_to_centroid(self, d3: Detections3D) -> Detections3D:
+        """``d3`` with its boxes centred on their points (``centroid``; ``tracking/centroid.py``);
+        rows without a centroid are kept as they are, counted, and warned about once."""
+        if d3.centroid is None:
+            if len(d3) and not self.stats.centroid_rows_kept:
+                log.warning(
+                    "centroid.radial_offset_m is set but the 3D detections carry no centroid "
+                    "(saved before the detection block measured it, or boxes from elsewhere): "
+                    "their boxes are left as they are (TrackerStats.centroid_rows_kept counts them)"
+                )
+            self.stats.centroid_rows_kept += len(d3)
+            return d3
+        boxes, moved = move_to_centroid(d3.boxes, d3.centroid, self.cfg.centroid)
+        self.stats.centroid_moved += int(moved.sum())
+        self.stats.centroid_rows_kept += int((~moved).sum())
+        return dataclasses.replace(d3, boxes=boxes)
+
+    def _check_top_z(self, top_z: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
+        """(n,) float64 column-top heights of the 3D boxes (NaN: empty column), else
+        TrackerInputError naming the first infinite row."""
+        if top_z is None:
+            return None
+        arr = np.asarray(top_z)
+        if arr.shape != (n,) or (n and arr.dtype.kind not in "fiu"):
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.top_z must be ({n},) numbers, got {arr.shape} {arr.dtype}"
+            )
+        arr = arr.astype(np.float64)
+        inf = np.flatnonzero(np.isinf(arr))
+        if len(inf):
+            raise TrackerInputError(
+                f"frame {frame}: dets3d.top_z row {inf[0]} is {arr[inf[0]]} (NaN marks an empty "
+                "column; infinite is not a height)"
+            )
+        return arr
+
+    def _stand_on_ground(self, d3: Detections3D) -> Detections3D:
+        """``d3`` with its boxes stood on the ground (``ground``; ``tracking/ground.py``); rows
+        without a ``top_z`` are kept as they are, counted, and warned about once."""
+        if d3.top_z is None:
+            if len(d3) and not self.stats.ground_rows_without_top_z:
+                log.warning(
+                    "ground.z_m is set but the 3D detections carry no top_z (saved before "
+                    "the detection block measured it, or boxes from elsewhere): their boxes are "
+                    "left as they are (TrackerStats.ground_rows_without_top_z counts them)"
+                )
+            self.stats.ground_rows_without_top_z += len(d3)
+            return d3
+        boxes, used = stand_on_ground(d3.boxes, d3.top_z, self.cfg.ground)
+        self.stats.ground_top_heights += int(used.sum())
+        self.stats.ground_own_heights += int((~used).sum())
+        return dataclasses.replace(d3, boxes=boxes)
 
     def _check_points(self, points: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
         """(n,) int64 LiDAR point counts of the 3D boxes, else TrackerInputError."""

@@ -68,6 +68,8 @@ UNHONOURED_KEYS = (
     "lifecycle.reid_window_s",
     "output.box2d",
     "output.box3d",
+    "ground.z_m",
+    "centroid.radial_offset_m",
 )
 
 

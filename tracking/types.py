@@ -35,6 +35,12 @@ class Detections3D:
         2D appearance current for the 2D-only round.
     points: (N,) int64 LiDAR points inside each 3D box (the detection block counts them), or
         None: unknown (``lifecycle.min_box_points`` then keeps every row).
+    top_z: (N,) float64 ground-frame z (m) of the highest LiDAR point in each 3D box's column
+        (``tracking.geometry.boxes.box_top_z``; the detection block measures it), NaN where the
+        column is empty, or None: unknown (``ground.z_m`` then leaves the boxes as they are).
+    centroid: (N, 2) float64 ground-frame mean [x, y] (m) of the LiDAR points inside each 3D box
+        (``tracking.geometry.boxes.box_centroid_xy``), NaN rows where the box holds none, or
+        None: unknown (``centroid.radial_offset_m`` then leaves the boxes as they are).
     """
 
     boxes: FloatArray = field(default_factory=lambda: _empty(7))
@@ -43,6 +49,8 @@ class Detections3D:
     features: np.ndarray | None = None
     features2d: np.ndarray | None = None
     points: np.ndarray | None = None
+    top_z: np.ndarray | None = None
+    centroid: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.boxes)
@@ -55,6 +63,8 @@ class Detections3D:
             None if self.features is None else self.features[keep],
             None if self.features2d is None else self.features2d[keep],
             None if self.points is None else self.points[keep],
+            None if self.top_z is None else self.top_z[keep],
+            None if self.centroid is None else self.centroid[keep],
         )
 
 

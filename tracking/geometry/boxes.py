@@ -105,6 +105,58 @@ def box_point_counts(points: NDArray, boxes: NDArray, chunk: int = 65536) -> NDA
     return counts
 
 
+def box_centroid_xy(points: NDArray, boxes: NDArray, chunk: int = 65536) -> FloatArray:
+    """(N, 2) float64 mean [x, y] of the ``points`` (P, >= 3; xyz first) inside each of
+    ``boxes`` (N, 7), boundary included; NaN rows where a box holds no point. One frame, one
+    z-up frame for both (JRDB: the base frame), metres."""
+    pts = np.asarray(points, dtype=np.float64)
+    pts = pts.reshape(len(pts), -1)[:, :3] if len(pts) else np.zeros((0, 3))
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    sums, counts = np.zeros((len(b), 2)), np.zeros(len(b))
+    for start in range(0, len(pts), chunk):
+        p = pts[start : start + chunk]
+        inside = points_in_boxes3d(p, b).astype(np.float64)
+        sums += inside @ p[:, :2]
+        counts += inside.sum(axis=1)
+    out = np.full((len(b), 2), np.nan)
+    has = counts > 0
+    out[has] = sums[has] / counts[has, None]
+    return out
+
+
+# the column ``box_top_z`` searches: the box's footprint grown by this much on every side (m),
+# from the box's bottom to this far above its top (m). The margin keeps the top of a head that
+# the box's centre misses by a few centimetres (the benchmark's F-PointNet: 6 cm std); the
+# headroom lets a box that is too short still reach its person's head (height error std 13 cm)
+TOP_MARGIN_M = 0.05
+TOP_HEADROOM_M = 0.5
+
+
+def box_top_z(
+    points: NDArray,
+    boxes: NDArray,
+    margin: float = TOP_MARGIN_M,
+    headroom: float = TOP_HEADROOM_M,
+    chunk: int = 65536,
+) -> FloatArray:
+    """(N,) float64 z of the highest of ``points`` (P, >= 3; xyz first) in each box's column:
+    the footprint of ``boxes`` (N, 7) grown by ``margin`` on every side, from the box's bottom
+    to ``headroom`` above its top. NaN where the column holds no point. One frame, one z-up
+    frame for both (JRDB: the base frame), metres."""
+    pts = np.asarray(points, dtype=np.float64)
+    pts = pts.reshape(len(pts), -1)[:, :3] if len(pts) else np.zeros((0, 3))
+    col = np.asarray(boxes, dtype=np.float64).reshape(-1, 7).copy()
+    col[:, 3:5] += 2.0 * margin
+    col[:, 2] += headroom / 2.0  # bottom kept, top raised by headroom
+    col[:, 5] += headroom
+    top = np.full(len(col), -np.inf)
+    for start in range(0, len(pts), chunk):
+        p = pts[start : start + chunk]
+        inside = points_in_boxes3d(p, col)
+        top = np.maximum(top, np.where(inside, p[None, :, 2], -np.inf).max(axis=1, initial=-np.inf))
+    return np.where(np.isfinite(top), top, np.nan)
+
+
 def kitti_camera_to_ground(hwl_xyz_ry: NDArray) -> FloatArray:
     """KITTI label boxes (N, 7) [h, w, l, x, y, z, ry] (camera, bottom centre) -> canonical (N, 7)."""
     k = np.asarray(hwl_xyz_ry, dtype=np.float64).reshape(-1, 7)

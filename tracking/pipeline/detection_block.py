@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tracking.costs import unit_rows
-from tracking.geometry.boxes import box_point_counts
+from tracking.geometry.boxes import box_centroid_xy, box_point_counts, box_top_z
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import FloatArray
 from tracking.pipeline.crops import crop_panorama
@@ -46,6 +46,12 @@ class FrameDetections:
     features: (N, D) float32 the appearance the tracker uses for 3D detections (fused by default).
     box_points: (N,) int64 LiDAR points (both scans, base frame) inside each 3D box, 0 where not
         has3d; None where unknown (detections saved before 2026-12-24).
+    box_top_z: (N,) float64 base-frame z of the highest LiDAR point in each 3D box's column
+        (``tracking.geometry.boxes.box_top_z``; what ``ground.z_m`` reads), NaN where not has3d
+        or the column is empty; None where unknown (detections saved before 2026-12-24).
+    box_centroid: (N, 2) float64 base-frame mean [x, y] of the LiDAR points inside each 3D box
+        (``tracking.geometry.boxes.box_centroid_xy``; what ``centroid.radial_offset_m`` reads),
+        NaN rows where not has3d or the box is empty; None where unknown (saved before stop 23).
     timestamp: sensor seconds of the frame, where ``run_sequence`` kept the detections for
         saving (the block itself does not know the clock); None otherwise.
     """
@@ -58,6 +64,8 @@ class FrameDetections:
     f3d: NDArray[np.float32]
     features: NDArray[np.float32]
     box_points: NDArray[np.int64] | None = None
+    box_top_z: FloatArray | None = None
+    box_centroid: FloatArray | None = None
     timestamp: float | None = None
 
     def __len__(self) -> int:
@@ -81,6 +89,8 @@ class FrameDetections:
             # keeps the tracks' 2D appearance current for the 2D-only round
             features2d=f2[m] if len(f2) else None,
             points=None if self.box_points is None else self.box_points[m],
+            top_z=None if self.box_top_z is None else self.box_top_z[m],
+            centroid=None if self.box_centroid is None else self.box_centroid[m],
         )
         d2 = Detections2D(boxes=self.boxes2d[~m], scores=self.scores[~m], features=f2[~m])
         return FrameInput(frame=frame, dets3d=d3, dets2d=d2, timestamp=timestamp)
@@ -160,10 +170,13 @@ class DetectionBlock:
                 b3 = np.where(valid[:, None], b3, np.nan)
             else:
                 b3, f3, valid = np.zeros((0, 7)), np.zeros((0, 0), np.float32), np.zeros(0, bool)
-            # the evidence behind each box, for lifecycle.min_box_points
+            # the evidence behind each box, for lifecycle.min_box_points, ground.z_m and centroid
             box_points = np.zeros(n, np.int64)
+            top_z, centroid = np.full(n, np.nan), np.full((n, 2), np.nan)
             if valid.any():
                 box_points[valid] = box_point_counts(points_base, b3[valid])
+                top_z[valid] = box_top_z(points_base, b3[valid])
+                centroid[valid] = box_centroid_xy(points_base, b3[valid])
         with timer.time("fusion"):
             if not n:
                 feats = np.zeros((0, 0), np.float32)
@@ -177,4 +190,6 @@ class DetectionBlock:
                 feats = _check(
                     np.asarray(self.fusion(f2d, f3), dtype=np.float32), (n, None), "fusion", where
                 )
-        return FrameDetections(boxes, scores, f2d, valid, b3, f3, feats, box_points)
+        return FrameDetections(
+            boxes, scores, f2d, valid, b3, f3, feats, box_points, top_z, centroid
+        )

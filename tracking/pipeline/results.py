@@ -92,6 +92,10 @@ def write_detections_npz(path: Path, sequence: str, frame_ids: list[int], dets: 
     )
     if all(d.box_points is not None for d in dets):  # lifecycle.min_box_points replays too
         keys += ("box_points",)
+    if all(d.box_top_z is not None for d in dets):  # and ground.z_m
+        keys += ("box_top_z",)
+    if all(d.box_centroid is not None for d in dets):  # and centroid.radial_offset_m
+        keys += ("box_centroid",)
     rows: dict[str, list[NDArray]] = {k: [] for k in keys}
     for f, d in zip(frame_ids, dets, strict=True):
         rows["frame"].append(np.full(len(d), f, np.int64))

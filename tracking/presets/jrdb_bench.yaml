@@ -32,11 +32,45 @@
 #   0.98 32.94 HOTA; momentum alone under the entropy rule: 0 30.57, 0.8 31.70, 0.9 32.01).
 #   Together, as in this file: val HOTA 30.57 -> 34.55, MOTA 44.32 -> 47.06, IDSW 272 -> 262
 #   (AB3DMOT-style, which uses no appearance: 30.40 / 45.31)
+# Two more (2026-12-24, stop 23; tracking/ground.py), on the same two val bundles (their saved
+# val detections with the column-top height of each box added: the detection block now measures
+# it, tracking.geometry.boxes.box_top_z):
+# - ground: z_m -0.95, top_offset_m 0.114, heights 1.34-2.21 m: every 3D detection stands on the
+#   ground, and its height is the highest LiDAR point in its column plus the offset. All four
+#   numbers are FITTED on the TRAIN split's labels and scans, not swept (tune_jrdb.py
+#   --calibrate-boxes: 6,007 boxes; the labels' bottoms have std 0.000 m, the column top misses
+#   the head's top by 0.114 m median, robust std 0.071 m; the range is the labels' heights
+#   widened by 3 of those std). Why: the F-PointNet height is close to noise (val: error std 0.13
+#   m, the labels' own spread 0.14 m; the error persists along a track, lag-30 correlation 0.77,
+#   so filtering cannot remove it), and its bottom is off by 0.12 m std. On val, replacing the
+#   reported boxes' z and size by the labels' (an upper bound) was worth +3.75 HOTA
+# - kalman.process_std of z, l, w, h 0.05 -> 0.01 per frame: a person's size does not change
+#   (means of the two bundles with the ground rule: 0.05 44.55 / 59.31, 0.01 45.17 / 59.48,
+#   0.003 45.07 / 59.47; without the rule 0.01 is worth +0.16 HOTA only)
+# Together: val 42.01 / 57.51 -> 45.17 / 59.48, identity switches 303 -> 293 (AB3DMOT-style
+# association, which uses the same boxes: 34.19 / 50.87 -> 37.52 / 52.91). The z and h rows of
+# kalman.meas_std_3d stay (0.05 for z: 44.76, 0.3 for z and h: 44.23)
+# and one more (stop 23; tracking/centroid.py), on the same dumps with the mean [x, y] of the
+# LiDAR points inside each box added (tracking.geometry.boxes.box_centroid_xy):
+# - centroid.radial_offset_m 0.091: every 3D detection's ground centre moves to the centroid of
+#   its box's points pushed 0.091 m further along the sensor ray (the points lie on the near
+#   surface). FITTED on the TRAIN split's labels and scans (tune_jrdb.py --calibrate-boxes: 5,632
+#   labels with >= 20 points, robust std 0.025 m). Why: on val the shifted centroid is closer to
+#   the label's centre than F-PointNet's own centre (radial error std 0.042 vs 0.059 m, lateral
+#   0.038 vs 0.051 m); on val, the labels' x, y in the reported boxes (an upper bound) were
+#   worth +5.8 HOTA. Means of the two bundles: 45.17 / 59.48 -> 48.14 / 62.55 (offset 0.07
+#   47.05, 0.11 47.95; half F-PointNet's centre, weight 0.85, 47.45)
+# - kalman.meas_std_3d x, y 0.15 -> 0.07 m: those centres are better measurements (0.15 48.14 /
+#   62.55, 0.12 48.56, 0.1 48.95, 0.07 49.48 / 62.85, 0.05 49.31 / 62.98, 0.04 49.00 / 63.04);
+#   the position process noise stays (0.05: 48.95)
+# Together with the ground rule: val 42.01 / 57.51 -> 49.48 / 62.85 (without the ground rule
+# 45.69 / 61.42); AB3DMOT-style association, which uses the same boxes: 34.19 / 50.87 -> 42.12
+# / 59.72
 kalman:
   frame_period_s: 0.0666667
   init_std: [0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.3, 1.5, 1.5]
-  process_std: [0.1, 0.1, 0.05, 0.05, 0.05, 0.05, 0.1, 0.1, 0.1]
-  meas_std_3d: [0.15, 0.15, 0.15, 0.1, 0.1, 0.1, 0.3]
+  process_std: [0.1, 0.1, 0.01, 0.01, 0.01, 0.01, 0.1, 0.1, 0.1]
+  meas_std_3d: [0.07, 0.07, 0.15, 0.1, 0.1, 0.1, 0.3]
   meas_std_2d_px: 53.0
   hull_scale_2d: [0.55, 0.75]
 # One more (2026-12-24, later): appearance_calibration bundle. The two numbers above were fitted
@@ -113,3 +147,10 @@ lifecycle:
 output:
   max_misses: 4
   yaw_from_motion_speed: 0.3
+ground:
+  z_m: -0.95
+  top_offset_m: 0.114
+  min_height_m: 1.34
+  max_height_m: 2.21
+centroid:
+  radial_offset_m: 0.091

@@ -15,6 +15,10 @@ over all frames, one per detection:
     f3d       (R, F3) float   3D shape feature (optional; F-PointNet's penultimate layer)
     box_points (R,)  int64    LiDAR points inside the 3D box (optional; what
                               ``lifecycle.min_box_points`` reads; absent: no row is thin)
+    box_top_z (R,)   float64  z of the highest LiDAR point in the 3D box's column (optional;
+                              NaN: empty column; what ``ground.z_m`` reads; absent: boxes kept)
+    box_centroid (R, 2) float64 mean [x, y] of the LiDAR points inside the 3D box (optional;
+                              NaN: empty box; what ``centroid.radial_offset_m`` reads)
     sequence  ()     str      sequence name (optional; the file stem otherwise)
     timestamp_frames (K,) int64   frames with a timestamp (optional, with ``timestamps``; older
     timestamps       (K,) float64 files have neither: the tracker then uses the fixed frame rate)
@@ -115,6 +119,17 @@ def _read_npz(p: Path, n_frames: int | None, appearance: str) -> tuple[str, list
             raise DetectionsFileError(
                 f"{p}: key 'box_points' must hold integer counts, got {box_points.dtype}"
             )
+        top_z = _get(z, p, "box_top_z", (), n, False)
+        if top_z is not None and len(top_z) and top_z.dtype.kind != "f":
+            raise DetectionsFileError(
+                f"{p}: key 'box_top_z' must hold float heights (NaN: none), got {top_z.dtype}"
+            )
+        centroid = _get(z, p, "box_centroid", (2,), n, False)
+        if centroid is not None and len(centroid) and centroid.dtype.kind != "f":
+            raise DetectionsFileError(
+                f"{p}: key 'box_centroid' must hold float positions (NaN: none), got "
+                f"{centroid.dtype}"
+            )
         name = str(z["sequence"]) if "sequence" in z.files else p.stem
         stamps = _read_timestamps(z, p)
     if (frame < 0).any():
@@ -151,6 +166,8 @@ def _read_npz(p: Path, n_frames: int | None, appearance: str) -> tuple[str, list
             None if feats is None else feats[i3],
             None if f2d is None else f2d[i3],
             None if box_points is None else box_points[i3].astype(np.int64),
+            None if top_z is None else top_z[i3].astype(np.float64),
+            None if centroid is None else centroid[i3].astype(np.float64).reshape(-1, 2),
         )
         d2 = Detections2D()
         if len(i2):
@@ -219,11 +236,31 @@ def write_detections_npz(path: str | Path, frames: list[FrameInput], sequence: s
     if with3d and all(d.points is not None for d in with3d):  # 2D-only rows count 0
         per_frame = [(_points_of(fr.dets3d), np.zeros(len(fr.dets2d), np.int64)) for fr in frames]
         arrays["box_points"] = np.concatenate([np.concatenate(p) for p in per_frame])
+    if with3d and all(d.top_z is not None for d in with3d):  # 2D-only rows NaN
+        tops = [(_top_z_of(fr.dets3d), np.full(len(fr.dets2d), np.nan)) for fr in frames]
+        arrays["box_top_z"] = np.concatenate([np.concatenate(t) for t in tops])
+    if with3d and all(d.centroid is not None for d in with3d):  # 2D-only rows NaN
+        cents = [(_centroid_of(fr.dets3d), np.full((len(fr.dets2d), 2), np.nan)) for fr in frames]
+        arrays["box_centroid"] = np.concatenate([np.concatenate(c) for c in cents])
     arrays.update(timestamp_arrays((fr.frame, fr.timestamp) for fr in frames))
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     with open(p, "wb") as fh:
         np.savez(fh, sequence=np.array(sequence or p.stem), **arrays)  # type: ignore[arg-type]
+
+
+def _centroid_of(d3: Detections3D) -> np.ndarray:
+    """(N, 2) float64 point centroids of ``d3`` (NaN for an empty frame without them)."""
+    if d3.centroid is None:
+        return np.full((len(d3), 2), np.nan)
+    return np.asarray(d3.centroid, np.float64).reshape(len(d3), 2)
+
+
+def _top_z_of(d3: Detections3D) -> np.ndarray:
+    """(N,) float64 column-top heights of ``d3`` (NaN for an empty frame without them)."""
+    if d3.top_z is None:
+        return np.full(len(d3), np.nan)
+    return np.asarray(d3.top_z, np.float64).reshape(len(d3))
 
 
 def _points_of(d3: Detections3D) -> np.ndarray:

@@ -14,6 +14,7 @@ from typing import Literal
 
 import numpy as np
 
+from tracking.geometry.transforms import FloatArray
 from tracking.sources.frame import LIDARS, SensorFrame, SkipCounter, SourceError
 from tracking.sources.images import decode_image
 
@@ -90,6 +91,15 @@ class JrdbFolderSource:
                 self.skips.counts[NONFINITE_POINTS] += int((~finite).sum())
             clouds[lidar] = pts[finite]
         return clouds
+
+    def points_base(self, frame: int) -> FloatArray:
+        """(N, 4) float64 [x, y, z, intensity] of frame ``frame``'s scans in the base frame, as
+        the detection block sees them (``SensorFrame.points_base``), without reading the image.
+        A missing scan is skipped and counted, as in iteration."""
+        where = f"{self.root}/{self.name}: frame {frame}"
+        blank = np.zeros((1, 1, 3), np.uint8)
+        clouds = self._clouds(frame, where)
+        return SensorFrame(self.name, frame, 0.0, blank, clouds).points_base(self.lidar_to_base)
 
     def __iter__(self) -> Iterator[SensorFrame]:
         for index, frame in enumerate(self.frame_ids):
