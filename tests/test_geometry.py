@@ -100,7 +100,7 @@ def test_observation_angle_is_ry_minus_the_ray_angle_wrapped():
     np.testing.assert_allclose(observation_angle(k), [0.3, -3.0 - np.pi / 4 + 2 * np.pi])
 
 
-def test_box_point_counts_match_a_loop_and_ignore_the_chunk_size():
+def test_box_point_counts_match_a_loop_and_ignore_the_point_order():
     from tracking.geometry.boxes import box_point_counts
 
     rng = np.random.default_rng(3)
@@ -116,5 +116,5 @@ def test_box_point_counts_match_a_loop_and_ignore_the_chunk_size():
         for b in boxes
     ]
     assert box_point_counts(pts, boxes).tolist() == slow and min(slow) > 0
-    assert box_point_counts(pts, boxes, chunk=7).tolist() == slow
+    assert box_point_counts(pts[::-1], boxes).tolist() == slow
     assert box_point_counts(np.zeros((0, 4)), boxes).tolist() == [0, 0]

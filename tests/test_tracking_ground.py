@@ -37,7 +37,7 @@ def _column_top_loop(pts, boxes, margin, headroom):
     return np.array(out)
 
 
-def test_box_top_z_matches_a_loop_and_ignores_the_chunk_size():
+def test_box_top_z_matches_a_loop_and_ignores_the_point_order():
     rng = np.random.default_rng(5)
     pts = np.column_stack([rng.uniform(-3, 3, (800, 2)), rng.uniform(-1.2, 1.6, 800), np.ones(800)])
     boxes = np.array(
@@ -47,7 +47,7 @@ def test_box_top_z_matches_a_loop_and_ignores_the_chunk_size():
     slow = _column_top_loop(pts, boxes, 0.05, 0.5)
     assert np.isfinite(slow[:2]).all() and np.isnan(slow[2])
     np.testing.assert_array_equal(box_top_z(pts, boxes), slow)
-    np.testing.assert_array_equal(box_top_z(pts, boxes, chunk=13), slow)
+    np.testing.assert_array_equal(box_top_z(pts[::-1], boxes), slow)
     np.testing.assert_array_equal(
         box_top_z(pts, boxes, margin=0.2, headroom=0.0), _column_top_loop(pts, boxes, 0.2, 0.0)
     )
@@ -225,7 +225,7 @@ def test_calibrate_boxes_on_a_generated_set(load_script, tmp_path):
 # ---------------------------------------------------------------- centroid.radial_offset_m
 
 
-def test_box_centroid_xy_matches_a_loop_and_ignores_the_chunk_size():
+def test_box_centroid_xy_matches_a_loop_and_ignores_the_point_order():
     from tracking.geometry.boxes import box_centroid_xy, points_in_boxes3d
 
     rng = np.random.default_rng(8)
@@ -239,7 +239,7 @@ def test_box_centroid_xy_matches_a_loop_and_ignores_the_chunk_size():
         inside = [p[:2] for p in pts if points_in_boxes3d(p[:3], b)[0, 0]]
         slow.append(np.mean(inside, axis=0) if inside else [np.nan, np.nan])
     np.testing.assert_allclose(box_centroid_xy(pts, boxes), slow, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(box_centroid_xy(pts, boxes, chunk=17), slow, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(box_centroid_xy(pts[::-1], boxes), slow, rtol=0, atol=1e-12)
     assert np.isnan(box_centroid_xy(np.zeros((0, 4)), boxes)).all()
     assert box_centroid_xy(pts, np.zeros((0, 7))).shape == (0, 2)
 
@@ -276,7 +276,7 @@ def test_centroid_config_is_checked():
     assert load_preset("jrdb").centroid.radial_offset_m is None
 
 
-def test_tracker_centres_boxes_on_their_points():
+def test_tracker_centres_boxes_on_their_points(caplog):
     """A person standing at (4, 3) whose box is 0.3 m off: its points' mean (3.92, 2.94), pushed
     0.1 m along the ray, is where the tracker reports it; without a centroid the box stays."""
     cfg = _jrdb(**{"centroid.radial_offset_m": 0.1})
@@ -289,11 +289,16 @@ def test_tracker_centres_boxes_on_their_points():
     trk = Tracker(cfg)
     last = [trk.step(frame(f, [3.92, 2.94])) for f in range(8)][-1]
     np.testing.assert_allclose(last.boxes[0, :2], [4.0, 3.0], atol=1e-9)
-    assert trk.stats.centroid_moved == 8 and trk.stats.centroid_rows_kept == 0
+    assert trk.stats.centroid_moved == 8 and trk.stats.centroid_empty_boxes == 0
     bare = Tracker(cfg)
-    kept = [bare.step(frame(f, None)) for f in range(8)][-1]
+    with caplog.at_level(logging.WARNING, logger="tracking.tracker"):
+        kept = [bare.step(frame(f, None)) for f in range(8)][-1]
     np.testing.assert_allclose(kept.boxes[0, :2], [4.3, 3.0], atol=1e-9)
-    assert bare.stats.centroid_rows_kept == 8
+    assert bare.stats.centroid_rows_without_centroid == 8
+    assert len([r for r in caplog.records if "carry no centroid" in r.getMessage()]) == 1
+    empty = Tracker(cfg)
+    empty.step(frame(0, [np.nan, np.nan]))  # a box without points: kept, counted
+    assert empty.stats.centroid_empty_boxes == 1 and empty.stats.centroid_moved == 0
     for bad, msg in (([np.inf, 1.0], r"row 0 is \[inf, 1.0\]"), ([np.nan, 1.0], r"row 0 is \[nan")):
         with pytest.raises(TrackerInputError, match=r"frame 0: dets3d.centroid " + msg):
             Tracker(cfg).step(frame(0, bad))

@@ -103,10 +103,12 @@ class TrackerStats:
     ground_top_heights: int = 0
     ground_own_heights: int = 0
     ground_rows_without_top_z: int = 0
-    # centroid.radial_offset_m: 3D detections moved onto their points' shifted centroid, and
-    # rows left as they were (an empty box, or a frame that carried no centroid)
+    # centroid.radial_offset_m: 3D detections moved onto their points' shifted centroid, those
+    # kept because their box held no point, and rows left as they were because their frame
+    # carried no centroid
     centroid_moved: int = 0
-    centroid_rows_kept: int = 0
+    centroid_empty_boxes: int = 0
+    centroid_rows_without_centroid: int = 0
 
 
 class Tracker:
@@ -212,17 +214,18 @@ class Tracker:
         """``d3`` with its boxes centred on their points (``centroid``; ``tracking/centroid.py``);
         rows without a centroid are kept as they are, counted, and warned about once."""
         if d3.centroid is None:
-            if len(d3) and not self.stats.centroid_rows_kept:
+            if len(d3) and not self.stats.centroid_rows_without_centroid:
                 log.warning(
                     "centroid.radial_offset_m is set but the 3D detections carry no centroid "
                     "(saved before the detection block measured it, or boxes from elsewhere): "
-                    "their boxes are left as they are (TrackerStats.centroid_rows_kept counts them)"
+                    "their boxes are left as they are "
+                    "(TrackerStats.centroid_rows_without_centroid counts them)"
                 )
-            self.stats.centroid_rows_kept += len(d3)
+            self.stats.centroid_rows_without_centroid += len(d3)
             return d3
         boxes, moved = move_to_centroid(d3.boxes, d3.centroid, self.cfg.centroid)
         self.stats.centroid_moved += int(moved.sum())
-        self.stats.centroid_rows_kept += int((~moved).sum())
+        self.stats.centroid_empty_boxes += int((~moved).sum())
         return dataclasses.replace(d3, boxes=boxes)
 
     def _check_top_z(self, top_z: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:

@@ -92,35 +92,46 @@ def points_in_boxes3d(points: NDArray, boxes: NDArray) -> NDArray[np.bool_]:
     )
 
 
-def box_point_counts(points: NDArray, boxes: NDArray, chunk: int = 65536) -> NDArray[np.int64]:
-    """(N,) int64 number of ``points`` (P, >= 3; xyz first) inside each of ``boxes`` (N, 7),
-    boundary included; both in one frame. Points go through ``chunk`` at a time (memory N x
-    chunk booleans)."""
+def _xyz(points: NDArray) -> FloatArray:
+    """(P, 3) float64 xyz of ``points`` (P, >= 3; xyz first)."""
     pts = np.asarray(points, dtype=np.float64)
-    pts = pts.reshape(len(pts), -1)[:, :3] if len(pts) else np.zeros((0, 3))
+    return pts.reshape(len(pts), -1)[:, :3] if len(pts) else np.zeros((0, 3))
+
+
+def _inside_each(pts: FloatArray, boxes: FloatArray) -> list[NDArray[np.intp]]:
+    """Per box of ``boxes`` (N, 7), the indices of ``pts`` (P, 3) inside it (boundary included;
+    the same test as ``points_in_boxes3d``). Only the points within the box's bounding circle on
+    the ground are tested: a frame's ~50,000 points against each box, not all N x P pairs."""
+    order = np.argsort(pts[:, 0], kind="stable")
+    xs = pts[order, 0]
+    reach = 0.5 * np.hypot(boxes[:, 3], boxes[:, 4])  # the footprint's half diagonal
+    lo = np.searchsorted(xs, boxes[:, 0] - reach, side="left")
+    hi = np.searchsorted(xs, boxes[:, 0] + reach, side="right")
+    out = []
+    for i in range(len(boxes)):
+        near = order[lo[i] : hi[i]]
+        near = near[np.abs(pts[near, 1] - boxes[i, 1]) <= reach[i]]
+        out.append(near[points_in_boxes3d(pts[near], boxes[i])[0]])
+    return out
+
+
+def box_point_counts(points: NDArray, boxes: NDArray) -> NDArray[np.int64]:
+    """(N,) int64 number of ``points`` (P, >= 3; xyz first) inside each of ``boxes`` (N, 7),
+    boundary included; both in one frame."""
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
-    counts = np.zeros(len(b), dtype=np.int64)
-    for start in range(0, len(pts), chunk):
-        counts += points_in_boxes3d(pts[start : start + chunk], b).sum(axis=1)
-    return counts
+    return np.array([len(i) for i in _inside_each(_xyz(points), b)], dtype=np.int64)
 
 
-def box_centroid_xy(points: NDArray, boxes: NDArray, chunk: int = 65536) -> FloatArray:
+def box_centroid_xy(points: NDArray, boxes: NDArray) -> FloatArray:
     """(N, 2) float64 mean [x, y] of the ``points`` (P, >= 3; xyz first) inside each of
     ``boxes`` (N, 7), boundary included; NaN rows where a box holds no point. One frame, one
     z-up frame for both (JRDB: the base frame), metres."""
-    pts = np.asarray(points, dtype=np.float64)
-    pts = pts.reshape(len(pts), -1)[:, :3] if len(pts) else np.zeros((0, 3))
+    pts = _xyz(points)
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
-    sums, counts = np.zeros((len(b), 2)), np.zeros(len(b))
-    for start in range(0, len(pts), chunk):
-        p = pts[start : start + chunk]
-        inside = points_in_boxes3d(p, b).astype(np.float64)
-        sums += inside @ p[:, :2]
-        counts += inside.sum(axis=1)
     out = np.full((len(b), 2), np.nan)
-    has = counts > 0
-    out[has] = sums[has] / counts[has, None]
+    for k, idx in enumerate(_inside_each(pts, b)):
+        if len(idx):
+            out[k] = pts[idx, :2].mean(axis=0)
     return out
 
 
@@ -137,24 +148,21 @@ def box_top_z(
     boxes: NDArray,
     margin: float = TOP_MARGIN_M,
     headroom: float = TOP_HEADROOM_M,
-    chunk: int = 65536,
 ) -> FloatArray:
     """(N,) float64 z of the highest of ``points`` (P, >= 3; xyz first) in each box's column:
     the footprint of ``boxes`` (N, 7) grown by ``margin`` on every side, from the box's bottom
     to ``headroom`` above its top. NaN where the column holds no point. One frame, one z-up
     frame for both (JRDB: the base frame), metres."""
-    pts = np.asarray(points, dtype=np.float64)
-    pts = pts.reshape(len(pts), -1)[:, :3] if len(pts) else np.zeros((0, 3))
+    pts = _xyz(points)
     col = np.asarray(boxes, dtype=np.float64).reshape(-1, 7).copy()
     col[:, 3:5] += 2.0 * margin
     col[:, 2] += headroom / 2.0  # bottom kept, top raised by headroom
     col[:, 5] += headroom
-    top = np.full(len(col), -np.inf)
-    for start in range(0, len(pts), chunk):
-        p = pts[start : start + chunk]
-        inside = points_in_boxes3d(p, col)
-        top = np.maximum(top, np.where(inside, p[None, :, 2], -np.inf).max(axis=1, initial=-np.inf))
-    return np.where(np.isfinite(top), top, np.nan)
+    out = np.full(len(col), np.nan)
+    for k, idx in enumerate(_inside_each(pts, col)):
+        if len(idx):
+            out[k] = pts[idx, 2].max()
+    return out
 
 
 def kitti_camera_to_ground(hwl_xyz_ry: NDArray) -> FloatArray:
