@@ -48,7 +48,7 @@ class FrameDetections:
         has3d; None where unknown (detections saved before 2026-12-24).
     box_top_z: (N,) float64 base-frame z of the highest LiDAR point in each 3D box's column
         (``tracking.geometry.boxes.box_top_z``; what ``ground.z_m`` reads), NaN where not has3d
-        or the column is empty; None where unknown (detections saved before 2026-12-24).
+        or the column is empty; None where unknown (detections saved before stop 23, 2026-12-24).
     box_centroid: (N, 2) float64 base-frame mean [x, y] of the LiDAR points inside each 3D box
         (``tracking.geometry.boxes.box_centroid_xy``; what ``centroid.radial_offset_m`` reads),
         NaN rows where not has3d or the box is empty; None where unknown (saved before stop 23).
