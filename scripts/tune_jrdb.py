@@ -178,7 +178,7 @@ def calibrate_boxes(root: Path, split: str = "train", frame_stride: int = 5) -> 
     over labels holding at least ``MIN_CENTROID_POINTS`` points, of the distance along the
     sensor ray from the centroid of the points inside the label box to its centre. Every
     ``frame_stride``-th labelled frame."""
-    from tracking.geometry.boxes import box_centroid_xy, box_point_counts, box_top_z
+    from tracking.geometry.boxes import box_point_stats
     from tracking.io.jrdb.labels import read_labels_3d
     from tracking.io.jrdb.splits import read_split
     from tracking.sources.jrdb_folder import JrdbFolderSource
@@ -190,11 +190,11 @@ def calibrate_boxes(root: Path, split: str = "train", frame_stride: int = 5) -> 
         for f in sorted(labels)[::frame_stride]:
             b = labels[f].boxes
             if len(b):
-                pts = src.points_base(f)
+                stats = box_point_stats(src.points_base(f), b)
                 boxes.append(b)
-                tops.append(box_top_z(pts, b))
-                cents.append(box_centroid_xy(pts, b))
-                counts.append(box_point_counts(pts, b))
+                tops.append(stats.top_z)
+                cents.append(stats.centroid)
+                counts.append(stats.counts)
     b, top = np.concatenate(boxes), np.concatenate(tops)
     cent, count = np.concatenate(cents), np.concatenate(counts)
     z_m = float(np.median(b[:, 2] - b[:, 5] / 2))

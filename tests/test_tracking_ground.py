@@ -244,6 +244,22 @@ def test_box_centroid_xy_matches_a_loop_and_ignores_the_point_order():
     assert box_centroid_xy(pts, np.zeros((0, 7))).shape == (0, 2)
 
 
+def test_box_point_stats_equal_the_three_statistics_one_by_one():
+    from tracking.geometry.boxes import box_centroid_xy, box_point_counts, box_point_stats
+
+    rng = np.random.default_rng(11)
+    pts = np.column_stack([rng.uniform(-3, 3, (700, 2)), rng.uniform(-1.2, 1.6, 700), np.ones(700)])
+    boxes = np.array(
+        [[0.0, 0, 0, 0.6, 0.5, 1.7, 0.4], [1.5, -1, -0.1, 0.7, 0.6, 1.6, -2.0],
+         [9.0, 9, 0, 0.6, 0.6, 1.7, 0.0]]
+    )  # fmt: skip
+    stats = box_point_stats(pts, boxes)
+    assert stats.counts.tolist() == box_point_counts(pts, boxes).tolist() and stats.counts[0] > 0
+    np.testing.assert_array_equal(stats.top_z, box_top_z(pts, boxes))
+    np.testing.assert_array_equal(stats.centroid, box_centroid_xy(pts, boxes))
+    assert np.isnan(stats.top_z[2]) and np.isnan(stats.centroid[2]).all()
+
+
 def test_move_to_centroid_exact_values():
     from tracking.centroid import move_to_centroid
     from tracking.config import CentroidConfig

@@ -11,6 +11,8 @@ C rotated to z-up: ``x_G = z_C, y_G = -x_C, z_G = -y_C`` (x forward, y left, z u
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -98,11 +100,18 @@ def _xyz(points: NDArray) -> FloatArray:
     return pts.reshape(len(pts), -1)[:, :3] if len(pts) else np.zeros((0, 3))
 
 
-def _inside_each(pts: FloatArray, boxes: FloatArray) -> list[NDArray[np.intp]]:
+def _x_order(pts: FloatArray) -> NDArray[np.intp]:
+    """Indices that sort ``pts`` (P, 3) by x: what ``_inside_each`` searches."""
+    return np.argsort(pts[:, 0], kind="stable")
+
+
+def _inside_each(
+    pts: FloatArray, boxes: FloatArray, order: NDArray[np.intp]
+) -> list[NDArray[np.intp]]:
     """Per box of ``boxes`` (N, 7), the indices of ``pts`` (P, 3) inside it (boundary included;
-    the same test as ``points_in_boxes3d``). Only the points within the box's bounding circle on
-    the ground are tested: a frame's ~50,000 points against each box, not all N x P pairs."""
-    order = np.argsort(pts[:, 0], kind="stable")
+    the same test as ``points_in_boxes3d``). ``order``: ``_x_order(pts)``. Only the points
+    within the box's bounding circle on the ground are tested: a frame's ~50,000 points against
+    each box, not all N x P pairs."""
     xs = pts[order, 0]
     reach = 0.5 * np.hypot(boxes[:, 3], boxes[:, 4])  # the footprint's half diagonal
     lo = np.searchsorted(xs, boxes[:, 0] - reach, side="left")
@@ -115,23 +124,27 @@ def _inside_each(pts: FloatArray, boxes: FloatArray) -> list[NDArray[np.intp]]:
     return out
 
 
-def box_point_counts(points: NDArray, boxes: NDArray) -> NDArray[np.int64]:
-    """(N,) int64 number of ``points`` (P, >= 3; xyz first) inside each of ``boxes`` (N, 7),
-    boundary included; both in one frame."""
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
-    return np.array([len(i) for i in _inside_each(_xyz(points), b)], dtype=np.int64)
+def _boxes(boxes: NDArray) -> FloatArray:
+    return np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
 
 
-def box_centroid_xy(points: NDArray, boxes: NDArray) -> FloatArray:
-    """(N, 2) float64 mean [x, y] of the ``points`` (P, >= 3; xyz first) inside each of
-    ``boxes`` (N, 7), boundary included; NaN rows where a box holds no point. One frame, one
-    z-up frame for both (JRDB: the base frame), metres."""
-    pts = _xyz(points)
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
-    out = np.full((len(b), 2), np.nan)
-    for k, idx in enumerate(_inside_each(pts, b)):
+def _counts(inside: list[NDArray[np.intp]]) -> NDArray[np.int64]:
+    return np.array([len(i) for i in inside], dtype=np.int64)
+
+
+def _centroids(pts: FloatArray, inside: list[NDArray[np.intp]]) -> FloatArray:
+    out = np.full((len(inside), 2), np.nan)
+    for k, idx in enumerate(inside):
         if len(idx):
             out[k] = pts[idx, :2].mean(axis=0)
+    return out
+
+
+def _tops(pts: FloatArray, inside: list[NDArray[np.intp]]) -> FloatArray:
+    out = np.full(len(inside), np.nan)
+    for k, idx in enumerate(inside):
+        if len(idx):
+            out[k] = pts[idx, 2].max()
     return out
 
 
@@ -141,6 +154,31 @@ def box_centroid_xy(points: NDArray, boxes: NDArray) -> FloatArray:
 # headroom lets a box that is too short still reach its person's head (height error std 13 cm)
 TOP_MARGIN_M = 0.05
 TOP_HEADROOM_M = 0.5
+
+
+def _columns(boxes: FloatArray, margin: float, headroom: float) -> FloatArray:
+    """(N, 7) the columns ``box_top_z`` searches: footprints grown by ``margin``, the bottom
+    kept, the top raised by ``headroom``."""
+    col = boxes.copy()
+    col[:, 3:5] += 2.0 * margin
+    col[:, 2] += headroom / 2.0
+    col[:, 5] += headroom
+    return col
+
+
+def box_point_counts(points: NDArray, boxes: NDArray) -> NDArray[np.int64]:
+    """(N,) int64 number of ``points`` (P, >= 3; xyz first) inside each of ``boxes`` (N, 7),
+    boundary included; both in one frame."""
+    pts, b = _xyz(points), _boxes(boxes)
+    return _counts(_inside_each(pts, b, _x_order(pts)))
+
+
+def box_centroid_xy(points: NDArray, boxes: NDArray) -> FloatArray:
+    """(N, 2) float64 mean [x, y] of the ``points`` (P, >= 3; xyz first) inside each of
+    ``boxes`` (N, 7), boundary included; NaN rows where a box holds no point. One frame, one
+    z-up frame for both (JRDB: the base frame), metres."""
+    pts, b = _xyz(points), _boxes(boxes)
+    return _centroids(pts, _inside_each(pts, b, _x_order(pts)))
 
 
 def box_top_z(
@@ -154,15 +192,29 @@ def box_top_z(
     to ``headroom`` above its top. NaN where the column holds no point. One frame, one z-up
     frame for both (JRDB: the base frame), metres."""
     pts = _xyz(points)
-    col = np.asarray(boxes, dtype=np.float64).reshape(-1, 7).copy()
-    col[:, 3:5] += 2.0 * margin
-    col[:, 2] += headroom / 2.0  # bottom kept, top raised by headroom
-    col[:, 5] += headroom
-    out = np.full(len(col), np.nan)
-    for k, idx in enumerate(_inside_each(pts, col)):
-        if len(idx):
-            out[k] = pts[idx, 2].max()
-    return out
+    col = _columns(_boxes(boxes), margin, headroom)
+    return _tops(pts, _inside_each(pts, col, _x_order(pts)))
+
+
+class BoxPointStats(NamedTuple):
+    """What the LiDAR points say about N boxes of one frame (``box_point_stats``)."""
+
+    counts: NDArray[np.int64]  # (N,) points inside each box (``box_point_counts``)
+    top_z: FloatArray  # (N,) highest point of each box's column (``box_top_z``), NaN: none
+    centroid: FloatArray  # (N, 2) mean [x, y] of the points inside (``box_centroid_xy``)
+
+
+def box_point_stats(points: NDArray, boxes: NDArray) -> BoxPointStats:
+    """``box_point_counts``, ``box_top_z`` (default column) and ``box_centroid_xy`` of the same
+    points and boxes at once: the points are sorted once, and each box is tested once for its
+    count and centroid."""
+    pts, b = _xyz(points), _boxes(boxes)
+    order = _x_order(pts)
+    inside = _inside_each(pts, b, order)
+    col = _columns(b, TOP_MARGIN_M, TOP_HEADROOM_M)
+    return BoxPointStats(
+        _counts(inside), _tops(pts, _inside_each(pts, col, order)), _centroids(pts, inside)
+    )
 
 
 def kitti_camera_to_ground(hwl_xyz_ry: NDArray) -> FloatArray:

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tracking.costs import unit_rows
-from tracking.geometry.boxes import box_centroid_xy, box_point_counts, box_top_z
+from tracking.geometry.boxes import box_point_stats
 from tracking.geometry.projection import CylindricalCamera
 from tracking.geometry.transforms import FloatArray
 from tracking.pipeline.crops import crop_panorama
@@ -174,9 +174,8 @@ class DetectionBlock:
             box_points = np.zeros(n, np.int64)
             top_z, centroid = np.full(n, np.nan), np.full((n, 2), np.nan)
             if valid.any():
-                box_points[valid] = box_point_counts(points_base, b3[valid])
-                top_z[valid] = box_top_z(points_base, b3[valid])
-                centroid[valid] = box_centroid_xy(points_base, b3[valid])
+                stats = box_point_stats(points_base, b3[valid])
+                box_points[valid], top_z[valid], centroid[valid] = stats
         with timer.time("fusion"):
             if not n:
                 feats = np.zeros((0, 0), np.float32)
