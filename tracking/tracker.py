@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,88 +181,80 @@ class Tracker:
         b2 = self._check_boxes2d_of_3d(d.boxes2d, n, frame)
         f2 = self._check_feat2d(d.features2d, n, frame, "dets3d.features2d")
         pts = self._check_points(d.points, n, frame)
-        top = self._check_top_z(d.top_z, n, frame)
-        cen = self._check_centroid(d.centroid, n, frame)
+        top = self._check_box_measure(d.top_z, n, 1, "top_z", frame)
+        cen = self._check_box_measure(d.centroid, n, 2, "centroid", frame)
         out = Detections3D(boxes, scores, b2, feats, f2, pts, top, cen)
         keep &= scores >= self.cfg.lifecycle.min_det_score
         out = out if keep.all() else out.select(keep)
-        if self.cfg.centroid.radial_offset_m is not None:
-            out = self._move_to_centroid(out)
-        return self._stand_on_ground(out) if self.cfg.ground.z_m is not None else out
+        cc, gc = self.cfg.centroid, self.cfg.ground
+        if cc.radial_offset_m is not None:
+            out = self._refine_boxes(
+                out, "centroid", "centroid.radial_offset_m",
+                lambda b, c: move_to_centroid(b, c, cc),
+                ("centroid_moved", "centroid_empty_boxes", "centroid_rows_without_centroid"),
+            )  # fmt: skip
+        if gc.z_m is not None:
+            out = self._refine_boxes(
+                out, "top_z", "ground.z_m", lambda b, t: stand_on_ground(b, t, gc),
+                ("ground_top_heights", "ground_own_heights", "ground_rows_without_top_z"),
+            )  # fmt: skip
+        return out
 
-    def _check_centroid(self, c: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
-        """(n, 2) float64 point centroids of the 3D boxes (NaN rows: empty box), else
-        TrackerInputError naming the first row with an infinite or half-NaN value."""
-        if c is None:
+    def _check_box_measure(
+        self, values: np.ndarray | None, n: int, cols: int, field: str, frame: int
+    ) -> np.ndarray | None:
+        """``dets3d.<field>`` as float64 of shape (n,) (``cols`` 1) or (n, cols): one measurement
+        per 3D box from the LiDAR points, a NaN row where the box had none. TrackerInputError
+        for the wrong shape or type, and naming the first row with an infinite value or only
+        partly NaN."""
+        if values is None:
             return None
-        arr = np.asarray(c)
-        if arr.shape != (n, 2) or (n and arr.dtype.kind not in "fiu"):
+        arr = np.asarray(values)
+        shape = (n,) if cols == 1 else (n, cols)
+        if arr.shape != shape or (n and arr.dtype.kind not in "fiu"):
             raise TrackerInputError(
-                f"frame {frame}: dets3d.centroid must be ({n}, 2) numbers, got {arr.shape} "
+                f"frame {frame}: dets3d.{field} must be {shape} numbers, got {arr.shape} "
                 f"{arr.dtype}"
             )
         arr = arr.astype(np.float64)
-        nan = np.isnan(arr)
-        bad = np.flatnonzero(np.isinf(arr).any(axis=1) | (nan.any(axis=1) & ~nan.all(axis=1)))
+        rows = arr.reshape(n, cols)
+        nan = np.isnan(rows)
+        bad = np.flatnonzero(np.isinf(rows).any(axis=1) | (nan.any(axis=1) & ~nan.all(axis=1)))
         if len(bad):
             raise TrackerInputError(
-                f"frame {frame}: dets3d.centroid row {bad[0]} is {arr[bad[0]].tolist()} (a NaN "
-                "row marks an empty box; each value must be finite otherwise)"
+                f"frame {frame}: dets3d.{field} row {bad[0]} is {arr[bad[0]].tolist()} (a NaN "
+                "row marks a box without points; each value must be finite otherwise)"
             )
         return arr
 
-    def _move_to_centroid(self, d3: Detections3D) -> Detections3D:
-        """``d3`` with its boxes centred on their points (``centroid``; ``tracking/centroid.py``);
-        rows without a centroid are kept as they are, counted, and warned about once."""
-        if d3.centroid is None:
-            if len(d3) and not self.stats.centroid_rows_without_centroid:
+    def _refine_boxes(
+        self,
+        d3: Detections3D,
+        field: str,
+        key: str,
+        rule: Callable[[FloatArray, np.ndarray], tuple[FloatArray, np.ndarray]],
+        counters: tuple[str, str, str],
+    ) -> Detections3D:
+        """``d3`` with its boxes rebuilt by ``rule(boxes, d3.<field>)`` (the rule of config
+        ``key``: ``tracking/centroid.py``, ``tracking/ground.py``), which returns the boxes and
+        which rows it changed. ``counters``: the ``TrackerStats`` fields of the rows changed,
+        of those kept, and of rows left as they were because the frame carried no ``field``
+        (warned about once)."""
+        changed, kept, missing = counters
+        measured = getattr(d3, field)
+        if measured is None:
+            if len(d3) and not getattr(self.stats, missing):
                 log.warning(
-                    "centroid.radial_offset_m is set but the 3D detections carry no centroid "
-                    "(saved before the detection block measured it, or boxes from elsewhere): "
-                    "their boxes are left as they are "
-                    "(TrackerStats.centroid_rows_without_centroid counts them)"
-                )
-            self.stats.centroid_rows_without_centroid += len(d3)
+                    "%s is set but the 3D detections carry no %s (saved before the detection "
+                    "block measured it, or boxes from elsewhere): their boxes are left as they "
+                    "are (TrackerStats.%s counts them)",
+                    key, field, missing,
+                )  # fmt: skip
+            setattr(self.stats, missing, getattr(self.stats, missing) + len(d3))
             return d3
-        boxes, moved = move_to_centroid(d3.boxes, d3.centroid, self.cfg.centroid)
-        self.stats.centroid_moved += int(moved.sum())
-        self.stats.centroid_empty_boxes += int((~moved).sum())
-        return dataclasses.replace(d3, boxes=boxes)
-
-    def _check_top_z(self, top_z: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
-        """(n,) float64 column-top heights of the 3D boxes (NaN: empty column), else
-        TrackerInputError naming the first infinite row."""
-        if top_z is None:
-            return None
-        arr = np.asarray(top_z)
-        if arr.shape != (n,) or (n and arr.dtype.kind not in "fiu"):
-            raise TrackerInputError(
-                f"frame {frame}: dets3d.top_z must be ({n},) numbers, got {arr.shape} {arr.dtype}"
-            )
-        arr = arr.astype(np.float64)
-        inf = np.flatnonzero(np.isinf(arr))
-        if len(inf):
-            raise TrackerInputError(
-                f"frame {frame}: dets3d.top_z row {inf[0]} is {arr[inf[0]]} (NaN marks an empty "
-                "column; infinite is not a height)"
-            )
-        return arr
-
-    def _stand_on_ground(self, d3: Detections3D) -> Detections3D:
-        """``d3`` with its boxes stood on the ground (``ground``; ``tracking/ground.py``); rows
-        without a ``top_z`` are kept as they are, counted, and warned about once."""
-        if d3.top_z is None:
-            if len(d3) and not self.stats.ground_rows_without_top_z:
-                log.warning(
-                    "ground.z_m is set but the 3D detections carry no top_z (saved before "
-                    "the detection block measured it, or boxes from elsewhere): their boxes are "
-                    "left as they are (TrackerStats.ground_rows_without_top_z counts them)"
-                )
-            self.stats.ground_rows_without_top_z += len(d3)
-            return d3
-        boxes, used = stand_on_ground(d3.boxes, d3.top_z, self.cfg.ground)
-        self.stats.ground_top_heights += int(used.sum())
-        self.stats.ground_own_heights += int((~used).sum())
+        boxes, used = rule(d3.boxes, measured)
+        setattr(self.stats, changed, getattr(self.stats, changed) + int(used.sum()))
+        setattr(self.stats, kept, getattr(self.stats, kept) + int((~used).sum()))
         return dataclasses.replace(d3, boxes=boxes)
 
     def _check_points(self, points: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
