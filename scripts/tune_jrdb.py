@@ -195,15 +195,24 @@ def calibrate_boxes(root: Path, split: str = "train", frame_stride: int = 5) -> 
                 tops.append(stats.top_z)
                 cents.append(stats.centroid)
                 counts.append(stats.counts)
+    where = f"--calibrate-boxes on {root} split '{split}'"
+    if not boxes:
+        raise SystemExit(f"{where}: no labelled 3D box in any frame (labels/labels_3d)")
     b, top = np.concatenate(boxes), np.concatenate(tops)
     cent, count = np.concatenate(cents), np.concatenate(counts)
     z_m = float(np.median(b[:, 2] - b[:, 5] / 2))
     has = np.isfinite(top)
+    many = count >= MIN_CENTROID_POINTS
+    if not has.any() or not many.any():
+        raise SystemExit(
+            f"{where}: of {len(b)} labelled boxes, {int(has.sum())} have a LiDAR point in their "
+            f"column and {int(many.sum())} hold {MIN_CENTROID_POINTS} points or more; both "
+            "rules need some (are the point clouds there? the source logs each missing scan)"
+        )
     resid = b[has, 5] - (top[has] - z_m)
     offset = float(np.median(resid))
     spread = 1.4826 * float(np.median(np.abs(resid - offset)))
     lo, hi = float(b[:, 5].min()) - 3 * spread, float(b[:, 5].max()) + 3 * spread
-    many = count >= MIN_CENTROID_POINTS
     ray = cent[many] / np.hypot(cent[many, 0], cent[many, 1])[:, None]
     depth = np.sum((b[many, :2] - cent[many]) * ray, axis=1)
     return {

@@ -3,6 +3,7 @@ column (tracking/ground.py, tracking.geometry.boxes.box_top_z), and its fit on l
 
 from __future__ import annotations
 
+import json
 import logging
 
 import numpy as np
@@ -346,3 +347,26 @@ def test_npz_and_block_keep_point_centroids(tmp_path):
         DetectionsFileError, match=r"bad.npz: key 'box_centroid' must be \(R, \(2,\)\)"
     ):
         read_detections_npz(tmp_path / "bad.npz")
+
+
+def test_calibrate_boxes_refuses_a_split_without_boxes_or_points(load_script, tmp_path):
+    """No labelled box, or no LiDAR scans: a clear refusal naming the split, not a numpy error
+    on an empty array or a NaN fit."""
+    import shutil
+
+    from datamodules.sample import SampleSetConfig, generate_sample_set
+
+    tune = load_script("tune_jrdb")
+    root = tmp_path / "set"
+    generate_sample_set(root, SampleSetConfig(sequences=2, frames=3, width=376, seed=4))
+    shutil.rmtree(root / "pointclouds")
+    with pytest.raises(SystemExit, match=r"split 'train': of \d+ labelled boxes, 0 have a LiDAR"):
+        tune.calibrate_boxes(root, "train", frame_stride=1)
+    from tracking.io.jrdb.splits import read_split
+
+    for name in read_split(root, "train"):  # every frame listed, no object in any
+        path = root / "labels" / "labels_3d" / f"{name}.json"
+        frames = json.loads(path.read_text())["labels"]
+        path.write_text(json.dumps({"labels": {f: [] for f in frames}}))
+    with pytest.raises(SystemExit, match="split 'train': no labelled 3D box"):
+        tune.calibrate_boxes(root, "train", frame_stride=1)
