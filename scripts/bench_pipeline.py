@@ -70,8 +70,17 @@ VARIANTS: dict[str, dict] = {
     "no_centroid": {"tracker": {"centroid.radial_offset_m": None}},
     "reid_feature_only": {"pipeline": {"appearance": "reid"}},
     "f3d_feature_only": {"pipeline": {"appearance": "f3d"}},
+    # the single most likely joint event per cluster (hard 0/1 assignment, global nearest
+    # neighbour, as AB3DMOT's Hungarian) instead of JPDA's marginals over every joint event
+    "gnn_association": {"tracker": {"association.method": "mbest", "association.m_best": 1}},
     "oracle_2d": {"pipeline": {"detector": "labels"}},
 }
+# the full pipeline's saved detections with each 3D row's appearance feature replaced by its
+# person's (oracle_appearance_detections): how much better appearance could still make it
+ORACLE_APP = "oracle_appearance"
+# a detection row is its person's when its ground centre is within this of the person's label
+# (Hungarian per frame); the label boxes of people are ~0.5 m across
+ORACLE_APP_MATCH_M = 0.5
 # the ground-truth 3D boxes with noise carry no appearance feature (see gt3d_detections)
 GT3D_SPEC = {"tracker": {"association.use_appearance": False}}
 # i.i.d. per box and frame. Note: with 0.10 m in x/y the val-tuned `jrdb_sample` preset (sharp
@@ -312,6 +321,92 @@ def gt3d_detections(data: Path, sequences: list[str], out_dir: Path, seed: int) 
     return out_dir
 
 
+def label_matches(boxes: np.ndarray, labels: np.ndarray, max_m: float) -> tuple:
+    """(rows, cols): detection rows of ``boxes`` (N, 7) paired one to one with rows of
+    ``labels`` (M, 7) (both base frame) by a minimum-distance assignment on the ground centres
+    (x, y), pairs farther than ``max_m`` metres dropped."""
+    from scipy.optimize import linear_sum_assignment
+
+    if not len(boxes) or not len(labels):
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    dist = np.hypot(boxes[:, None, 0] - labels[None, :, 0], boxes[:, None, 1] - labels[None, :, 1])
+    rows, cols = linear_sum_assignment(dist)
+    ok = dist[rows, cols] < max_m
+    return rows[ok], cols[ok]
+
+
+def unit_vector(rng: np.random.Generator, dim: int) -> np.ndarray:
+    v = rng.normal(size=dim)
+    return v / np.linalg.norm(v)
+
+
+def oracle_appearance_detections(
+    data: Path, sequences: list[str], dets_dir: Path, out_dir: Path, seed: int
+) -> Path:
+    """Copies of the saved detection NPZs (``jrmot-track npz`` format) whose fused feature
+    (``features``) is an oracle's: a 3D row matched to a person's 3D label (``label_matches``
+    within ``ORACLE_APP_MATCH_M``, per frame) carries that person's random unit vector, drawn
+    from SeedSequence([seed, sequence index, track id]); any other 3D row a fresh one (from
+    SeedSequence([seed, sequence index])). Two rows of one person are then at squared distance
+    0, of two people at about 2. Everything else in the file is kept. Refuses (SystemExit
+    naming the file) a file without a ``features`` key: there is no feature width to copy."""
+    from tracking.io.jrdb import JRDBDataset
+
+    ds = JRDBDataset(data)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for k, name in enumerate(sequences):
+        src = dets_dir / f"{name}.npz"
+        with np.load(src) as z:
+            arrays = {key: z[key] for key in z.files}
+        if "features" not in arrays or arrays["features"].ndim != 2:
+            raise SystemExit(f"{src}: no 'features' (R, F) key, nothing to replace")
+        feat = arrays["features"].astype(np.float64)
+        frame, has3d = arrays["frame"], arrays["has3d"].astype(bool)
+        boxes = arrays["boxes3d"].reshape(-1, 7)
+        rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
+        person: dict[int, np.ndarray] = {}
+        labels = ds.sequence(name).labels_3d()
+        for f in np.unique(frame[has3d]):
+            rows = np.flatnonzero((frame == f) & has3d)
+            lab = labels.get(int(f))
+            lab_boxes = np.zeros((0, 7)) if lab is None else np.asarray(lab.boxes).reshape(-1, 7)
+            lab_ids = np.zeros(0, np.int64) if lab is None else np.asarray(lab.track_id)
+            r, c = label_matches(boxes[rows], lab_boxes, ORACLE_APP_MATCH_M)
+            by_row = dict(zip(r.tolist(), c.tolist(), strict=True))
+            for i, row in enumerate(rows):
+                if i in by_row:
+                    t = int(lab_ids[by_row[i]])
+                    if t not in person:
+                        person[t] = unit_vector(
+                            np.random.default_rng(np.random.SeedSequence([seed, k, t])),
+                            feat.shape[1],
+                        )
+                    feat[row] = person[t]
+                else:
+                    feat[row] = unit_vector(rng, feat.shape[1])
+        arrays["features"] = feat.astype(np.float32)
+        with open(out_dir / f"{name}.npz", "wb") as fh:
+            np.savez(fh, **arrays)
+    return out_dir
+
+
+def track_oracle_appearance(
+    d, data: Path, sequences: list[str], seed: int, tracks_root: Path | None = None
+) -> Path | None:
+    """``ORACLE_APP`` from the full pipeline's saved detections with oracle features; its
+    folder, or None without those detections."""
+    from jrmot_train.demo import _track_variant_from_detections
+
+    dets = d.out / "tracks" / "jrmot" / "detections"
+    if not dets.is_dir():
+        return None
+    oracle = oracle_appearance_detections(
+        data, sequences, dets, d.out / "tracks" / f"{ORACLE_APP}_detections", seed
+    )
+    _track_variant_from_detections(d, ORACLE_APP, {}, oracle, tracks_root)
+    return (tracks_root or d.out / "tracks") / ORACLE_APP
+
+
 def track_gt3d(d, data: Path, sequences: list[str], seed: int) -> None:
     """The noisy ground-truth boxes through the benchmark's preset and through ``jrdb``."""
     import dataclasses
@@ -441,7 +536,7 @@ def contrasts(
     n_boot: int,
     seed: int,
     full: str = "jrmot",
-    against: tuple[str, ...] = tuple(VARIANTS),
+    against: tuple[str, ...] = (*VARIANTS, ORACLE_APP),
 ) -> dict:
     """What each part adds: ``full`` minus every variant of ``against`` (default: the other
     learned ones), paired per seed and sequence (``paired_difference``), for
@@ -476,6 +571,10 @@ def summary_and_acceptance(per_seed: dict[int, dict], n_boot: int, seed: int) ->
         at_oracle = contrasts(per_seed, n_boot, seed, "oracle_2d", (ORACLE_AB3D,))
         if at_oracle:
             accept["contrasts_at_oracle_2d"] = at_oracle
+        # the lead over the baseline that perfect appearance features would give
+        at_oracle_app = contrasts(per_seed, n_boot, seed, ORACLE_APP, (ACCEPT_BASELINE,))
+        if at_oracle_app:
+            accept["contrasts_at_oracle_appearance"] = at_oracle_app
     return table, accept
 
 
@@ -500,6 +599,9 @@ def print_summary(table: dict, accept: dict) -> None:
     if accept.get("contrasts_at_oracle_2d"):
         print()
         print(format_contrasts(accept["contrasts_at_oracle_2d"], "oracle_2d"))
+    if accept.get("contrasts_at_oracle_appearance"):
+        print()
+        print(format_contrasts(accept["contrasts_at_oracle_appearance"], ORACLE_APP))
     if accept:
         rest = {k: v for k, v in accept.items() if not k.startswith("contrasts")}
         print("acceptance: " + json.dumps(rest))
@@ -665,6 +767,7 @@ def run_result(
             GT3D: {**GT3D_SPEC, "noise": GT3D_NOISE},
             GT3D_JRDB: {**GT3D_SPEC, "noise": GT3D_NOISE, "preset": "jrdb"},
             ORACLE_AB3D: {**VARIANTS["ab3dmot_style"], "detections": "oracle_2d"},
+            ORACLE_APP: {"features": "oracle (labels)", "match_m": ORACLE_APP_MATCH_M},
         },
         "summary": table,
         "acceptance": accept,
@@ -734,9 +837,12 @@ def cmd_run(args) -> int:
             t0 = time.perf_counter()
             if track_oracle_baseline(d) is not None:
                 seconds[s][ORACLE_AB3D] = round(time.perf_counter() - t0, 1)
+            t0 = time.perf_counter()
+            if track_oracle_appearance(d, data, test, args.seed) is not None:
+                seconds[s][ORACLE_APP] = round(time.perf_counter() - t0, 1)
         per_seed[s] = {
             v: per_sequence_metrics(data, d.out / "tracks" / v, test)
-            for v in [*VARIANTS, GT3D, GT3D_JRDB, ORACLE_AB3D]
+            for v in [*VARIANTS, GT3D, GT3D_JRDB, ORACLE_AB3D, ORACLE_APP]
             if (d.out / "tracks" / v / "jrdb").is_dir()
         }
         write_partial(out, run_result(args, data, test, list(per_seed), env, per_seed))
@@ -829,6 +935,9 @@ def cmd_retrack(args) -> int:
         oracle_baseline = track_oracle_baseline(d, root)
         if oracle_baseline is not None:
             folders[ORACLE_AB3D] = oracle_baseline
+        oracle_app = track_oracle_appearance(d, data, test, args.seed, root)
+        if oracle_app is not None:
+            folders[ORACLE_APP] = oracle_app
         per_seed[s] = {v: per_sequence_metrics(data, f, test) for v, f in folders.items()}
     table, accept = summary_and_acceptance(per_seed, args.bootstrap, args.seed)
     result = {

@@ -264,6 +264,67 @@ def test_detector_tiling_follows_the_panorama_height(bp):
     assert cfg["track"]["preset"] == "jrdb" and cfg["track"]["pictures"] is False
 
 
+def test_label_matches_is_a_gated_minimum_distance_assignment(bp):
+    boxes = np.zeros((3, 7))
+    boxes[:, :2] = [[0.0, 0.0], [1.0, 0.0], [5.0, 5.0]]
+    labels = np.zeros((2, 7))
+    labels[:, :2] = [[1.1, 0.0], [0.2, 0.1]]
+    rows, cols = bp.label_matches(boxes, labels, 0.5)
+    assert rows.tolist() == [0, 1] and cols.tolist() == [1, 0]
+    # the nearest pairing beyond the gate is dropped, not replaced by a farther one
+    rows, cols = bp.label_matches(boxes, labels, 0.15)
+    assert rows.tolist() == [1] and cols.tolist() == [0]
+    assert bp.label_matches(boxes, np.zeros((0, 7)), 0.5)[0].size == 0
+
+
+def test_oracle_appearance_gives_each_person_one_vector(bp, short_set, tmp_path, monkeypatch):
+    test = bench_splits("tiny")["test"]
+    monkeypatch.setattr(bp, "GT3D_NOISE", {**dict.fromkeys(bp.GT3D_NOISE, 0.0), "xy_m": 0.05})
+    dets = bp.gt3d_detections(short_set, test, tmp_path / "dets", seed=0)
+    seq = JRDBDataset(short_set).sequence(test[1])
+    src = dets / f"{test[1]}.npz"
+    with np.load(src) as z:
+        arrays = {k: z[k] for k in z.files}
+    n = len(arrays["frame"])
+    arrays["features"] = np.full((n, 256), 0.25, np.float32)
+    # one row far from everyone, and one 2D-only row: neither is any person's
+    far = np.zeros((1, 7))
+    far[0, :6] = [40.0, 40.0, 0.0, 0.5, 0.5, 1.7]
+    arrays["frame"] = np.concatenate([arrays["frame"], [0, 0]])
+    arrays["boxes3d"] = np.concatenate([arrays["boxes3d"], far, far])
+    arrays["boxes2d"] = np.concatenate([arrays["boxes2d"], np.full((2, 4), np.nan)])
+    arrays["scores"] = np.concatenate([arrays["scores"], [1.0, 1.0]])
+    arrays["has3d"] = np.concatenate([arrays["has3d"], [True, False]])
+    arrays["features"] = np.concatenate([arrays["features"], np.full((2, 256), 0.25, np.float32)])
+    with open(src, "wb") as fh:
+        np.savez(fh, **arrays)
+    out = bp.oracle_appearance_detections(short_set, [test[1]], dets, tmp_path / "oracle", 3)
+    with np.load(out / f"{test[1]}.npz") as z:
+        feat, frame = z["features"].astype(np.float64), z["frame"]
+        np.testing.assert_array_equal(z["boxes3d"], arrays["boxes3d"])
+    np.testing.assert_allclose(np.linalg.norm(feat[:-1], axis=1), 1.0, atol=1e-6)
+    np.testing.assert_array_equal(feat[-1], 0.25)  # the 2D-only row is kept
+    labels = seq.labels_3d()
+    ids = np.concatenate([labels[f].track_id for f in (0, 1)])  # gt3d rows: frame 0, then 1
+    assert len(ids) == n and frame[:n].tolist() == sorted(frame[:n].tolist())
+    for t in np.unique(ids):
+        rows = feat[:n][ids == t]
+        np.testing.assert_array_equal(rows, np.broadcast_to(rows[0], rows.shape))
+    assert len(ids) > len(np.unique(ids))  # someone is in both frames
+    d2 = ((feat[:n, None] - feat[None, :n]) ** 2).sum(-1)
+    other = ids[:, None] != ids[None, :]
+    assert 1.2 < d2[other].min() and d2[other].max() < 2.8  # 256-d random unit vectors
+    assert ((feat[:n] - feat[n]) ** 2).sum(-1).min() > 0.5  # the far row is nobody's
+    # the same seed gives the same vectors; a file without features is refused
+    again = bp.oracle_appearance_detections(short_set, [test[1]], dets, tmp_path / "again", 3)
+    with np.load(again / f"{test[1]}.npz") as z:
+        np.testing.assert_array_equal(z["features"], feat.astype(np.float32))
+    bare = tmp_path / "bare"
+    bp.gt3d_detections(short_set, test, bare, seed=0)
+    with pytest.raises(SystemExit, match=r"bare/tiny-001_0.npz: no 'features'"):
+        bp.oracle_appearance_detections(short_set, [test[1]], bare, tmp_path / "o2", 3)
+
+
 def test_feature_ablations_replay_saved_detections_others_rerun_the_block(bp):
     from jrmot_train.demo import _replayable
 
@@ -296,12 +357,16 @@ def test_tiny_budget_end_to_end(tmp_path):
     assert any((out / "tb").iterdir())
     assert (out / "pictures" / "jrmot" / "tiny-000_0" / "id_timeline.png").exists()
     assert set(body["acceptance"]) == {
-        "baseline", "HOTA", "MOTA", "HOTA_at_least", "contrasts", "contrasts_at_oracle_2d"
+        "baseline", "HOTA", "MOTA", "HOTA_at_least", "contrasts", "contrasts_at_oracle_2d",
+        "contrasts_at_oracle_appearance",
     }  # fmt: skip
     oracle_ab3d = "oracle_2d_ab3dmot_style"  # oracle_2d's boxes, AB3DMOT-style association
     assert set(body["acceptance"]["contrasts_at_oracle_2d"]) == {oracle_ab3d}
+    assert set(body["acceptance"]["contrasts_at_oracle_appearance"]) == {"ab3dmot_style"}
     learned = set(body["summary"]) - {"jrmot", "gt3d_noisy", "gt3d_noisy_jrdb_preset", oracle_ab3d}
-    assert set(body["acceptance"]["contrasts"]) == learned  # every learned-detector variant
+    # every learned-detector variant, the oracle features on its detections included
+    assert set(body["acceptance"]["contrasts"]) == learned
+    assert {"oracle_appearance", "gnn_association"} <= learned
     assert not (out / "bench.partial.json").exists()  # superseded by bench.json
     # `report` rebuilds the same summary from the per-sequence values in bench.json
     again = subprocess.run(
