@@ -55,6 +55,25 @@ VARIANTS: dict[str, dict] = {
             "association.second_round_2d": False,
         }
     },
+    # AB3DMOT's own settings (Weng et al.; its KITTI defaults) in this tracker, on the same boxes:
+    # hard assignment on 3D IoU, no appearance, confirmed after 3 matches (min_hits), ended after
+    # 2 misses (max_age), matched frames reported only. ab3dmot_style keeps this preset's crowd
+    # lifecycle instead (n_term 14, hits by JPDA probability, 4 coasting frames reported), so it is
+    # the stronger baseline and the one the acceptance uses
+    "ab3dmot_settings": {
+        "tracker": {
+            "association.cost": "iou",
+            "association.use_appearance": False,
+            "association.update_2d": False,
+            "association.second_round_2d": False,
+            "association.method": "mbest",
+            "association.m_best": 1,
+            "lifecycle.n_init": 3,
+            "lifecycle.n_term": 2,
+            "lifecycle.hit_min_prob": None,
+            "output.max_misses": 0,
+        }
+    },
     "no_2d_update": {"tracker": {"association.update_2d": False}},
     "no_appearance": {"tracker": {"association.use_appearance": False}},
     "no_second_round": {"tracker": {"association.second_round_2d": False}},
