@@ -359,6 +359,12 @@ def unit_vector(rng: np.random.Generator, dim: int) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
+def has_features(arrays) -> bool:
+    """Whether an NPZ's arrays carry a fused feature of at least one column (``features``)."""
+    f = arrays["features"] if "features" in arrays else None
+    return f is not None and f.ndim == 2 and f.shape[1] > 0
+
+
 def oracle_appearance_detections(
     data: Path, sequences: list[str], dets_dir: Path, out_dir: Path, seed: int
 ) -> Path:
@@ -377,8 +383,8 @@ def oracle_appearance_detections(
         src = dets_dir / f"{name}.npz"
         with np.load(src) as z:
             arrays = {key: z[key] for key in z.files}
-        if "features" not in arrays or arrays["features"].ndim != 2:
-            raise SystemExit(f"{src}: no 'features' (R, F) key, nothing to replace")
+        if not has_features(arrays):
+            raise SystemExit(f"{src}: no 'features' (R, F) key with F > 0, nothing to replace")
         feat = arrays["features"].astype(np.float64)
         frame, has3d = arrays["frame"], arrays["has3d"].astype(bool)
         boxes = arrays["boxes3d"].reshape(-1, 7)
@@ -419,6 +425,11 @@ def track_oracle_appearance(
     dets = d.out / "tracks" / "jrmot" / "detections"
     if not dets.is_dir():
         return None
+    first = dets / f"{sequences[0]}.npz"
+    with np.load(first) as z:
+        if not has_features(z):
+            print(f"{ORACLE_APP}: skipped, {first} carries no fused feature", file=sys.stderr)
+            return None
     oracle = oracle_appearance_detections(
         data, sequences, dets, d.out / "tracks" / f"{ORACLE_APP}_detections", seed
     )

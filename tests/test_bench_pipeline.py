@@ -323,6 +323,12 @@ def test_oracle_appearance_gives_each_person_one_vector(bp, short_set, tmp_path,
     bp.gt3d_detections(short_set, test, bare, seed=0)
     with pytest.raises(SystemExit, match=r"bare/tiny-001_0.npz: no 'features'"):
         bp.oracle_appearance_detections(short_set, [test[1]], bare, tmp_path / "o2", 3)
+    with np.load(bare / f"{test[1]}.npz") as z:
+        empty = {**{k: z[k] for k in z.files}, "features": np.zeros((len(z["frame"]), 0))}
+    with open(bare / f"{test[1]}.npz", "wb") as fh:
+        np.savez(fh, **empty)
+    with pytest.raises(SystemExit, match=r"no 'features' \(R, F\) key with F > 0"):
+        bp.oracle_appearance_detections(short_set, [test[1]], bare, tmp_path / "o3", 3)
 
 
 def test_feature_ablations_replay_saved_detections_others_rerun_the_block(bp):
