@@ -360,7 +360,11 @@ def unit_vector(rng: np.random.Generator, dim: int) -> np.ndarray:
 
 
 def has_features(arrays) -> bool:
-    """Whether an NPZ's arrays carry a fused feature of at least one column (``features``)."""
+    """Whether an NPZ's arrays carry a fused feature (``features`` (R, F)) with F > 0 for its
+    3D rows; a file without 3D rows has nothing to carry one (a sequence where the detector
+    found nobody), so it passes."""
+    if not np.asarray(arrays["has3d"]).astype(bool).any():
+        return True
     f = arrays["features"] if "features" in arrays else None
     return f is not None and f.ndim == 2 and f.shape[1] > 0
 
@@ -385,8 +389,11 @@ def oracle_appearance_detections(
             arrays = {key: z[key] for key in z.files}
         if not has_features(arrays):
             raise SystemExit(f"{src}: no 'features' (R, F) key with F > 0, nothing to replace")
-        feat = arrays["features"].astype(np.float64)
         frame, has3d = arrays["frame"], arrays["has3d"].astype(bool)
+        if not has3d.any():  # nobody detected (its arrays may be flat): nothing to replace
+            shutil.copyfile(src, out_dir / f"{name}.npz")
+            continue
+        feat = arrays["features"].astype(np.float64)
         boxes = arrays["boxes3d"].reshape(-1, 7)
         rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
         person: dict[int, np.ndarray] = {}
@@ -425,11 +432,12 @@ def track_oracle_appearance(
     dets = d.out / "tracks" / "jrmot" / "detections"
     if not dets.is_dir():
         return None
-    first = dets / f"{sequences[0]}.npz"
-    with np.load(first) as z:
-        if not has_features(z):
-            print(f"{ORACLE_APP}: skipped, {first} carries no fused feature", file=sys.stderr)
-            return None
+    for name in sequences:
+        with np.load(dets / f"{name}.npz") as z:
+            if not has_features(z):
+                path = dets / f"{name}.npz"
+                print(f"{ORACLE_APP}: skipped, {path} carries no fused feature", file=sys.stderr)
+                return None
     oracle = oracle_appearance_detections(
         data, sequences, dets, d.out / "tracks" / f"{ORACLE_APP}_detections", seed
     )

@@ -329,6 +329,13 @@ def test_oracle_appearance_gives_each_person_one_vector(bp, short_set, tmp_path,
         np.savez(fh, **empty)
     with pytest.raises(SystemExit, match=r"no 'features' \(R, F\) key with F > 0"):
         bp.oracle_appearance_detections(short_set, [test[1]], bare, tmp_path / "o3", 3)
+    # a sequence where the detector found nobody (the writer's flat empty arrays) has no feature
+    # to replace: copied as it is
+    none = {k: np.zeros(0) for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d", "features")}
+    with open(bare / f"{test[1]}.npz", "wb") as fh:
+        np.savez(fh, sequence=test[1], **none)
+    out = bp.oracle_appearance_detections(short_set, [test[1]], bare, tmp_path / "o4", 3)
+    assert (out / f"{test[1]}.npz").read_bytes() == (bare / f"{test[1]}.npz").read_bytes()
 
 
 def test_feature_ablations_replay_saved_detections_others_rerun_the_block(bp):
