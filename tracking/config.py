@@ -153,6 +153,10 @@ class LifecycleConfig:
     reid_min_llr: float = 3.0
     reid_radius_m: float = 1.0
     reid_max_speed_mps: float = 2.0
+    # confirmed tracks whose ground centres are closer than this (m) follow one person (JPDA
+    # lets two tracks share its detections): all but the lowest id are deleted
+    # (tracking/coincident.py; not in the paper). None: off
+    merge_within_m: float | None = None
 
 
 @dataclass
@@ -329,12 +333,25 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
 _POSITIVE = {
     KalmanConfig: ("frame_period_s",),
     AssociationConfig: ("huge_cluster_tracks", "huge_cluster_m_best", "appearance_temperature"),
-    LifecycleConfig: ("max_gap_s", "reid_window_s", "reid_radius_m", "reid_max_speed_mps"),
+    LifecycleConfig: (
+        "max_gap_s",
+        "reid_window_s",
+        "reid_radius_m",
+        "reid_max_speed_mps",
+        "merge_within_m",
+    ),
     OutputConfig: ("yaw_from_motion_speed",),
     GroundConfig: ("min_height_m", "max_height_m"),
     CentroidConfig: ("weight",),
 }
-_NONE_ALLOWED = ("max_gap_s", "yaw_from_motion_speed", "reid_window_s", "z_m", "radial_offset_m")
+_NONE_ALLOWED = (
+    "max_gap_s",
+    "yaw_from_motion_speed",
+    "reid_window_s",
+    "z_m",
+    "radial_offset_m",
+    "merge_within_m",
+)
 _FINITE = {
     AssociationConfig: ("appearance_offset",),
     LifecycleConfig: ("reid_min_llr",),

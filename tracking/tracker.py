@@ -35,6 +35,7 @@ from tracking.association import (
 )
 from tracking.box_models import BoxModel, ScaledHullModel
 from tracking.centroid import move_to_centroid
+from tracking.coincident import coincident
 from tracking.config import ConfigError, TrackerConfig
 from tracking.costs import appearance_cost, iou2d_cost, iou3d_cost
 from tracking.geometry.boxes import BOX2D_FIELDS, BOX3D_FIELDS
@@ -98,6 +99,7 @@ class TrackerStats:
     thin_boxes_to_2d: int = 0  # 3D detections under lifecycle.min_box_points made 2D-only
     thin_boxes_dropped: int = 0  # ... of those, the ones without a 2D box (dropped)
     reidentified: int = 0  # new tracks that took an ended track's id (lifecycle.reid_window_s)
+    duplicates_deleted: int = 0  # confirmed tracks on an older one's person (merge_within_m)
     # ground.z_m: 3D detections whose height came from their column's top point, those that
     # kept their own (empty column or a height out of range), and rows left as they were
     # because their frame carried no top_z
@@ -510,8 +512,9 @@ class Tracker:
         )
         tr.hit_xy[tr.matched] = tr.x[tr.matched, :2]
         tr.hit_t[tr.matched] = self.clock.now_s
+        duplicate = self._delete_duplicates()
         if self._reid_max_d2 is not None and tr.feat is not None:
-            self._reidentify(before)
+            self._reidentify(before, duplicate)
         alive = tr.state != DELETED
         if not alive.all():
             self._tracks = tr.select(alive)
@@ -520,13 +523,27 @@ class Tracker:
             if born.any():
                 self._birth(d3.select(born))
 
-    def _reidentify(self, before: np.ndarray) -> None:
-        """Ended confirmed tracks join the pool of lost tracks; tracks confirmed in this frame
-        take the id of the lost track they match (``tracking.lost_tracks``)."""
+    def _delete_duplicates(self) -> np.ndarray:
+        """``lifecycle.merge_within_m``: confirmed tracks that coincide with an older one are
+        deleted (``tracking.coincident``); returns the (T,) mask of them."""
+        tr, mw = self._tracks, self.cfg.lifecycle.merge_within_m
+        duplicate = np.zeros(len(tr.x), dtype=bool)
+        conf = np.flatnonzero(tr.state == CONFIRMED)
+        if mw is None or len(conf) < 2:
+            return duplicate
+        duplicate[conf] = coincident(tr.x[conf, :2], tr.ids[conf], mw)
+        tr.state[duplicate] = DELETED
+        self.stats.duplicates_deleted += int(duplicate.sum())
+        return duplicate
+
+    def _reidentify(self, before: np.ndarray, duplicate: np.ndarray) -> None:
+        """Ended confirmed tracks (not the ``duplicate`` ones) join the pool of lost tracks;
+        tracks confirmed in this frame take the id of the lost track they match
+        (``tracking.lost_tracks``)."""
         tr, lc = self._tracks, self.cfg.lifecycle
         assert tr.feat is not None and self._reid_max_d2 is not None
         assert lc.reid_window_s is not None
-        ended = (before == CONFIRMED) & (tr.state == DELETED)
+        ended = (before == CONFIRMED) & (tr.state == DELETED) & ~duplicate
         if ended.any():
             self._lost.add(tr.ids[ended], tr.feat[ended], tr.hit_xy[ended], tr.hit_t[ended])
         self._lost.expire(self.clock.now_s, lc.reid_window_s)

@@ -66,6 +66,7 @@ UNHONOURED_KEYS = (
     "lifecycle.min_det_score",
     "lifecycle.min_det_score_2d",
     "lifecycle.reid_window_s",
+    "lifecycle.merge_within_m",
     "output.box2d",
     "output.box3d",
     "ground.z_m",

@@ -124,6 +124,17 @@ kalman:
 #   pair passes) 40.84 / 57.38; at LLR 3 a window of 3 s 41.92 / 57.50, 10 s 41.99 / 57.51; LLR
 #   2.5 41.95, 3.5 41.97 HOTA. Identity switches 354 -> 303. AB3DMOT-style and no_appearance use
 #   no appearance, so the rule is off there
+# And one more (stop 24; tracking/coincident.py), on the same two val bundles:
+# - lifecycle.merge_within_m 0.2: of confirmed tracks whose ground centres are closer than 0.2 m,
+#   all but the lowest id are deleted. JPDA lets two tracks share one person's detections, and
+#   both were reported: on val (run5 bundle) 888 of the 2,249 false boxes lay within 0.3 m of a
+#   person another reported box matched, and 1,056 pairs of reported boxes were closer than 0.3
+#   m (exp/fpwhy.py); the labels' boxes are 0.62 m wide. Means of the two bundles: off 49.48 /
+#   62.85, identity switches 294; 0.05 50.17 / 65.30; 0.075 50.26 / 65.63; 0.1 50.56 / 65.95;
+#   0.125 50.22 / 65.98; 0.15 50.39 / 66.03; 0.2 50.27 / 66.09, 212; 0.25 50.34 / 65.96; 0.3
+#   49.38 / 65.52 (a flat top from 0.075 to 0.25; 0.2 has the best MOTA and fewest switches).
+#   Reporting only one of such boxes instead of deleting the others: 49.95 / 65.93, 344 switches.
+#   AB3DMOT-style association, which shares the lifecycle: 42.12 / 59.72 -> 43.77 / 62.45
 association:
   second_round_2d: false
   iou2d_temperature: 0.05
@@ -144,6 +155,7 @@ lifecycle:
   min_box_points: 20
   hit_min_prob: 0.5
   reid_window_s: 5.0
+  merge_within_m: 0.2
 output:
   max_misses: 4
   yaw_from_motion_speed: 0.3
