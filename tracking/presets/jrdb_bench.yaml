@@ -135,6 +135,10 @@ kalman:
 #   49.38 / 65.52 (a flat top from 0.075 to 0.25; 0.2 has the best MOTA and fewest switches).
 #   Reporting only one of such boxes instead of deleting the others: 49.95 / 65.93, 344 switches.
 #   AB3DMOT-style association, which shares the lifecycle: 42.12 / 59.72 -> 43.77 / 62.45
+# - output.max_misses 4 -> 8: with the duplicates gone a coasting track's predicted box is more
+#   often its person's (means of the two bundles: 4 50.27 / 66.09, 6 50.80 / 67.05, 8 50.94 /
+#   67.19, 10 50.89 / 66.94; with it n_term 16 51.18 / 67.09, 18 51.25 / 67.04, 22 51.36 / 66.77:
+#   n_term stays 14, MOTA falls past it). AB3DMOT-style association: 43.77 / 62.45 -> 44.58 / 63.98
 association:
   second_round_2d: false
   iou2d_temperature: 0.05
@@ -157,7 +161,7 @@ lifecycle:
   reid_window_s: 5.0
   merge_within_m: 0.2
 output:
-  max_misses: 4
+  max_misses: 8
   yaw_from_motion_speed: 0.3
 ground:
   z_m: -0.95
