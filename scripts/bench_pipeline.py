@@ -58,7 +58,7 @@ VARIANTS: dict[str, dict] = {
     # AB3DMOT's own settings (Weng et al.; its KITTI defaults) in this tracker, on the same boxes:
     # hard assignment on 3D IoU, no appearance, confirmed after 3 matches (min_hits), ended after
     # 2 misses (max_age), matched frames reported only. ab3dmot_style keeps this preset's crowd
-    # lifecycle instead (n_term 14, hits by JPDA probability, 4 coasting frames reported), so it is
+    # lifecycle instead (n_term 14, hits by JPDA probability, 8 coasting frames reported), so it is
     # the stronger baseline and the one the acceptance uses
     "ab3dmot_settings": {
         "tracker": {
