@@ -369,6 +369,10 @@ def has_features(arrays) -> bool:
     return f is not None and f.ndim == 2 and f.shape[1] > 0
 
 
+class NoFusedFeature(SystemExit):
+    """A detection file with 3D rows but no fused feature: the oracle has nothing to replace."""
+
+
 def oracle_appearance_detections(
     data: Path, sequences: list[str], dets_dir: Path, out_dir: Path, seed: int
 ) -> Path:
@@ -377,8 +381,9 @@ def oracle_appearance_detections(
     within ``ORACLE_APP_MATCH_M``, per frame) carries that person's random unit vector, drawn
     from SeedSequence([seed, sequence index, track id]); any other 3D row a fresh one (from
     SeedSequence([seed, sequence index])). Two rows of one person are then at squared distance
-    0, of two people at about 2. Everything else in the file is kept. Refuses (SystemExit
-    naming the file) a file without a ``features`` key: there is no feature width to copy."""
+    0, of two people at about 2. Everything else in the file is kept. Refuses
+    (``NoFusedFeature``, a SystemExit naming the file) a file whose 3D rows carry no
+    ``features``: there is no feature width to copy."""
     from tracking.io.jrdb import JRDBDataset
 
     ds = JRDBDataset(data)
@@ -388,7 +393,7 @@ def oracle_appearance_detections(
         with np.load(src) as z:
             arrays = {key: z[key] for key in z.files}
         if not has_features(arrays):
-            raise SystemExit(f"{src}: no 'features' (R, F) key with F > 0, nothing to replace")
+            raise NoFusedFeature(f"{src}: no 'features' (R, F) key with F > 0, nothing to replace")
         frame, has3d = arrays["frame"], arrays["has3d"].astype(bool)
         if not has3d.any():  # nobody detected (its arrays may be flat): nothing to replace
             shutil.copyfile(src, out_dir / f"{name}.npz")
@@ -432,15 +437,13 @@ def track_oracle_appearance(
     dets = d.out / "tracks" / "jrmot" / "detections"
     if not dets.is_dir():
         return None
-    for name in sequences:
-        with np.load(dets / f"{name}.npz") as z:
-            if not has_features(z):
-                path = dets / f"{name}.npz"
-                print(f"{ORACLE_APP}: skipped, {path} carries no fused feature", file=sys.stderr)
-                return None
-    oracle = oracle_appearance_detections(
-        data, sequences, dets, d.out / "tracks" / f"{ORACLE_APP}_detections", seed
-    )
+    try:
+        oracle = oracle_appearance_detections(
+            data, sequences, dets, d.out / "tracks" / f"{ORACLE_APP}_detections", seed
+        )
+    except NoFusedFeature as err:
+        print(f"{ORACLE_APP}: skipped, {err}", file=sys.stderr)
+        return None
     _track_variant_from_detections(d, ORACLE_APP, {}, oracle, tracks_root)
     return (tracks_root or d.out / "tracks") / ORACLE_APP
 
