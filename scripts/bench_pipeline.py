@@ -45,16 +45,19 @@ ORACLE_AB3D = "oracle_2d_ab3dmot_style"
 
 # tracker overrides (tracking/config.py) and pipeline switches (jrmot-track raw flags) per variant;
 # the first is the full pipeline, whose saved detections the tracker-only variants re-track
+# AB3DMOT-style association: 3D IoU only, no appearance, no 2D update, no 2D-only round
+AB3DMOT_ASSOCIATION = {
+    "association.cost": "iou",
+    "association.use_appearance": False,
+    "association.update_2d": False,
+    "association.second_round_2d": False,
+}
+# the single most likely joint event per cluster (hard 0/1 assignment, global nearest
+# neighbour, as AB3DMOT's Hungarian) instead of JPDA's marginals over every joint event
+HARD_ASSIGNMENT = {"association.method": "mbest", "association.m_best": 1}
 VARIANTS: dict[str, dict] = {
     "jrmot": {},
-    "ab3dmot_style": {
-        "tracker": {
-            "association.cost": "iou",
-            "association.use_appearance": False,
-            "association.update_2d": False,
-            "association.second_round_2d": False,
-        }
-    },
+    "ab3dmot_style": {"tracker": AB3DMOT_ASSOCIATION},
     # AB3DMOT's own settings (Weng et al.; its KITTI defaults) in this tracker, on the same boxes:
     # hard assignment on 3D IoU, no appearance, confirmed after 3 matches (min_hits), ended after
     # 2 misses (max_age), matched frames reported only. ab3dmot_style keeps this preset's crowd
@@ -62,12 +65,8 @@ VARIANTS: dict[str, dict] = {
     # the stronger baseline and the one the acceptance uses
     "ab3dmot_settings": {
         "tracker": {
-            "association.cost": "iou",
-            "association.use_appearance": False,
-            "association.update_2d": False,
-            "association.second_round_2d": False,
-            "association.method": "mbest",
-            "association.m_best": 1,
+            **AB3DMOT_ASSOCIATION,
+            **HARD_ASSIGNMENT,
             "lifecycle.n_init": 3,
             "lifecycle.n_term": 2,
             "lifecycle.hit_min_prob": None,
@@ -89,9 +88,7 @@ VARIANTS: dict[str, dict] = {
     "no_centroid": {"tracker": {"centroid.radial_offset_m": None}},
     "reid_feature_only": {"pipeline": {"appearance": "reid"}},
     "f3d_feature_only": {"pipeline": {"appearance": "f3d"}},
-    # the single most likely joint event per cluster (hard 0/1 assignment, global nearest
-    # neighbour, as AB3DMOT's Hungarian) instead of JPDA's marginals over every joint event
-    "gnn_association": {"tracker": {"association.method": "mbest", "association.m_best": 1}},
+    "gnn_association": {"tracker": HARD_ASSIGNMENT},
     "oracle_2d": {"pipeline": {"detector": "labels"}},
 }
 # the full pipeline's saved detections with each 3D row's appearance feature replaced by its
