@@ -446,3 +446,22 @@ def test_report_and_retrack_name_a_missing_or_broken_bench_json(bp, tmp_path, cm
     (tmp_path / "bench.json").write_text('{"per_seed": ')
     with pytest.raises(SystemExit, match=r"bench\.json: not JSON"):
         bp.main([cmd, "--run", str(tmp_path), *extra])
+
+
+def test_the_run_skips_the_oracle_variant_naming_a_featureless_file(
+    bp, short_set, tmp_path, capsys
+):
+    import types
+
+    test = bench_splits("tiny")["test"]
+    run = types.SimpleNamespace(out=tmp_path / "seed_0")
+    dets = run.out / "tracks" / "jrmot" / "detections"
+    bp.gt3d_detections(short_set, test, dets, seed=0)  # 3D rows, no 'features' key
+    assert bp.track_oracle_appearance(run, short_set, test, 0) is None
+    err = capsys.readouterr().err
+    assert f"oracle_appearance: skipped, {dets / (test[0] + '.npz')}: no 'features'" in err
+    assert not (run.out / "tracks" / "oracle_appearance").exists()  # nothing was tracked
+    assert (
+        bp.track_oracle_appearance(types.SimpleNamespace(out=tmp_path / "x"), short_set, test, 0)
+        is None
+    )
