@@ -337,20 +337,6 @@ def gt3d_detections(data: Path, sequences: list[str], out_dir: Path, seed: int) 
     return out_dir
 
 
-def label_matches(boxes: np.ndarray, labels: np.ndarray, max_m: float) -> tuple:
-    """(rows, cols): detection rows of ``boxes`` (N, 7) paired one to one with rows of
-    ``labels`` (M, 7) (both base frame) by a minimum-distance assignment on the ground centres
-    (x, y), pairs farther than ``max_m`` metres dropped."""
-    from scipy.optimize import linear_sum_assignment
-
-    if not len(boxes) or not len(labels):
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    dist = np.hypot(boxes[:, None, 0] - labels[None, :, 0], boxes[:, None, 1] - labels[None, :, 1])
-    rows, cols = linear_sum_assignment(dist)
-    ok = dist[rows, cols] < max_m
-    return rows[ok], cols[ok]
-
-
 def unit_vector(rng: np.random.Generator, dim: int) -> np.ndarray:
     v = rng.normal(size=dim)
     return v / np.linalg.norm(v)
@@ -374,14 +360,16 @@ def oracle_appearance_detections(
     data: Path, sequences: list[str], dets_dir: Path, out_dir: Path, seed: int
 ) -> Path:
     """Copies of the saved detection NPZs (``jrmot-track npz`` format) whose fused feature
-    (``features``) is an oracle's: a 3D row matched to a person's 3D label (``label_matches``
-    within ``ORACLE_APP_MATCH_M``, per frame) carries that person's random unit vector, drawn
+    (``features``) is an oracle's: a 3D row matched to a person's 3D label within
+    ``ORACLE_APP_MATCH_M`` (``tracking.visualize.match_tracks_to_gt``, the id timeline's gated
+    Hungarian on ground-centre distance, per frame) carries that person's random unit vector, drawn
     from SeedSequence([seed, sequence index, track id]); any other 3D row a fresh one (from
     SeedSequence([seed, sequence index])). Two rows of one person are then at squared distance
     0, of two people at about 2. Everything else in the file is kept. Refuses
     (``NoFusedFeature``, a SystemExit naming the file) a file whose 3D rows carry no
     ``features``: there is no feature width to copy."""
     from tracking.io.jrdb import JRDBDataset
+    from tracking.visualize import match_tracks_to_gt
 
     ds = JRDBDataset(data)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -405,8 +393,11 @@ def oracle_appearance_detections(
             lab = labels.get(int(f))
             lab_boxes = np.zeros((0, 7)) if lab is None else np.asarray(lab.boxes).reshape(-1, 7)
             lab_ids = np.zeros(0, np.int64) if lab is None else np.asarray(lab.track_id)
-            r, c = label_matches(boxes[rows], lab_boxes, ORACLE_APP_MATCH_M)
-            by_row = dict(zip(r.tolist(), c.tolist(), strict=True))
+            by_label = match_tracks_to_gt(
+                np.arange(len(lab_boxes)), lab_boxes[:, :2],
+                np.arange(len(rows)), boxes[rows, :2], ORACLE_APP_MATCH_M,
+            )  # fmt: skip
+            by_row = {i: c for c, i in by_label.items()}
             for i, row in enumerate(rows):
                 if i in by_row:
                     t = int(lab_ids[by_row[i]])

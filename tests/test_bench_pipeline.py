@@ -264,19 +264,6 @@ def test_detector_tiling_follows_the_panorama_height(bp):
     assert cfg["track"]["preset"] == "jrdb" and cfg["track"]["pictures"] is False
 
 
-def test_label_matches_is_a_gated_minimum_distance_assignment(bp):
-    boxes = np.zeros((3, 7))
-    boxes[:, :2] = [[0.0, 0.0], [1.0, 0.0], [5.0, 5.0]]
-    labels = np.zeros((2, 7))
-    labels[:, :2] = [[1.1, 0.0], [0.2, 0.1]]
-    rows, cols = bp.label_matches(boxes, labels, 0.5)
-    assert rows.tolist() == [0, 1] and cols.tolist() == [1, 0]
-    # the nearest pairing beyond the gate is dropped, not replaced by a farther one
-    rows, cols = bp.label_matches(boxes, labels, 0.15)
-    assert rows.tolist() == [1] and cols.tolist() == [0]
-    assert bp.label_matches(boxes, np.zeros((0, 7)), 0.5)[0].size == 0
-
-
 def test_oracle_appearance_gives_each_person_one_vector(bp, short_set, tmp_path, monkeypatch):
     test = bench_splits("tiny")["test"]
     monkeypatch.setattr(bp, "GT3D_NOISE", {**dict.fromkeys(bp.GT3D_NOISE, 0.0), "xy_m": 0.05})

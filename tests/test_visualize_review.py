@@ -78,6 +78,22 @@ def test_match_leaves_out_pairs_beyond_the_distance():
     assert m == {1: 10}
 
 
+def test_match_is_a_gated_minimum_distance_assignment():
+    """The oracle appearance variant (scripts/bench_pipeline.py) pairs detections with labels
+    by this: a minimum total distance, and a pair beyond the gate is dropped, not replaced."""
+    ids = np.array([7, 8, 9])
+    rows = np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 5.0]])
+    labels = np.array([[1.1, 0.0], [0.2, 0.1]])
+    assert match_tracks_to_gt(np.array([1, 2]), labels, ids, rows, 0.5) == {1: 8, 2: 7}
+    # within 0.15 m only label 2 and row 7 (0.22 m) fail; label 1 keeps row 8 (0.1 m)
+    assert match_tracks_to_gt(np.array([1, 2]), labels, ids, rows, 0.15) == {1: 8}
+    # the gate is inclusive: a pair at exactly the distance is kept
+    assert match_tracks_to_gt(np.array([1]), np.array([[0.5, 0.0]]), ids[:1], rows[:1], 0.5) == {
+        1: 7
+    }
+    assert match_tracks_to_gt(np.array([1]), labels[:1], ids[:0], rows[:0], 0.5) == {}
+
+
 def _timeline():
     gt = {
         0: (np.array([1]), np.array([[0.0, 0.0]])),
