@@ -139,6 +139,18 @@ kalman:
 #   often its person's (means of the two bundles: 4 50.27 / 66.09, 6 50.80 / 67.05, 8 50.94 /
 #   67.19, 10 50.89 / 66.94; with it n_term 16 51.18 / 67.09, 18 51.25 / 67.04, 22 51.36 / 66.77:
 #   n_term stays 14, MOTA falls past it). AB3DMOT-style association: 43.77 / 62.45 -> 44.58 / 63.98
+# And two score rules together (stop 25), on the same two val bundles:
+# - lifecycle.min_det_score 0.3 -> 0.1 with lifecycle.birth_min_score 0.5: every detection the
+#   detection block passes (its 2D score threshold is 0.1) enters association, but only one
+#   scoring 0.5 or more starts a track. On val (run5 bundle, this preset; exp/fnwhy4.py) 704 of
+#   the 4,560 missed labelled boxes had a detection within 0.5 m only below score 0.3. Means of the two bundles (min_det / birth): 0.3 / none 50.94 / 67.19,
+#   identity switches 214; 0.1 / 0.3 53.04 / 68.47; 0.1 / 0.4 53.20 / 69.03; 0.1 / 0.5 53.38 /
+#   69.34, 188; 0.1 / 0.6 53.22 / 69.38; 0.1 / 0.7 52.69 / 69.07; 0.15 / 0.5 52.82 / 69.27;
+#   0.2 / 0.5 52.55 / 69.18. The rest stays (n_init 2 53.28, 4 52.83; hit_min_prob 0.4 53.31,
+#   0.6 53.01; clutter 0.1 52.33, 0.02 52.48; n_term 18 53.60 / 68.81, MOTA lower). A separate
+#   round for the low-scored boxes after the main one, for unmatched confirmed tracks only: 52.47
+#   / 68.56; the same round accepting a box only at appearance LLR >= 3: 51.91 / 67.81.
+#   AB3DMOT-style association, which shares the lifecycle: 44.58 / 63.98 -> 47.32 / 65.91
 association:
   second_round_2d: false
   iou2d_temperature: 0.05
@@ -155,7 +167,8 @@ lifecycle:
   n_init: 3
   n_term: 14
   max_gap_s: 1.0
-  min_det_score: 0.3
+  min_det_score: 0.1
+  birth_min_score: 0.5
   min_box_points: 20
   hit_min_prob: 0.5
   reid_window_s: 5.0
