@@ -220,6 +220,7 @@ def _run_base_frame(args, sequences) -> int:
     """Track (name, frames) sequences in a base/ground frame and write npz + result files."""
     from models.fusion.calibration import calibrated_preset
     from tracking.box_models import CylindricalBoxModel
+    from tracking.empty_output import no_track_reason
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import SequenceTracks
     from tracking.tracker import Tracker
@@ -238,11 +239,16 @@ def _run_base_frame(args, sequences) -> int:
     formats = [f for f in args.formats.split(",") if f]
     count = 0
     skipped: dict[str, dict[str, int]] = {}
+    silent: dict[str, str] = {}
     for name, frames in sequences:
         tracker = Tracker(cfg, CylindricalBoxModel(camera) if camera is not None else None)
         sets = [tracker.step(fr) for fr in frames]
         tracks = SequenceTracks.from_tracksets(name, sets, [fr.frame for fr in frames])
         write_sequence_outputs(args.out, tracks, camera, formats)
+        reason = no_track_reason(name, tracker.stats, cfg, len(tracks.ids))
+        if reason is not None:
+            silent[name] = reason
+            log.warning("%s", reason)
         if tracker.stats.skipped_rows_3d or tracker.stats.skipped_rows_2d:
             skipped[name] = {
                 "rows_3d": int(tracker.stats.skipped_rows_3d),
@@ -258,9 +264,14 @@ def _run_base_frame(args, sequences) -> int:
     write_summary(
         args.out,
         {"command": args.command, "strict": bool(args.strict), "sequences": count,
-         "skipped_detection_rows": skipped},
+         "skipped_detection_rows": skipped, "sequences_without_tracks": silent},
     )  # fmt: skip
     print(f"tracked {count} sequences into {args.out}")
+    if silent:
+        print(
+            f"warning: no track written for {len(silent)} of {count} sequences with 3D "
+            f"detections ({', '.join(silent)}; the log and summary.json say why)"
+        )
     return 0
 
 

@@ -368,6 +368,7 @@ def track_source(
 ) -> SequenceReport:
     """One sequence (or bag) through the block and a fresh tracker; writes its outputs under
     --out (tracks, result files, detections, pictures) and returns its ``SequenceReport``."""
+    from tracking.empty_output import no_track_reason
     from tracking.pipeline.reference import LabelDetector
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import run_sequence
@@ -400,6 +401,9 @@ def track_source(
     )
     if pictures is not None:
         pictures.close()
+    reason = no_track_reason(source.name, tracker.stats, tracker.cfg, len(tracks.ids))
+    if reason is not None:
+        log.warning("%s", reason)
     write_sequence_outputs(
         args.out,
         tracks,
@@ -415,7 +419,13 @@ def _summary_line(name: str, report: SequenceReport) -> str:
         f"{name}: {report.frames} frames, {report.detections} detections "
         f"({report.detections_3d} with 3D), {report.frames / max(report.seconds, 1e-9):.1f} fps"
         + (f", skipped {report.skips}" if report.skips else "")
+        + (", NO TRACK REPORTED (the warning above says why)" if _silent(report) else "")
     )
+
+
+def _silent(report: SequenceReport) -> bool:
+    """A sequence with 3D detections whose tracker reported no box."""
+    return report.detections_3d > 0 and report.tracks_out == 0
 
 
 if __name__ == "__main__":

@@ -163,3 +163,39 @@ def test_installed_jrdb_recipe_trains_on_a_jrdb_download_twin(venv, tmp_path):
     assert "`Trainer.fit` stopped: `max_steps=1` reached." in out and "val/mAP" in out
     # the run folder lands under the launch folder: logs/<task_name: debug>/train/<time>/
     assert len(list(tmp_path.glob("logs/debug/train/*/train.log"))) == 1
+
+
+def test_installed_track_names_a_sequence_that_came_out_without_tracks(venv, tmp_path):
+    """``jrmot-track npz`` as installed, on one sequence whose detections all score under the
+    birth rule and one that tracks: exit 0 with both result files, a warning naming the silent
+    sequence and the rule, and summary.json listing it (an empty file is never silent)."""
+    import json
+
+    import numpy as np
+
+    from tracking.runners.npz import write_detections_npz
+    from tracking.types import Detections3D, FrameInput
+
+    dets = tmp_path / "dets"
+    dets.mkdir()
+    for name, score in (("quiet-000", 0.3), ("loud-001", 0.9)):
+        box = lambda f: np.array([[5.0 + 0.1 * f, 1, 0, 0.8, 0.6, 1.7, 0.0]])  # noqa: E731
+        frames = [FrameInput(f, Detections3D(box(f), np.array([score]))) for f in range(6)]
+        write_detections_npz(dets / f"{name}.npz", frames)
+    out = tmp_path / "out"
+    rule = ["--set", "lifecycle.birth_min_score=0.5"]
+    done = run([str(venv / "jrmot-track"), "npz", "--detections", str(dets), "--out", str(out),
+                *rule], cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (
+        "warning: no track written for 1 of 2 sequences with 3D detections (quiet-000; "
+        in done.stdout
+    ), done.stdout
+    assert "quiet-000: no track reported from 6 3D detections in 6 frames" in done.stderr
+    assert (
+        "lifecycle.birth_min_score=0.5" in done.stderr and "loud-001: no track" not in done.stderr
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["sequences_without_tracks"]) == ["quiet-000"]
+    assert (out / "jrdb" / "quiet-000.txt").read_text() == ""
+    assert (out / "jrdb" / "loud-001.txt").read_text() != ""

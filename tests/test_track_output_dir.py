@@ -110,3 +110,23 @@ def test_raw_and_jrdb_modes_are_staged_and_recorded_too(tmp_path):
     assert track_main(["jrdb", "--detections", str(labels), "--out", str(out)]) == 0
     assert json.loads((out / MANIFEST_NAME).read_text())["mode"] == "jrdb"
     assert (out / "jrdb" / "sample-000_0.txt").is_file()
+
+
+def test_raw_mode_names_a_sequence_whose_detections_started_no_track(tmp_path, capsys, caplog):
+    """The live pipeline's per-sequence line says NO TRACK REPORTED, and the log says which rule:
+    every label box scores 1, under a birth rule of 2."""
+    from datamodules.sample.config import SampleSetConfig
+    from datamodules.sample.generate import generate_sample_set
+
+    root = tmp_path / "jrdb"
+    generate_sample_set(root, SampleSetConfig(sequences=1, frames=3, width=376))
+    model_free = ["--detector", "labels", "--reid", "histogram", "--box3d", "centroid"]
+    model_free += ["--fusion", "concat", "--appearance", "reid", "--device", "cpu"]
+    argv = ["raw", "--root", str(root), "--out", str(tmp_path / "raw"), *model_free]
+    with caplog.at_level("WARNING", logger="jrmot.track_raw"):
+        assert track_main([*argv, "--set", "lifecycle.birth_min_score=2"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("sample-000_0:"))
+    assert line.endswith(", NO TRACK REPORTED (the warning above says why)")
+    (warning,) = [r.getMessage() for r in caplog.records if "no track reported" in r.getMessage()]
+    assert warning.startswith("sample-000_0: no track reported from ")
+    assert "36 outside every track scored under lifecycle.birth_min_score=2;" in warning

@@ -86,6 +86,9 @@ class TrackerStats:
     """Counters of what the tracker skipped or did (for logs and benchmarks)."""
 
     frames: int = 0
+    rows_3d: int = 0  # well-formed 3D detection rows given
+    below_min_det_score: int = 0  # ... of those, dropped on input under lifecycle.min_det_score
+    births_below_score: int = 0  # 3D detections outside every gate under birth_min_score
     skipped_rows_3d: int = 0
     skipped_rows_2d: int = 0
     dropped_boxes2d: int = 0
@@ -186,7 +189,10 @@ class Tracker:
         top = self._check_box_measure(d.top_z, n, 1, "top_z", frame)
         cen = self._check_box_measure(d.centroid, n, 2, "centroid", frame)
         out = Detections3D(boxes, scores, b2, feats, f2, pts, top, cen)
-        keep &= scores >= self.cfg.lifecycle.min_det_score
+        self.stats.rows_3d += int(keep.sum())
+        low = keep & (scores < self.cfg.lifecycle.min_det_score)
+        self.stats.below_min_det_score += int(low.sum())
+        keep &= ~low
         out = out if keep.all() else out.select(keep)
         cc, gc = self.cfg.centroid, self.cfg.ground
         if cc.radial_offset_m is not None:
@@ -520,6 +526,7 @@ class Tracker:
             self._tracks = tr.select(alive)
         if len(d3):
             born = birth_mask(gate3, d3.scores, self.cfg.lifecycle.birth_min_score)
+            self.stats.births_below_score += int((~gate3.any(axis=0) & ~born).sum())
             if born.any():
                 self._birth(d3.select(born))
 
