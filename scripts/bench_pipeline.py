@@ -342,16 +342,6 @@ def unit_vector(rng: np.random.Generator, dim: int) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def has_features(arrays) -> bool:
-    """Whether an NPZ's arrays carry a fused feature (``features`` (R, F)) with F > 0 for its
-    3D rows; a file without 3D rows has nothing to carry one (a sequence where the detector
-    found nobody), so it passes."""
-    if not np.asarray(arrays["has3d"]).astype(bool).any():
-        return True
-    f = arrays["features"] if "features" in arrays else None
-    return f is not None and f.ndim == 2 and f.shape[1] > 0
-
-
 class NoFusedFeature(SystemExit):
     """A detection file with 3D rows but no fused feature: the oracle has nothing to replace."""
 
@@ -377,13 +367,14 @@ def oracle_appearance_detections(
         src = dets_dir / f"{name}.npz"
         with np.load(src) as z:
             arrays = {key: z[key] for key in z.files}
-        if not has_features(arrays):
-            raise NoFusedFeature(f"{src}: no 'features' (R, F) key with F > 0, nothing to replace")
         frame, has3d = arrays["frame"], arrays["has3d"].astype(bool)
         if not has3d.any():  # nobody detected (its arrays may be flat): nothing to replace
             shutil.copyfile(src, out_dir / f"{name}.npz")
             continue
-        feat = arrays["features"].astype(np.float64)
+        feat = arrays.get("features")
+        if feat is None or feat.ndim != 2 or feat.shape[1] == 0:
+            raise NoFusedFeature(f"{src}: no 'features' (R, F) key with F > 0, nothing to replace")
+        feat = feat.astype(np.float64)
         boxes = arrays["boxes3d"].reshape(-1, 7)
         rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
         person: dict[int, np.ndarray] = {}
@@ -393,14 +384,13 @@ def oracle_appearance_detections(
             lab = labels.get(int(f))
             lab_boxes = np.zeros((0, 7)) if lab is None else np.asarray(lab.boxes).reshape(-1, 7)
             lab_ids = np.zeros(0, np.int64) if lab is None else np.asarray(lab.track_id)
-            by_label = match_tracks_to_gt(
-                np.arange(len(lab_boxes)), lab_boxes[:, :2],
-                np.arange(len(rows)), boxes[rows, :2], ORACLE_APP_MATCH_M,
-            )  # fmt: skip
-            by_row = {i: c for c, i in by_label.items()}
+            by_person = match_tracks_to_gt(
+                lab_ids, lab_boxes[:, :2], np.arange(len(rows)), boxes[rows, :2], ORACLE_APP_MATCH_M
+            )
+            person_of = {i: t for t, i in by_person.items()}  # row index in `rows` -> track id
             for i, row in enumerate(rows):
-                if i in by_row:
-                    t = int(lab_ids[by_row[i]])
+                if i in person_of:
+                    t = person_of[i]
                     if t not in person:
                         person[t] = unit_vector(
                             np.random.default_rng(np.random.SeedSequence([seed, k, t])),
