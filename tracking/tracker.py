@@ -535,9 +535,9 @@ class Tracker:
         deleted (``tracking.coincident``); returns the (T,) mask of them."""
         tr, mw = self._tracks, self.cfg.lifecycle.merge_within_m
         duplicate = np.zeros(len(tr.x), dtype=bool)
-        conf = np.flatnonzero(tr.state == CONFIRMED)
-        if mw is None or len(conf) < 2:
+        if mw is None:
             return duplicate
+        conf = np.flatnonzero(tr.state == CONFIRMED)
         duplicate[conf] = coincident(tr.x[conf, :2], tr.ids[conf], mw)
         tr.state[duplicate] = DELETED
         self.stats.duplicates_deleted += int(duplicate.sum())
