@@ -259,14 +259,14 @@ def _run(args: argparse.Namespace) -> int:
     seqmap: list[SeqmapEntry] = []
     args.out.mkdir(parents=True, exist_ok=True)
     for source in make_sources(args):
-        report = track_source(args, source, block, overrides, formats)
+        report, silent = track_source(args, source, block, overrides, formats)
         reports.append(report)
         _add_seqmap_row(args.out / SEQMAP_NAME, seqmap, source)
         # rewritten after every sequence: a later failure keeps what is done (in the staging folder)
         write_report(
             args.out / "timings.json", reports, {"device": str(device), "bundle": str(args.bundle)}
         )
-        print(_summary_line(source.name, report))
+        print(_summary_line(source.name, report, silent))
     if "leaderboard" in formats:
         from tracking.pipeline.results import LEADERBOARD_DIRS, complete_leaderboard
 
@@ -365,9 +365,11 @@ def track_source(
     block: DetectionBlock,
     overrides: dict,
     formats: list[str],
-) -> SequenceReport:
+) -> tuple[SequenceReport, bool]:
     """One sequence (or bag) through the block and a fresh tracker; writes its outputs under
-    --out (tracks, result files, detections, pictures) and returns its ``SequenceReport``."""
+    --out (tracks, result files, detections, pictures) and returns its ``SequenceReport`` and
+    whether it came out without a track despite 3D detections (then logged with the reason,
+    ``tracking.empty_output``)."""
     from tracking.empty_output import no_track_reason
     from tracking.pipeline.reference import LabelDetector
     from tracking.pipeline.results import write_sequence_outputs
@@ -411,21 +413,16 @@ def track_source(
         formats,
         detections=dets if args.save_detections else None,
     )
-    return report
+    return report, reason is not None
 
 
-def _summary_line(name: str, report: SequenceReport) -> str:
+def _summary_line(name: str, report: SequenceReport, silent: bool) -> str:
     return (
         f"{name}: {report.frames} frames, {report.detections} detections "
         f"({report.detections_3d} with 3D), {report.frames / max(report.seconds, 1e-9):.1f} fps"
         + (f", skipped {report.skips}" if report.skips else "")
-        + (", NO TRACK REPORTED (the warning above says why)" if _silent(report) else "")
+        + (", NO TRACK REPORTED (the warning above says why)" if silent else "")
     )
-
-
-def _silent(report: SequenceReport) -> bool:
-    """A sequence with 3D detections whose tracker reported no box."""
-    return report.detections_3d > 0 and report.tracks_out == 0
 
 
 if __name__ == "__main__":
