@@ -141,16 +141,17 @@ kalman:
 #   n_term stays 14, MOTA falls past it). AB3DMOT-style association: 43.77 / 62.45 -> 44.58 / 63.98
 # And two score rules together (stop 25), on the same two val bundles:
 # - lifecycle.min_det_score 0.3 -> 0.1 with lifecycle.birth_min_score 0.5: every detection the
-#   detection block passes (its 2D score threshold is 0.1) enters association, but only one
-#   scoring 0.5 or more starts a track. On val (run5 bundle, this preset; exp/fnwhy4.py) 704 of
-#   the 4,560 missed labelled boxes had a detection within 0.5 m only below score 0.3. Means of the two bundles (min_det / birth): 0.3 / none 50.94 / 67.19,
-#   identity switches 214; 0.1 / 0.3 53.04 / 68.47; 0.1 / 0.4 53.20 / 69.03; 0.1 / 0.5 53.38 /
-#   69.34, 188; 0.1 / 0.6 53.22 / 69.38; 0.1 / 0.7 52.69 / 69.07; 0.15 / 0.5 52.82 / 69.27;
-#   0.2 / 0.5 52.55 / 69.18. The rest stays (n_init 2 53.28, 4 52.83; hit_min_prob 0.4 53.31,
-#   0.6 53.01; clutter 0.1 52.33, 0.02 52.48; n_term 18 53.60 / 68.81, MOTA lower). A separate
-#   round for the low-scored boxes after the main one, for unmatched confirmed tracks only: 52.47
-#   / 68.56; the same round accepting a box only at appearance LLR >= 3: 51.91 / 67.81.
-#   AB3DMOT-style association, which shares the lifecycle: 44.58 / 63.98 -> 47.32 / 65.91
+#   detection block passes (its 2D score threshold is 0.1) enters association, but only one scoring
+#   0.5 or more starts a track. On val (run5 bundle, this preset; exp/fnwhy4.py), of the 4,560
+#   missed labelled boxes 577 had a 3D detection within 0.5 m only below score 0.3, and 127 a 2D box
+#   over their hull only below 0.3. Means of the two bundles (min_det / birth): 0.3 / none 50.94 /
+#   67.19, identity switches 214; 0.1 / 0.3 53.04 / 68.47; 0.1 / 0.4 53.20 / 69.03; 0.1 / 0.5 53.38
+#   / 69.34, 188; 0.1 / 0.6 53.22 / 69.38; 0.1 / 0.7 52.69 / 69.07; 0.15 / 0.5 52.82 / 69.27; 0.2 /
+#   0.5 52.55 / 69.18. The rest stays (n_init 2 53.28, 4 52.83; hit_min_prob 0.4 53.31, 0.6 53.01;
+#   clutter 0.1 52.33, 0.02 52.48; n_term 18 53.60 / 68.81, MOTA lower). Instead of this, a round
+#   for the low-scored boxes after the main one, for unmatched confirmed tracks only: 52.47 / 68.56;
+#   the same round accepting a box only at appearance LLR >= 3: 51.91 / 67.81. AB3DMOT-style
+#   association, which shares the lifecycle: 44.58 / 63.98 -> 47.32 / 65.91
 association:
   second_round_2d: false
   iou2d_temperature: 0.05
