@@ -120,6 +120,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="the bundle that made the detections: its appearance fit, for a preset with "
         "association.appearance_calibration=bundle",
     )
+    n.add_argument(
+        "--fit-scores", metavar="DETECTOR", default=None,
+        help="fit a score calibration (quantiles of the 3D rows' scores, no labels) on these "
+        "files, write OUT/scores.yaml naming DETECTOR, and exit",
+    )  # fmt: skip
+    _scores_arg(n)
     _tracker_args(n, "jrdb")
 
     j = sub.add_parser(
@@ -129,8 +135,17 @@ def build_parser() -> argparse.ArgumentParser:
     j.add_argument("--out", type=Path, required=True, help=OUT_HELP)
     j.add_argument("--jrdb-calib", type=Path, default=None)
     j.add_argument("--formats", default="jrdb,kitti")
+    _scores_arg(j)
     _tracker_args(j, "jrdb")
     return ap
+
+
+def _scores_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--scores", type=Path, default=None,
+        help="score calibration YAML of your detector (npz --fit-scores): replaces the preset's "
+        "scores section, so its score rules (calibrated ranks) mean the same on your detector",
+    )  # fmt: skip
 
 
 def fit_scores_cmd(args) -> int:
@@ -154,7 +169,8 @@ def fit_scores_cmd(args) -> int:
         lo, hi = cal.raw_range
         n = sum(len(s) for s in scores[c])
         print(f"{c}: {n} detections in {len(names)} sequences, scores [{lo:.6g}, {hi:.6g}]")
-    print(f"wrote {path} (use: jrmot-track kitti ... --scores {path})")
+    final = Path(getattr(args, "final_out", args.out)) / path.name
+    print(f"wrote {final} (use: jrmot-track kitti ... --scores {final})")
     return 0
 
 
@@ -223,11 +239,14 @@ def _run_base_frame(args, sequences) -> int:
     from tracking.empty_output import no_track_reason
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import SequenceTracks
+    from tracking.scores import calibration_overrides
     from tracking.tracker import Tracker
 
     overrides = parse_overrides(args.set)
     if args.strict:
         overrides["on_bad_detection"] = "raise"
+    if args.scores is not None:
+        overrides.update(calibration_overrides(args.scores))
     # only `npz` has a bundle and features; the others' presets must not ask for the fit
     bundle, appearance = getattr(args, "bundle", None), getattr(args, "appearance", "fused")
     cfg, _ = calibrated_preset(args.preset, overrides, bundle, appearance)
@@ -240,11 +259,15 @@ def _run_base_frame(args, sequences) -> int:
     count = 0
     skipped: dict[str, dict[str, int]] = {}
     silent: dict[str, str] = {}
+    off_scale: list[str] = []  # sequences whose raw 3D scores the preset's table does not fit
     for name, frames in sequences:
-        tracker = Tracker(cfg, CylindricalBoxModel(camera) if camera is not None else None)
+        model = CylindricalBoxModel(camera) if camera is not None else None
+        tracker = Tracker(cfg, model, calibrate_scores=True)
         sets = [tracker.step(fr) for fr in frames]
         tracks = SequenceTracks.from_tracksets(name, sets, [fr.frame for fr in frames])
         write_sequence_outputs(args.out, tracks, camera, formats)
+        if tracker.stats.scores_off_scale:
+            off_scale.append(name)
         reason = no_track_reason(name, tracker.stats, cfg, len(tracks.ids))
         if reason is not None:
             silent[name] = reason
@@ -264,9 +287,17 @@ def _run_base_frame(args, sequences) -> int:
     write_summary(
         args.out,
         {"command": args.command, "strict": bool(args.strict), "sequences": count,
-         "skipped_detection_rows": skipped, "sequences_without_tracks": silent},
+         "skipped_detection_rows": skipped, "sequences_without_tracks": silent,
+         "sequences_off_score_scale": off_scale},
     )  # fmt: skip
     print(f"tracked {count} sequences into {args.out}")
+    if off_scale:
+        print(
+            f"warning: the 3D scores of {len(off_scale)} of {count} sequences "
+            f"({', '.join(off_scale)}) do not look like those of detector "
+            f"{cfg.scores.detector!r}, whose score table the preset's rules read; fit yours "
+            "(jrmot-track npz --fit-scores) and pass it with --scores"
+        )
     if silent:
         print(
             f"warning: no track written for {len(silent)} of {count} sequences with 3D "
@@ -284,10 +315,36 @@ def _npz_files(paths: list[Path]) -> list[Path]:
     return out
 
 
+def fit_npz_scores_cmd(args, files: list[Path]) -> int:
+    """``npz --fit-scores``: quantiles of the 3D rows' scores over the files (no labels)."""
+    from tracking.runners.npz import read_detections_npz
+    from tracking.scores import JRDB_CLASS, calibrations_to_yaml, fit_calibrations
+
+    parts: list[np.ndarray] = []
+    for p in files:
+        _, frames = read_detections_npz(p)
+        parts.extend(fr.dets3d.scores for fr in frames)
+    try:
+        cals = fit_calibrations({JRDB_CLASS: parts}, args.fit_scores)
+    except ValueError as e:
+        raise SystemExit(f"{len(files)} files under {args.detections}: {e}") from e
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "scores.yaml"
+    path.write_text(calibrations_to_yaml(cals))
+    lo, hi = cals[JRDB_CLASS].raw_range
+    n = sum(len(s) for s in parts)
+    print(f"{JRDB_CLASS}: {n} 3D detections in {len(files)} files, scores [{lo:.6g}, {hi:.6g}]")
+    final = Path(getattr(args, "final_out", args.out)) / path.name
+    print(f"wrote {final} (use: jrmot-track npz|jrdb|raw ... --scores {final})")
+    return 0
+
+
 def run_npz_cmd(args) -> int:
     from tracking.runners.npz import read_detections_npz
 
     files = _npz_files(args.detections)
+    if args.fit_scores:
+        return fit_npz_scores_cmd(args, files)
     return _run_base_frame(
         args, (read_detections_npz(p, appearance=args.appearance) for p in files)
     )

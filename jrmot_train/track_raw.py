@@ -147,6 +147,11 @@ def _add_tracker_args(trk) -> None:
         metavar="KEY=VALUE",
         help="tracker config override (repeat)",
     )
+    trk.add_argument(
+        "--scores", type=Path, default=None,
+        help="score calibration YAML of your detector (jrmot-track npz --fit-scores on its saved "
+        "detections): replaces the preset's scores section",
+    )  # fmt: skip
 
 
 def _add_output_args(out) -> None:
@@ -330,8 +335,11 @@ def _tracker_overrides(args: argparse.Namespace) -> dict:
     the features this run makes (a stand-in stage replaced a trained one)."""
     from models.fusion.calibration import calibrated_overrides
     from tracking.config import load_preset
+    from tracking.scores import calibration_overrides
 
     overrides = parse_overrides(args.set)
+    if args.scores is not None:
+        overrides.update(calibration_overrides(args.scores))
     cfg = load_preset(args.preset).override(overrides)
     stand_ins = _stand_ins(args)
     if cfg.association.appearance_calibration == "bundle" and stand_ins:

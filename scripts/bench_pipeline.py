@@ -55,6 +55,10 @@ AB3DMOT_ASSOCIATION = {
 # the single most likely joint event per cluster (hard 0/1 assignment, global nearest
 # neighbour, as AB3DMOT's Hungarian) instead of JPDA's marginals over every joint event
 HARD_ASSIGNMENT = {"association.method": "mbest", "association.m_best": 1}
+# boxes made from labels all score 1, off the preset's detector scale (its score calibration
+# would warn): they enter as raw scores, which every score rule of the preset passes either way
+LABEL_SCORES: dict[str, list] = {"scores.quantiles": []}
+ORACLE_AB3D_SPEC = {"tracker": {**AB3DMOT_ASSOCIATION, **LABEL_SCORES}}
 VARIANTS: dict[str, dict] = {
     "jrmot": {},
     "ab3dmot_style": {"tracker": AB3DMOT_ASSOCIATION},
@@ -89,7 +93,7 @@ VARIANTS: dict[str, dict] = {
     "reid_feature_only": {"pipeline": {"appearance": "reid"}},
     "f3d_feature_only": {"pipeline": {"appearance": "f3d"}},
     "gnn_association": {"tracker": HARD_ASSIGNMENT},
-    "oracle_2d": {"pipeline": {"detector": "labels"}},
+    "oracle_2d": {"pipeline": {"detector": "labels"}, "tracker": LABEL_SCORES},
 }
 # the full pipeline's saved detections with each 3D row's appearance feature replaced by its
 # person's (oracle_appearance_detections): how much better appearance could still make it
@@ -98,7 +102,7 @@ ORACLE_APP = "oracle_appearance"
 # (Hungarian per frame); the label boxes of people are ~0.5 m across
 ORACLE_APP_MATCH_M = 0.5
 # the ground-truth 3D boxes with noise carry no appearance feature (see gt3d_detections)
-GT3D_SPEC = {"tracker": {"association.use_appearance": False}}
+GT3D_SPEC = {"tracker": {"association.use_appearance": False, **LABEL_SCORES}}
 # i.i.d. per box and frame. Note: with 0.10 m in x/y the val-tuned `jrdb_sample` preset (sharp
 # IoU likelihood, high clutter) starts almost no tracks (2 of 9 on a tiny sequence), `jrdb` all
 GT3D_NOISE = {"xy_m": 0.05, "z_m": 0.05, "size_frac": 0.05, "yaw_rad": 0.15, "drop": 0.05}
@@ -445,7 +449,7 @@ def track_oracle_baseline(d, tracks_root: Path | None = None) -> Path | None:
     dets = d.out / "tracks" / "oracle_2d" / "detections"
     if not dets.is_dir():
         return None
-    _track_variant_from_detections(d, ORACLE_AB3D, VARIANTS["ab3dmot_style"], dets, tracks_root)
+    _track_variant_from_detections(d, ORACLE_AB3D, ORACLE_AB3D_SPEC, dets, tracks_root)
     return (tracks_root or d.out / "tracks") / ORACLE_AB3D
 
 
@@ -785,7 +789,7 @@ def run_result(
             **VARIANTS,
             GT3D: {**GT3D_SPEC, "noise": GT3D_NOISE},
             GT3D_JRDB: {**GT3D_SPEC, "noise": GT3D_NOISE, "preset": "jrdb"},
-            ORACLE_AB3D: {**VARIANTS["ab3dmot_style"], "detections": "oracle_2d"},
+            ORACLE_AB3D: {**ORACLE_AB3D_SPEC, "detections": "oracle_2d"},
             ORACLE_APP: {"features": "oracle (labels)", "match_m": ORACLE_APP_MATCH_M},
         },
         "summary": table,

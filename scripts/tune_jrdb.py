@@ -91,7 +91,7 @@ def run_and_score(
     with tempfile.TemporaryDirectory() as tmp:
         for name, frames in sequences:
             frames = threshold_frames(frames, score_threshold)
-            tracker = Tracker(cfg, CylindricalBoxModel(camera))
+            tracker = Tracker(cfg, CylindricalBoxModel(camera), calibrate_scores=True)
             sets = [tracker.step(fr) for fr in frames]
             tracks = SequenceTracks.from_tracksets(name, sets, [fr.frame for fr in frames])
             write_sequence_outputs(Path(tmp), tracks, camera, ["jrdb"])

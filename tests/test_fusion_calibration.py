@@ -216,6 +216,14 @@ def test_raw_mode_refuses_the_bundle_fit_for_features_a_stand_in_made(tmp_path):
     with pytest.raises(SystemExit, match=r"--reid histogram"):
         overrides("--preset", "jrdb_bench", "--appearance", "reid", "--reid", "histogram")
     assert overrides("--preset", "jrdb", "--fusion", "concat") == {}  # 'preset': no fit read
+    # --scores: the detector's score calibration joins the fit (the tracker maps scores with it)
+    scores = tmp_path / "scores.yaml"
+    scores.write_text("Pedestrian: {detector: frcnn, quantiles: [0.05, 0.5, 0.99]}\n")
+    assert overrides("--preset", "jrdb_bench", "--scores", str(scores)) == {
+        **fit,
+        "scores.detector": "frcnn",
+        "scores.quantiles": [0.05, 0.5, 0.99],
+    }
 
 
 def test_fusion_validation_records_one_fit_per_feature():

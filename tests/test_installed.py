@@ -199,3 +199,66 @@ def test_installed_track_names_a_sequence_that_came_out_without_tracks(venv, tmp
     assert list(summary["sequences_without_tracks"]) == ["quiet-000"]
     assert (out / "jrdb" / "quiet-000.txt").read_text() == ""
     assert (out / "jrdb" / "loud-001.txt").read_text() != ""
+
+
+def test_installed_track_fits_a_second_detectors_scores_and_tracks_the_same(venv, tmp_path):
+    """``jrmot-track npz --fit-scores`` as installed, on one detector's files and on a second
+    detector's (the same boxes, scores on another scale: 8 s - 2, logits rather than
+    probabilities): tracked with each one's own fit (``--scores``), a rank rule keeps the same
+    boxes, so the result files are identical; with the first detector's table the second one's
+    scores are named off scale."""
+    import json
+
+    import numpy as np
+
+    from tracking.runners.npz import write_detections_npz
+    from tracking.types import Detections3D, FrameInput
+
+    rng = np.random.default_rng(7)
+    level = np.array([0.2, 0.35, 0.6, 0.8, 0.95])  # each person's mean score
+    for det, scale in (("a", lambda s: s), ("b", lambda s: 8.0 * s - 2.0)):
+        folder = tmp_path / det
+        folder.mkdir()
+        for seq in ("hall-000", "hall-001"):
+            frames = []
+            for f in range(20):
+                boxes = np.zeros((5, 7))
+                boxes[:, 0], boxes[:, 1] = 6.0 + 0.05 * f, 3.0 * np.arange(5)
+                boxes[:, 3:6] = [0.6, 0.6, 1.7]
+                s = np.clip(level + rng.normal(0, 0.03, 5), 0.1, 1.0)
+                frames.append(FrameInput(f, Detections3D(boxes, scale(s))))
+            write_detections_npz(folder / f"{seq}.npz", frames)
+        rng = np.random.default_rng(7)  # the same scores for the second detector
+    track = [str(venv / "jrmot-track"), "npz", "--formats", "jrdb"]
+    rule = ["--set", "lifecycle.birth_min_score=0.5", "--set", "lifecycle.n_init=1"]
+
+    def npz(det: str, out: str, *extra: str) -> subprocess.CompletedProcess:
+        argv = [*track, "--detections", str(tmp_path / det), "--out", str(tmp_path / out)]
+        return run([*argv, *extra], cwd=tmp_path)
+
+    for det in ("a", "b"):
+        fit = npz(det, f"fit_{det}", "--fit-scores", f"yolo_{det}")
+        assert fit.returncode == 0, fit.stderr[-3000:]
+        assert "Pedestrian: 200 3D detections in 2 files" in fit.stdout
+        assert f"wrote {tmp_path / f'fit_{det}' / 'scores.yaml'}" in fit.stdout
+        done = npz(
+            det, f"out_{det}", "--scores", str(tmp_path / f"fit_{det}" / "scores.yaml"), *rule
+        )
+        assert done.returncode == 0, done.stderr[-3000:]
+        assert "SCORE SCALE MISMATCH" not in done.stderr
+    for seq in ("hall-000", "hall-001"):
+        a = (tmp_path / "out_a" / "jrdb" / f"{seq}.txt").read_text()
+        assert a and a == (tmp_path / "out_b" / "jrdb" / f"{seq}.txt").read_text()
+    # the rank rule keeps the top half of the people: 3 of 5 tracks a sequence (ids 1-3)
+    ids = {line.split()[1] for line in a.splitlines()}
+    assert ids == {"1", "2", "3"}, ids
+    wrong = npz("b", "out_w", "--scores", str(tmp_path / "fit_a" / "scores.yaml"), *rule)
+    assert wrong.returncode == 0 and "SCORE SCALE MISMATCH" in wrong.stderr, wrong.stderr[-3000:]
+    assert (
+        "warning: the 3D scores of 2 of 2 sequences (hall-000, hall-001) do not look like those "
+        "of detector 'yolo_a'" in wrong.stdout
+    ), wrong.stdout
+    summary = json.loads((tmp_path / "out_w" / "summary.json").read_text())
+    assert summary["sequences_off_score_scale"] == ["hall-000", "hall-001"]
+    right = json.loads((tmp_path / "out_b" / "summary.json").read_text())
+    assert right["sequences_off_score_scale"] == []

@@ -2,8 +2,8 @@
 
 A tracker whose score rules are in another detector's units reports nothing, and the runner
 would write empty result files and exit 0: a preset tuned for one 2D detector's probabilities
-(``jrdb_bench``: ``lifecycle.birth_min_score`` 0.5) given a detector whose scores all lie under
-0.5 starts no track. The runners call ``no_track_reason`` after each sequence and log what it
+(``jrdb_sample``'s raw rules, or ``jrdb_bench``'s calibrated ones read with the benchmark YOLO's
+table) given a detector whose scores all lie under its birth rule starts no track. The runners call ``no_track_reason`` after each sequence and log what it
 returns; the KITTI runner has its own per-class check (``tracking.runners.kitti``).
 """
 
@@ -33,5 +33,15 @@ def no_track_reason(
         f"{lc.min_det_score}{thin}, {stats.births_below_score} outside every track scored under "
         f"lifecycle.birth_min_score={lc.birth_min_score}; {stats.births} tracks started, none "
         f"reported (lifecycle.n_init={lc.n_init}, output.min_mean_score={oc.min_mean_score}). "
-        "Score rules in one detector's raw units may not fit this detector's scores"
+        + _scale_hint(cfg)
     )
+
+
+def _scale_hint(cfg: TrackerConfig) -> str:
+    """What the score rules are measured in, and what to do when the detector differs."""
+    if cfg.scores.quantiles:
+        return (
+            f"The score rules are calibrated ranks of detector {cfg.scores.detector!r}; for "
+            "another detector fit its own (jrmot-track npz --fit-scores) and pass it with --scores"
+        )
+    return "Score rules in one detector's raw units may not fit this detector's scores"

@@ -35,6 +35,10 @@ DEFAULT_LEVELS = 100  # K: 101 knots, calibrated scores on a 0.01 grid
 # the fitted range, or when they cover less than this calibrated width between their 5% and 95%
 # quantiles (a [0, 1] PV-RCNN run under PointRCNN's table: about 0.06)
 OUT_OF_RANGE_FRACTION = 0.02
+# a score counts as outside the fitted range only beyond this fraction of the range's width past
+# either end: probabilities saturate near 1, and a sequence's most confident boxes can lie a
+# hair above the fit's maximum (the benchmark YOLO: 0.99998 over a fitted 0.99996)
+RANGE_TOLERANCE = 0.01
 MIN_CALIBRATED_SPREAD = 0.15
 MIN_DETECTIONS_TO_CHECK = 50
 
@@ -104,7 +108,8 @@ class ScoreCalibration:
         if len(s) < MIN_DETECTIONS_TO_CHECK:
             return None
         lo, hi = self.raw_range
-        out = float(np.mean((s < lo) | (s > hi)))
+        tol = RANGE_TOLERANCE * (hi - lo)
+        out = float(np.mean((s < lo - tol) | (s > hi + tol)))
         c5, c95 = self(np.quantile(s, [0.05, 0.95]))
         if out > OUT_OF_RANGE_FRACTION:
             why = f"{100 * out:.1f}% of them lie outside its fitted range"
@@ -131,8 +136,8 @@ class ScoreCalibration:
             log.warning(
                 "SCORE SCALE MISMATCH in %s (%s): %s. The score rules of this preset are "
                 "expressed in this detector's quantiles and will keep the wrong boxes; fit a "
-                "calibration for your detector (jrmot-track kitti --fit-scores) and pass it "
-                "with --scores.",
+                "calibration for your detector (jrmot-track kitti or npz --fit-scores) and "
+                "pass it with --scores.",
                 what,
                 self.where or "preset",
                 why,
@@ -172,3 +177,28 @@ def flow_list(values: Iterable[float], indent: int = 4, per_line: int = 10) -> s
     rows = [", ".join(v[i : i + per_line]) for i in range(0, len(v), per_line)]
     pad = " " * indent
     return "[\n" + ",\n".join(pad + r for r in rows) + ",\n" + pad[:-2] + "]"
+
+
+# the class key of a JRDB-path calibration file (one class: people), as KITTI names it
+JRDB_CLASS = "Pedestrian"
+
+
+def calibration_overrides(path, cls: str = JRDB_CLASS) -> dict:
+    """``{'scores.detector': ..., 'scores.quantiles': [...]}`` from a calibration YAML
+    (``calibrations_to_yaml``), for ``TrackerConfig.override``; ConfigError naming the file
+    and the class when it has none or the quantiles are not a valid fit."""
+    from pathlib import Path
+
+    import yaml
+
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8")) or {}
+    except (OSError, yaml.YAMLError) as e:
+        raise ConfigError(f"{p}: cannot read the score calibration: {e}") from e
+    entry = data.get(cls) if isinstance(data, dict) else None
+    if not isinstance(entry, dict) or "quantiles" not in entry:
+        raise ConfigError(f"{p}: no score calibration for class {cls!r} (keys: {list(data)})")
+    cfg = ScoresConfig(str(entry.get("detector", "")), [float(v) for v in entry["quantiles"]])
+    ScoreCalibration.from_config(cfg, f"{p}:{cls}")  # validates
+    return {"scores.detector": cfg.detector, "scores.quantiles": cfg.quantiles}

@@ -54,6 +54,7 @@ from tracking.lifecycle import (
     optional_column,
 )
 from tracking.lost_tracks import LostTracks, max_feature_distance2
+from tracking.scores import MIN_DETECTIONS_TO_CHECK, ScoreCalibration
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackerInputError, TrackSet
 
 log = logging.getLogger(__name__)
@@ -89,6 +90,8 @@ class TrackerStats:
     rows_3d: int = 0  # well-formed 3D detection rows given
     below_min_det_score: int = 0  # ... of those, dropped on input under lifecycle.min_det_score
     births_below_score: int = 0  # 3D detections outside every gate under birth_min_score
+    # 1: the raw 3D scores did not look like config.scores' detector (calibrate_scores; logged)
+    scores_off_scale: int = 0
     skipped_rows_3d: int = 0
     skipped_rows_2d: int = 0
     dropped_boxes2d: int = 0
@@ -124,8 +127,22 @@ class Tracker:
     ``CylindricalBoxModel`` for JRDB); without one the 2D update and the 2D-only round are off.
     """
 
-    def __init__(self, config: TrackerConfig, box_model: BoxModel | None = None) -> None:
+    def __init__(
+        self,
+        config: TrackerConfig,
+        box_model: BoxModel | None = None,
+        *,
+        calibrate_scores: bool = False,
+    ) -> None:
+        """``calibrate_scores``: map each 3D detection score through ``config.scores`` on input
+        (``tracking.scores``; a no-op for a preset without quantiles), as the JRDB builders do.
+        Off by default: the KITTI runner maps its scores itself, with a check per sequence."""
         self.cfg = config
+        self._calibration = (
+            ScoreCalibration.from_config(config.scores, "the preset's scores table")
+            if calibrate_scores
+            else None
+        )
         kc = config.kalman
         su, sv = (float(v) for v in kc.hull_scale_2d)
         if box_model is not None and (su, sv) != (1.0, 1.0):
@@ -168,6 +185,8 @@ class Tracker:
         self.clock.reset()
         self._lost = LostTracks()
         self.stats = TrackerStats()
+        # raw 3D scores until the scale check has enough of them (None: checked)
+        self._raw_scores: list[np.ndarray] | None = []
 
     # ------------------------------------------------------------------ input checks
     def _bad(self, msg: str, kind: str) -> None:
@@ -182,6 +201,8 @@ class Tracker:
         boxes, scores = self._check_boxes3d(d, frame)
         n = len(boxes)
         keep = self._valid_rows3d(boxes, scores, frame)
+        if self._calibration is not None:
+            scores = self._calibrate(scores, keep, frame)
         feats = self._check_feat3d(d.features, n, frame, keep)
         b2 = self._check_boxes2d_of_3d(d.boxes2d, n, frame)
         f2 = self._check_feat2d(d.features2d, n, frame, "dets3d.features2d")
@@ -206,6 +227,22 @@ class Tracker:
                 out, "top_z", "ground.z_m", lambda b, t: stand_on_ground(b, t, gc),
                 ("ground_top_heights", "ground_own_heights", "ground_rows_without_top_z"),
             )  # fmt: skip
+        return out
+
+    def _calibrate(self, scores: FloatArray, keep: np.ndarray, frame: int) -> FloatArray:
+        """Raw scores -> calibrated ranks (rows not kept pass through). The raw scores of the
+        first frames are checked once against the fit, as soon as there are enough of them."""
+        cal = self._calibration
+        assert cal is not None
+        if self._raw_scores is not None:
+            self._raw_scores.append(scores[keep])
+            seen = np.concatenate(self._raw_scores)
+            if len(seen) >= MIN_DETECTIONS_TO_CHECK:
+                self._raw_scores = None
+                if cal.check(seen, f"the first {len(seen)} 3D detections, up to frame {frame}"):
+                    self.stats.scores_off_scale = 1
+        out = scores.copy()
+        out[keep] = cal(scores[keep])
         return out
 
     def _check_box_measure(
