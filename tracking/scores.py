@@ -22,8 +22,11 @@ from __future__ import annotations
 import logging
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 
 from tracking.config import ConfigError, ScoresConfig
 
@@ -183,14 +186,10 @@ def flow_list(values: Iterable[float], indent: int = 4, per_line: int = 10) -> s
 JRDB_CLASS = "Pedestrian"
 
 
-def calibration_overrides(path, cls: str = JRDB_CLASS) -> dict:
+def calibration_overrides(path: Path | str, cls: str = JRDB_CLASS) -> dict[str, Any]:
     """``{'scores.detector': ..., 'scores.quantiles': [...]}`` from a calibration YAML
     (``calibrations_to_yaml``), for ``TrackerConfig.override``; ConfigError naming the file
     and the class when it has none or the quantiles are not a valid fit."""
-    from pathlib import Path
-
-    import yaml
-
     p = Path(path)
     try:
         data = yaml.safe_load(p.read_text(encoding="utf-8")) or {}

@@ -236,8 +236,8 @@ class Tracker:
         assert cal is not None
         if self._raw_scores is not None:
             self._raw_scores.append(scores[keep])
-            seen = np.concatenate(self._raw_scores)
-            if len(seen) >= MIN_DETECTIONS_TO_CHECK:
+            if sum(map(len, self._raw_scores)) >= MIN_DETECTIONS_TO_CHECK:
+                seen = np.concatenate(self._raw_scores)
                 self._raw_scores = None
                 if cal.check(seen, f"the first {len(seen)} 3D detections, up to frame {frame}"):
                     self.stats.scores_off_scale = 1
