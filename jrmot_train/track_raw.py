@@ -264,14 +264,14 @@ def _run(args: argparse.Namespace) -> int:
     seqmap: list[SeqmapEntry] = []
     args.out.mkdir(parents=True, exist_ok=True)
     for source in make_sources(args):
-        report, silent = track_source(args, source, block, overrides, formats)
+        report, marks = track_source(args, source, block, overrides, formats)
         reports.append(report)
         _add_seqmap_row(args.out / SEQMAP_NAME, seqmap, source)
         # rewritten after every sequence: a later failure keeps what is done (in the staging folder)
         write_report(
             args.out / "timings.json", reports, {"device": str(device), "bundle": str(args.bundle)}
         )
-        print(_summary_line(source.name, report, silent))
+        print(_summary_line(source.name, report, marks))
     if "leaderboard" in formats:
         from tracking.pipeline.results import LEADERBOARD_DIRS, complete_leaderboard
 
@@ -373,11 +373,12 @@ def track_source(
     block: DetectionBlock,
     overrides: dict,
     formats: list[str],
-) -> tuple[SequenceReport, bool]:
+) -> tuple[SequenceReport, list[str]]:
     """One sequence (or bag) through the block and a fresh tracker; writes its outputs under
     --out (tracks, result files, detections, pictures) and returns its ``SequenceReport`` and
-    whether it came out without a track despite 3D detections (then logged with the reason,
-    ``tracking.empty_output``)."""
+    the marks for its summary line: ``NO_TRACK`` when it came out without a track despite 3D
+    detections (logged with the reason, ``tracking.empty_output``), ``OFF_SCALE`` when its raw
+    3D scores did not fit the preset's score table (logged by ``tracking.scores``)."""
     from tracking.empty_output import no_track_reason
     from tracking.pipeline.reference import LabelDetector
     from tracking.pipeline.results import write_sequence_outputs
@@ -414,6 +415,9 @@ def track_source(
     reason = no_track_reason(source.name, tracker.stats, tracker.cfg, len(tracks.ids))
     if reason is not None:
         log.warning("%s", reason)
+    marks = [NO_TRACK] if reason is not None else []
+    if tracker.stats.scores_off_scale:
+        marks.append(OFF_SCALE)
     write_sequence_outputs(
         args.out,
         tracks,
@@ -421,15 +425,20 @@ def track_source(
         formats,
         detections=dets if args.save_detections else None,
     )
-    return report, reason is not None
+    return report, marks
 
 
-def _summary_line(name: str, report: SequenceReport, silent: bool) -> str:
+# what a sequence's summary line ends with when the tracker warned about it
+NO_TRACK = "NO TRACK REPORTED (the warning above says why)"
+OFF_SCALE = "SCORES OFF THE PRESET'S DETECTOR SCALE (the warning above says which; --scores)"
+
+
+def _summary_line(name: str, report: SequenceReport, marks: list[str]) -> str:
     return (
         f"{name}: {report.frames} frames, {report.detections} detections "
         f"({report.detections_3d} with 3D), {report.frames / max(report.seconds, 1e-9):.1f} fps"
         + (f", skipped {report.skips}" if report.skips else "")
-        + (", NO TRACK REPORTED (the warning above says why)" if silent else "")
+        + "".join(f", {m}" for m in marks)
     )
 
 

@@ -130,3 +130,30 @@ def test_raw_mode_names_a_sequence_whose_detections_started_no_track(tmp_path, c
     (warning,) = [r.getMessage() for r in caplog.records if "no track reported" in r.getMessage()]
     assert warning.startswith("sample-000_0: no track reported from ")
     assert "36 outside every track scored under lifecycle.birth_min_score=2;" in warning
+
+
+def test_raw_mode_marks_a_sequence_whose_scores_do_not_fit_the_score_table(
+    tmp_path, capsys, caplog
+):
+    """``--scores`` with another detector's table (raw scores 5-7) on label boxes that all score
+    1: the tracker warns once the sequence has 50 scores, and the sequence's line says so."""
+    from datamodules.sample.config import SampleSetConfig
+    from datamodules.sample.generate import generate_sample_set
+
+    root = tmp_path / "jrdb"
+    generate_sample_set(root, SampleSetConfig(sequences=1, frames=5, width=376))
+    table = tmp_path / "scores.yaml"
+    table.write_text("Pedestrian: {detector: other, quantiles: [5.0, 6.0, 7.0]}\n")
+    model_free = ["--detector", "labels", "--reid", "histogram", "--box3d", "centroid"]
+    model_free += ["--fusion", "concat", "--appearance", "reid", "--device", "cpu"]
+    argv = ["raw", "--root", str(root), "--out", str(tmp_path / "raw"), *model_free]
+    with caplog.at_level("WARNING", logger="tracking.scores"):
+        assert track_main([*argv, "--scores", str(table)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("sample-000_0:"))
+    assert line.endswith(
+        ", SCORES OFF THE PRESET'S DETECTOR SCALE (the warning above says which; --scores)"
+    )
+    (warning,) = [
+        r.getMessage() for r in caplog.records if "SCORE SCALE MISMATCH" in r.getMessage()
+    ]
+    assert "do not match detector 'other'" in warning and "100.0% of them lie outside" in warning
