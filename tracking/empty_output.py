@@ -3,8 +3,9 @@
 A tracker whose score rules are in another detector's units reports nothing, and the runner
 would write empty result files and exit 0: a preset tuned for one 2D detector's probabilities
 (``jrdb_sample``'s raw rules, or ``jrdb_bench``'s calibrated ones read with the benchmark YOLO's
-table) given a detector whose scores all lie under its birth rule starts no track. The runners call ``no_track_reason`` after each sequence and log what it
-returns; the KITTI runner has its own per-class check (``tracking.runners.kitti``).
+table) given a detector whose scores all lie under its birth rule starts no track. The runners
+call ``no_track_reason`` after each sequence and log what it returns; the KITTI runner has its
+own per-class check (``tracking.runners.kitti``).
 """
 
 from __future__ import annotations

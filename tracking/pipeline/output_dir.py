@@ -78,9 +78,9 @@ def run_into_out(
     """``run(args)`` with ``args.out`` pointing at a staging folder; on success the staging folder
     replaces the real ``--out`` (``args.out`` is restored either way). Returns ``run``'s code."""
     out = Path(args.out)
-    args.final_out = out  # where the results will be, for messages that name a file there
     with staged_output(out, run_record(mode, argv, args)) as staging:
-        args.out = staging
+        # args.final_out: where the results will be, for messages that name a file there
+        args.out, args.final_out = staging, out
         try:
             code = run(args)
         finally:
