@@ -32,7 +32,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from tracking.config import ConfigError, parse_overrides
 
@@ -174,19 +173,10 @@ def fit_scores_cmd(args) -> int:
     return 0
 
 
-def _scores_from_file(path: Path, classes: list[str]) -> dict:
-    from tracking.config import TrackerConfig
-
-    data = yaml.safe_load(path.read_text()) or {}
-    missing = [c for c in classes if c not in data]
-    if missing:
-        raise ConfigError(f"{path}: no score calibration for class(es) {missing}")
-    return {c: TrackerConfig.from_dict({"scores": data[c]}, f"{path}:{c}").scores for c in classes}
-
-
 def run_kitti_cmd(args) -> int:
     from tracking.config import load_preset
     from tracking.runners.kitti import KittiRunnerConfig, run_kitti_report
+    from tracking.scores import read_calibrations
 
     if args.fit_scores:
         return fit_scores_cmd(args)
@@ -200,7 +190,7 @@ def run_kitti_cmd(args) -> int:
 
     configs = {c: load_preset(preset(c)).override(overrides) for c in args.classes}
     if args.scores is not None:
-        for c, sc in _scores_from_file(args.scores, args.classes).items():
+        for c, sc in read_calibrations(args.scores, args.classes).items():
             configs[c].scores = sc
     rc = KittiRunnerConfig(
         use_rrc=not args.no_rrc, mode=args.mode, on_bad_line="raise" if args.strict else "skip"

@@ -88,7 +88,7 @@ def test_calibration_file_gives_the_overrides_and_names_what_is_wrong(tmp_path):
     cars = tmp_path / "cars.yaml"
     cars.write_text(calibrations_to_yaml({"Car": cal}))
     with pytest.raises(
-        ConfigError, match=r"cars.yaml: no score calibration for class 'Pedestrian'"
+        ConfigError, match=r"cars.yaml: no score calibration for class\(es\) \['Pedestrian'\]"
     ):
         calibration_overrides(cars)
     bad = tmp_path / "bad.yaml"

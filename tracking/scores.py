@@ -186,18 +186,28 @@ def flow_list(values: Iterable[float], indent: int = 4, per_line: int = 10) -> s
 JRDB_CLASS = "Pedestrian"
 
 
-def calibration_overrides(path: Path | str, cls: str = JRDB_CLASS) -> dict[str, Any]:
-    """``{'scores.detector': ..., 'scores.quantiles': [...]}`` from a calibration YAML
-    (``calibrations_to_yaml``), for ``TrackerConfig.override``; ConfigError naming the file
-    and the class when it has none or the quantiles are not a valid fit."""
-    p = Path(path)
+def read_calibrations(path: Path | str, classes: Iterable[str]) -> dict[str, ScoresConfig]:
+    """The ``scores`` section of each class in ``classes`` from a calibration YAML
+    (``calibrations_to_yaml``); ConfigError naming the file when it cannot be read, lacks a class
+    (all missing ones listed) or holds a table that is not a valid fit (naming the class)."""
+    from tracking.config import TrackerConfig
+
+    p, wanted = Path(path), list(classes)
     try:
         data = yaml.safe_load(p.read_text(encoding="utf-8")) or {}
     except (OSError, yaml.YAMLError) as e:
         raise ConfigError(f"{p}: cannot read the score calibration: {e}") from e
-    entry = data.get(cls) if isinstance(data, dict) else None
-    if not isinstance(entry, dict) or "quantiles" not in entry:
-        raise ConfigError(f"{p}: no score calibration for class {cls!r} (keys: {list(data)})")
-    cfg = ScoresConfig(str(entry.get("detector", "")), [float(v) for v in entry["quantiles"]])
-    ScoreCalibration.from_config(cfg, f"{p}:{cls}")  # validates
-    return {"scores.detector": cfg.detector, "scores.quantiles": cfg.quantiles}
+    missing = [c for c in wanted if not isinstance(data, dict) or not isinstance(data.get(c), dict)]
+    if missing:
+        raise ConfigError(f"{p}: no score calibration for class(es) {missing}")
+    out = {c: TrackerConfig.from_dict({"scores": data[c]}, f"{p}:{c}").scores for c in wanted}
+    for c, sc in out.items():
+        ScoreCalibration.from_config(sc, f"{p}:{c}")  # a valid table, or ConfigError
+    return out
+
+
+def calibration_overrides(path: Path | str, cls: str = JRDB_CLASS) -> dict[str, Any]:
+    """``{'scores.detector': ..., 'scores.quantiles': [...]}`` of ``cls`` from a calibration
+    YAML (``read_calibrations``), for ``TrackerConfig.override``."""
+    sc = read_calibrations(path, [cls])[cls]
+    return {"scores.detector": sc.detector, "scores.quantiles": list(sc.quantiles)}
