@@ -151,7 +151,7 @@ def fit_scores_cmd(args) -> int:
     """``--fit-scores``: quantiles of each class's 3D detection scores over the split."""
     from tracking.io.kitti.detections import read_pointrcnn_detections
     from tracking.io.kitti.layout import KittiTrackingLayout
-    from tracking.scores import calibrations_to_yaml, fit_calibrations
+    from tracking.scores import fit_calibrations
 
     layout = KittiTrackingLayout(args.root)
     names = [e.name for e in layout.sequences(args.split)]
@@ -161,15 +161,23 @@ def fit_scores_cmd(args) -> int:
         for c in args.classes
     }
     cals = fit_calibrations(scores, args.fit_scores)
+    counts = {c: f"{sum(map(len, scores[c]))} detections in {len(names)} sequences" for c in cals}
+    return _write_score_fit(args, cals, counts, "kitti")
+
+
+def _write_score_fit(args, cals: dict, counts: dict[str, str], modes: str) -> int:
+    """``OUT/scores.yaml`` of the fitted ``cals``; prints each class's count (``counts``) and
+    fitted range, then the file's final path and the ``jrmot-track`` modes that take it."""
+    from tracking.scores import calibrations_to_yaml
+
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "scores.yaml"
     path.write_text(calibrations_to_yaml(cals))
     for c, cal in cals.items():
         lo, hi = cal.raw_range
-        n = sum(len(s) for s in scores[c])
-        print(f"{c}: {n} detections in {len(names)} sequences, scores [{lo:.6g}, {hi:.6g}]")
-    final = Path(getattr(args, "final_out", args.out)) / path.name
-    print(f"wrote {final} (use: jrmot-track kitti ... --scores {final})")
+        print(f"{c}: {counts[c]}, scores [{lo:.6g}, {hi:.6g}]")
+    final = args.final_out / path.name  # args.out is run_into_out's staging folder
+    print(f"wrote {final} (use: jrmot-track {modes} ... --scores {final})")
     return 0
 
 
@@ -308,7 +316,7 @@ def _npz_files(paths: list[Path]) -> list[Path]:
 def fit_npz_scores_cmd(args, files: list[Path]) -> int:
     """``npz --fit-scores``: quantiles of the 3D rows' scores over the files (no labels)."""
     from tracking.runners.npz import read_detections_npz
-    from tracking.scores import JRDB_CLASS, calibrations_to_yaml, fit_calibrations
+    from tracking.scores import JRDB_CLASS, fit_calibrations
 
     parts: list[np.ndarray] = []
     for p in files:
@@ -318,15 +326,8 @@ def fit_npz_scores_cmd(args, files: list[Path]) -> int:
         cals = fit_calibrations({JRDB_CLASS: parts}, args.fit_scores)
     except ValueError as e:
         raise SystemExit(f"{len(files)} files under {args.detections}: {e}") from e
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "scores.yaml"
-    path.write_text(calibrations_to_yaml(cals))
-    lo, hi = cals[JRDB_CLASS].raw_range
-    n = sum(len(s) for s in parts)
-    print(f"{JRDB_CLASS}: {n} 3D detections in {len(files)} files, scores [{lo:.6g}, {hi:.6g}]")
-    final = Path(getattr(args, "final_out", args.out)) / path.name
-    print(f"wrote {final} (use: jrmot-track npz|jrdb|raw ... --scores {final})")
-    return 0
+    counts = {JRDB_CLASS: f"{sum(map(len, parts))} 3D detections in {len(files)} files"}
+    return _write_score_fit(args, cals, counts, "npz|jrdb|raw")
 
 
 def run_npz_cmd(args) -> int:
