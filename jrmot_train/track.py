@@ -233,12 +233,11 @@ def write_summary(out: Path, summary: dict) -> Path:
 def _run_base_frame(args, sequences) -> int:
     """Track (name, frames) sequences in a base/ground frame and write npz + result files."""
     from models.fusion.calibration import calibrated_preset
-    from tracking.box_models import CylindricalBoxModel
     from tracking.empty_output import no_track_reason
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import SequenceTracks
+    from tracking.pipeline.tracker_setup import jrdb_tracker
     from tracking.scores import calibration_overrides
-    from tracking.tracker import Tracker
 
     overrides = parse_overrides(args.set)
     if args.strict:
@@ -259,8 +258,7 @@ def _run_base_frame(args, sequences) -> int:
     silent: dict[str, str] = {}
     off_scale: list[str] = []  # sequences whose raw 3D scores the preset's table does not fit
     for name, frames in sequences:
-        model = CylindricalBoxModel(camera) if camera is not None else None
-        tracker = Tracker(cfg, model, calibrate_scores=True)
+        tracker = jrdb_tracker(cfg, camera)
         sets = [tracker.step(fr) for fr in frames]
         tracks = SequenceTracks.from_tracksets(name, sets, [fr.frame for fr in frames])
         write_sequence_outputs(args.out, tracks, camera, formats)

@@ -81,17 +81,16 @@ def run_and_score(
     bundle: Path | None = None,
 ) -> dict:
     from models.fusion.calibration import calibrated_preset
-    from tracking.box_models import CylindricalBoxModel
     from tracking.pipeline.evaluate import evaluate_run
     from tracking.pipeline.results import write_sequence_outputs
     from tracking.pipeline.run import SequenceTracks
-    from tracking.tracker import Tracker
+    from tracking.pipeline.tracker_setup import jrdb_tracker
 
     cfg, _ = calibrated_preset(preset, overrides, bundle)
     with tempfile.TemporaryDirectory() as tmp:
         for name, frames in sequences:
             frames = threshold_frames(frames, score_threshold)
-            tracker = Tracker(cfg, CylindricalBoxModel(camera), calibrate_scores=True)
+            tracker = jrdb_tracker(cfg, camera)
             sets = [tracker.step(fr) for fr in frames]
             tracks = SequenceTracks.from_tracksets(name, sets, [fr.frame for fr in frames])
             write_sequence_outputs(Path(tmp), tracks, camera, ["jrdb"])
