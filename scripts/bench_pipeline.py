@@ -101,6 +101,14 @@ ORACLE_APP = "oracle_appearance"
 # a detection row is its person's when its ground centre is within this of the person's label
 # (Hungarian per frame); the label boxes of people are ~0.5 m across
 ORACLE_APP_MATCH_M = 0.5
+# the labels' ids on the detections the full pipeline's tracker takes in (association_oracles):
+# no false box, no identity switch, each detection reported where it was; "filled" also bridges
+# gaps of up to ORACLE_ASSOC_GAP frames between two detections of one person, as an offline
+# tracker could. What any tracker could make of these boxes, give or take its filter's smoothing
+ORACLE_ASSOC = "oracle_association"
+ORACLE_ASSOC_FILLED = "oracle_association_filled"
+ORACLE_ASSOC_GAP = 8  # frames: jrdb_bench's output.max_misses, the coasting it reports
+ORACLE_ASSOCS = (ORACLE_ASSOC, ORACLE_ASSOC_FILLED)
 # the ground-truth 3D boxes with noise carry no appearance feature (see gt3d_detections)
 GT3D_SPEC = {"tracker": {"association.use_appearance": False, **LABEL_SCORES}}
 # i.i.d. per box and frame. Note: with 0.10 m in x/y the val-tuned `jrdb_sample` preset (sharp
@@ -453,6 +461,53 @@ def track_oracle_baseline(d, tracks_root: Path | None = None) -> Path | None:
     return (tracks_root or d.out / "tracks") / ORACLE_AB3D
 
 
+def association_oracles(
+    data: Path, sequences: list[str], dets_dir: Path, preset: str, tracks_root: Path
+) -> dict[str, Path]:
+    """``ORACLE_ASSOC`` and ``ORACLE_ASSOC_FILLED`` tracks (``jrdb/<seq>.txt`` under
+    ``tracks_root/<variant>``) from the saved detections in ``dets_dir``: per frame the 3D rows
+    ``preset``'s tracker takes in (``Tracker.measurements``: calibrated scores, its score floor,
+    its ground and centroid rules, thin boxes out) given their person's id by
+    ``tracking.evaluation.oracle_association``. {variant: folder}."""
+    from tracking.config import load_preset
+    from tracking.evaluation.jrdb import read_jrdb_gt
+    from tracking.evaluation.oracle_association import fill_gaps, perfect_association
+    from tracking.io.jrdb.calibration import read_jrdb_calibration
+    from tracking.io.jrdb.results import format_jrdb_tracking_file
+    from tracking.pipeline.run import atomic_write_text
+    from tracking.pipeline.tracker_setup import jrdb_tracker
+    from tracking.runners.npz import read_detections_npz
+
+    cfg = load_preset(preset)
+    camera = read_jrdb_calibration(data / "calibration").stitched_camera()
+    folders = {v: tracks_root / v for v in ORACLE_ASSOCS}
+    for name in sequences:
+        _, frames = read_detections_npz(dets_dir / f"{name}.npz")
+        tracker = jrdb_tracker(cfg, camera)
+        seen = [(fr.frame, tracker.measurements(fr)[0].boxes) for fr in frames]
+        # a sequence where the detector found nobody may hold no frame at all
+        det_frames = np.concatenate([np.full(len(b), f, np.int64) for f, b in seen] or [[]])
+        det_boxes = np.concatenate([b.reshape(-1, 7) for _, b in seen] or [np.zeros((0, 7))])
+        plain = perfect_association(read_jrdb_gt(data, name), det_frames, det_boxes)
+        filled = fill_gaps(plain, ORACLE_ASSOC_GAP)
+        for v, rows in zip(ORACLE_ASSOCS, (plain, filled), strict=True):
+            path = folders[v] / "jrdb" / f"{name}.txt"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(path, format_jrdb_tracking_file(rows))
+    return folders
+
+
+def track_association_oracles(
+    d, data: Path, sequences: list[str], tracks_root: Path | None = None
+) -> dict[str, Path]:
+    """``association_oracles`` of the full pipeline's saved detections; {} without them."""
+    dets = d.out / "tracks" / "jrmot" / "detections"
+    if not dets.is_dir():
+        return {}
+    root = tracks_root or d.out / "tracks"
+    return association_oracles(data, sequences, dets, d.cfg["track"]["preset"], root)
+
+
 # ------------------------------------------------------------------------ scoring
 
 
@@ -598,6 +653,12 @@ def summary_and_acceptance(per_seed: dict[int, dict], n_boot: int, seed: int) ->
         at_oracle_app = contrasts(per_seed, n_boot, seed, ORACLE_APP, (ACCEPT_BASELINE,))
         if at_oracle_app:
             accept["contrasts_at_oracle_appearance"] = at_oracle_app
+        # what perfect association of the same boxes would lead by (and how far the full
+        # pipeline is from it)
+        for oracle in ORACLE_ASSOCS:
+            at = contrasts(per_seed, n_boot, seed, oracle, (ACCEPT_BASELINE, "jrmot"))
+            if at:
+                accept[f"contrasts_at_{oracle}"] = at
     return table, accept
 
 
@@ -622,9 +683,10 @@ def print_summary(table: dict, accept: dict) -> None:
     if accept.get("contrasts_at_oracle_2d"):
         print()
         print(format_contrasts(accept["contrasts_at_oracle_2d"], "oracle_2d"))
-    if accept.get("contrasts_at_oracle_appearance"):
-        print()
-        print(format_contrasts(accept["contrasts_at_oracle_appearance"], ORACLE_APP))
+    for oracle in (ORACLE_APP, *ORACLE_ASSOCS):
+        if accept.get(f"contrasts_at_{oracle}"):
+            print()
+            print(format_contrasts(accept[f"contrasts_at_{oracle}"], oracle))
     if accept:
         rest = {k: v for k, v in accept.items() if not k.startswith("contrasts")}
         print("acceptance: " + json.dumps(rest))
@@ -791,6 +853,12 @@ def run_result(
             GT3D_JRDB: {**GT3D_SPEC, "noise": GT3D_NOISE, "preset": "jrdb"},
             ORACLE_AB3D: {**ORACLE_AB3D_SPEC, "detections": "oracle_2d"},
             ORACLE_APP: {"features": "oracle (labels)", "match_m": ORACLE_APP_MATCH_M},
+            ORACLE_ASSOC: {"association": "oracle (labels)", "detections": "jrmot"},
+            ORACLE_ASSOC_FILLED: {
+                "association": "oracle (labels)",
+                "detections": "jrmot",
+                "gaps_filled_frames": ORACLE_ASSOC_GAP,
+            },
         },
         "summary": table,
         "acceptance": accept,
@@ -863,9 +931,12 @@ def cmd_run(args) -> int:
             t0 = time.perf_counter()
             if track_oracle_appearance(d, data, test, args.seed) is not None:
                 seconds[s][ORACLE_APP] = round(time.perf_counter() - t0, 1)
+            t0 = time.perf_counter()
+            if track_association_oracles(d, data, test):
+                seconds[s][ORACLE_ASSOC] = round(time.perf_counter() - t0, 1)
         per_seed[s] = {
             v: per_sequence_metrics(data, d.out / "tracks" / v, test)
-            for v in [*VARIANTS, GT3D, GT3D_JRDB, ORACLE_AB3D, ORACLE_APP]
+            for v in [*VARIANTS, GT3D, GT3D_JRDB, ORACLE_AB3D, ORACLE_APP, *ORACLE_ASSOCS]
             if (d.out / "tracks" / v / "jrdb").is_dir()
         }
         write_partial(out, run_result(args, data, test, list(per_seed), env, per_seed))
@@ -961,6 +1032,7 @@ def cmd_retrack(args) -> int:
         oracle_app = track_oracle_appearance(d, data, test, args.seed, root)
         if oracle_app is not None:
             folders[ORACLE_APP] = oracle_app
+        folders.update(track_association_oracles(d, data, test, root))
         per_seed[s] = {v: per_sequence_metrics(data, f, test) for v, f in folders.items()}
     table, accept = summary_and_acceptance(per_seed, args.bootstrap, args.seed)
     result = {

@@ -358,12 +358,17 @@ def test_tiny_budget_end_to_end(tmp_path):
     assert (out / "pictures" / "jrmot" / "tiny-000_0" / "id_timeline.png").exists()
     assert set(body["acceptance"]) == {
         "baseline", "HOTA", "MOTA", "HOTA_at_least", "contrasts", "contrasts_at_oracle_2d",
-        "contrasts_at_oracle_appearance",
+        "contrasts_at_oracle_appearance", "contrasts_at_oracle_association",
+        "contrasts_at_oracle_association_filled",
     }  # fmt: skip
     oracle_ab3d = "oracle_2d_ab3dmot_style"  # oracle_2d's boxes, AB3DMOT-style association
     assert set(body["acceptance"]["contrasts_at_oracle_2d"]) == {oracle_ab3d}
     assert set(body["acceptance"]["contrasts_at_oracle_appearance"]) == {"ab3dmot_style"}
-    learned = set(body["summary"]) - {"jrmot", "gt3d_noisy", "gt3d_noisy_jrdb_preset", oracle_ab3d}
+    oracles = {"oracle_association", "oracle_association_filled"}  # labels' ids on jrmot's boxes
+    for o in oracles:
+        assert set(body["acceptance"][f"contrasts_at_{o}"]) == {"ab3dmot_style", "jrmot"}
+    not_learned = {"jrmot", "gt3d_noisy", "gt3d_noisy_jrdb_preset", oracle_ab3d, *oracles}
+    learned = set(body["summary"]) - not_learned
     # every learned-detector variant, the oracle features on its detections included
     assert set(body["acceptance"]["contrasts"]) == learned
     assert {"oracle_appearance", "gnn_association"} <= learned
@@ -452,3 +457,44 @@ def test_the_run_skips_the_oracle_variant_naming_a_featureless_file(
         bp.track_oracle_appearance(types.SimpleNamespace(out=tmp_path / "x"), short_set, test, 0)
         is None
     )
+
+
+def test_association_oracles_label_the_rows_the_tracker_takes_in(
+    bp, short_set, tmp_path, monkeypatch
+):
+    """Exact boxes under their labels' ids score MOTA 100; a row under the preset's score floor
+    is not taken in (the tracker's ``measurements``), so its label is a miss in both oracles."""
+    from tracking.pipeline.evaluate import evaluate_run
+
+    test = bench_splits("tiny")["test"]
+    monkeypatch.setattr(bp, "GT3D_NOISE", dict.fromkeys(bp.GT3D_NOISE, 0.0))
+    dets = bp.gt3d_detections(short_set, test, tmp_path / "dets", seed=0)
+    out = bp.association_oracles(short_set, test, dets, "jrdb", tmp_path / "exact")
+    assert set(out) == {"oracle_association", "oracle_association_filled"}
+    for folder in out.values():
+        m = evaluate_run(short_set, folder, sequences=test)
+        assert (m["MOTA"], m["CLR_FP"], m["IDSW"], m["CLR_FN"]) == (100.0, 0, 0, 0)
+    src = dets / f"{test[1]}.npz"
+    with np.load(src) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["scores"][3] = 0.2
+    with open(src, "wb") as fh:
+        np.savez(fh, **arrays)
+    floor = tmp_path / "floor.yaml"
+    preset = yaml.safe_load((ROOT / "tracking" / "presets" / "jrdb.yaml").read_text())
+    preset.setdefault("lifecycle", {})["min_det_score"] = 0.5
+    floor.write_text(yaml.safe_dump(preset))
+    out = bp.association_oracles(short_set, test, dets, str(floor), tmp_path / "floor")
+    for folder in out.values():  # 2 frames: no gap to fill
+        m = evaluate_run(short_set, folder, sequences=[test[1]])
+        assert (m["CLR_FN"], m["CLR_FP"], m["IDSW"]) == (1, 0, 0)
+    # a sequence where the detector found nobody (the writer's flat empty arrays, no frame):
+    # an empty result file, every label a miss
+    none = {k: np.zeros(0) for k in ("frame", "boxes2d", "scores", "has3d", "boxes3d")}
+    with open(src, "wb") as fh:
+        np.savez(fh, sequence=test[1], **none)
+    out = bp.association_oracles(short_set, [test[1]], dets, "jrdb", tmp_path / "none")
+    for folder in out.values():
+        assert (folder / "jrdb" / f"{test[1]}.txt").read_text() == ""
+        m = evaluate_run(short_set, folder, sequences=[test[1]])
+        assert (m["CLR_TP"], m["CLR_FP"]) == (0, 0) and m["CLR_FN"] > 0

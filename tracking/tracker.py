@@ -484,6 +484,17 @@ class Tracker:
         return out if keep.all() else out.select(keep)
 
     # ------------------------------------------------------------------ the frame
+    def measurements(self, frame: FrameInput) -> tuple[Detections3D, Detections2D]:
+        """The detections association sees in ``frame``: rows checked (bad ones skipped or
+        raised), 3D scores calibrated, rows under ``min_det_score`` / ``min_det_score_2d``
+        dropped, 3D boxes refined by the centroid and ground rules, thin 3D boxes demoted to 2D
+        (``step`` calls it first). Counts into ``stats``; the tracks are not touched, so a
+        reference tracker can take the same rows (``tracking.evaluation.oracle_association``)."""
+        f = int(frame.frame)
+        d3 = self._clean3d(frame.dets3d, f)
+        d2 = self._clean2d(frame.dets2d, f)
+        return self._demote_thin_boxes(d3, d2, f)
+
     def step(self, frame: FrameInput) -> TrackSet:
         """Advance to ``frame`` (strictly after the previous one) and return its reported tracks."""
         f = int(frame.frame)
@@ -491,9 +502,7 @@ class Tracker:
             raise TrackerInputError(
                 f"frame {f} given after frame {self._last_frame}: frames must strictly increase"
             )
-        d3 = self._clean3d(frame.dets3d, f)
-        d2 = self._clean2d(frame.dets2d, f)
-        d3, d2 = self._demote_thin_boxes(d3, d2, f)
+        d3, d2 = self.measurements(frame)
         when = self.clock.advance(f, frame.timestamp, lambda m: self._bad(m, "bad_timestamps"))
         self._last_frame = f
         self.stats.frames += 1
