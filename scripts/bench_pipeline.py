@@ -486,7 +486,9 @@ def association_oracles(
         tracker = jrdb_tracker(cfg, camera)
         seen = [(fr.frame, tracker.measurements(fr)[0].boxes) for fr in frames]
         # a sequence where the detector found nobody may hold no frame at all
-        det_frames = np.concatenate([np.full(len(b), f, np.int64) for f, b in seen] or [[]])
+        det_frames = np.concatenate(
+            [np.full(len(b), f, np.int64) for f, b in seen] or [np.zeros(0, np.int64)]
+        )
         det_boxes = np.concatenate([b.reshape(-1, 7) for _, b in seen] or [np.zeros((0, 7))])
         plain = perfect_association(read_jrdb_gt(data, name), det_frames, det_boxes)
         filled = fill_gaps(plain, ORACLE_ASSOC_GAP)
