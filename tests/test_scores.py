@@ -70,7 +70,12 @@ def test_off_scale_scores_warn_once_with_the_numbers(caplog):
     why = cal.off_scale(probs)
     assert why is not None and "cover only" in why and "'pointrcnn'" in why
     assert "outside its fitted range" in cal.off_scale(logits + 100.0)
-    assert cal.off_scale(probs[:10]) is None  # too few detections to judge
+    # under 50 scores only the range is judged, and only most of them outside it counts
+    assert cal.off_scale(probs[:10]) is None  # a narrow band is noise on 10 boxes
+    few = np.concatenate([rng.normal(4.0, 4.0, size=6), logits[:4] + 100.0])
+    assert cal.off_scale(few) is None  # 4 of 10 outside
+    assert "100.0% of them lie outside" in cal.off_scale(logits[:10] + 100.0)
+    assert cal.off_scale(logits[:9] + 100.0) is None  # too few detections to judge
     with caplog.at_level(logging.WARNING, logger="tracking.scores"):
         assert cal.check(probs, "Car 0000")
         assert cal.check(probs, "Car 0001")

@@ -63,13 +63,30 @@ def test_without_quantiles_calibrate_scores_changes_nothing():
 def test_off_scale_raw_scores_warn_once_after_enough_detections(caplog):
     cfg = TrackerConfig().override(TABLE)
     caplog.set_level(logging.WARNING, logger="tracking.scores")
-    # 10 detections a frame at raw 50-59, all above the fitted range [0, 10]: the check waits
-    # for 50 of them (frame 4), then warns once
+    # 10 detections a frame at raw 50-59, all above the fitted range [0, 10]: the range check
+    # of the first 10 (frame 0) finds them, and the tracker warns once
     trk = run(cfg, [50.0 + i for i in range(10)], frames=8, calibrate_scores=True)
     warnings = [r.getMessage() for r in caplog.records if "SCORE SCALE MISMATCH" in r.getMessage()]
-    assert len(warnings) == 1 and "the first 50 3D detections, up to frame 4" in warnings[0]
+    assert len(warnings) == 1 and "the first 10 3D detections, up to frame 0" in warnings[0]
     assert trk.stats.scores_off_scale == 1
     caplog.clear()
+    # one in ten above the range: too few outside for the range check of the first 10 (10% of
+    # them, not most), over the 2% the full check allows once there are 50 (frame 4)
+    some = run(cfg, [0.5 + i for i in range(9)] + [50.0], frames=8, calibrate_scores=True)
+    warnings = [r.getMessage() for r in caplog.records if "SCORE SCALE MISMATCH" in r.getMessage()]
+    assert len(warnings) == 1 and "the first 50 3D detections, up to frame 4" in warnings[0]
+    assert some.stats.scores_off_scale == 1
+    caplog.clear()
+    # a short sequence: 3 frames of 4 detections off the scale are checked (12 >= 10) ...
+    short = run(cfg, [50.0, 51.0, 52.0, 53.0], frames=3, calibrate_scores=True)
+    assert short.stats.scores_off_scale == 1
+    # ... 2 frames (8 detections) are too few to judge
+    caplog.clear()
+    assert (
+        run(cfg, [50.0, 51.0, 52.0, 53.0], frames=2, calibrate_scores=True).stats.scores_off_scale
+        == 0
+    )
+    assert not [r for r in caplog.records if "SCORE SCALE MISMATCH" in r.getMessage()]
     # in range, with one box in ten a hair past its top (10.05: within 1% of the range's width;
     # without that tolerance 10% of the scores would lie outside, over the 2% the check allows)
     ok = run(cfg, [0.5 + i for i in range(9)] + [10.05], frames=8, calibrate_scores=True)

@@ -44,6 +44,11 @@ OUT_OF_RANGE_FRACTION = 0.02
 RANGE_TOLERANCE = 0.01
 MIN_CALIBRATED_SPREAD = 0.15
 MIN_DETECTIONS_TO_CHECK = 50
+# fewer scores than that (a short clip, a sparse scene) are checked for range only, from this many
+# on, and called off the scale only when most of them lie outside it: a 5-95% spread is noise on
+# a handful of boxes, a detector in other units is not
+MIN_DETECTIONS_TO_CHECK_RANGE = 10
+FEW_OUT_OF_RANGE_FRACTION = 0.5
 
 
 def fit_quantiles(scores: np.ndarray, levels: int = DEFAULT_LEVELS) -> np.ndarray:
@@ -105,17 +110,24 @@ class ScoreCalibration:
         return np.searchsorted(self.quantiles[1:], s, side="right") / self.levels
 
     def off_scale(self, raw: np.ndarray) -> str | None:
-        """Why ``raw`` does not look like this detector's scores (None if it does)."""
+        """Why ``raw`` does not look like this detector's scores (None if it does). From
+        ``MIN_DETECTIONS_TO_CHECK`` scores on: more than ``OUT_OF_RANGE_FRACTION`` outside the
+        fitted range, or a calibrated 5-95% spread under ``MIN_CALIBRATED_SPREAD``. From
+        ``MIN_DETECTIONS_TO_CHECK_RANGE`` on, fewer: more than ``FEW_OUT_OF_RANGE_FRACTION``
+        outside the range. Fewer still: never off the scale (None)."""
         s = np.asarray(raw, dtype=np.float64).reshape(-1)
         s = s[np.isfinite(s)]
-        if len(s) < MIN_DETECTIONS_TO_CHECK:
+        if len(s) < MIN_DETECTIONS_TO_CHECK_RANGE:
             return None
+        few = len(s) < MIN_DETECTIONS_TO_CHECK
         lo, hi = self.raw_range
         tol = RANGE_TOLERANCE * (hi - lo)
         out = float(np.mean((s < lo - tol) | (s > hi + tol)))
         c5, c95 = self(np.quantile(s, [0.05, 0.95]))
-        if out > OUT_OF_RANGE_FRACTION:
+        if out > (FEW_OUT_OF_RANGE_FRACTION if few else OUT_OF_RANGE_FRACTION):
             why = f"{100 * out:.1f}% of them lie outside its fitted range"
+        elif few:
+            return None
         elif c95 - c5 < MIN_CALIBRATED_SPREAD:
             why = (
                 f"their 5-95% quantiles cover only {c95 - c5:.2f} of its calibrated range "

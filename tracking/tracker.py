@@ -54,7 +54,11 @@ from tracking.lifecycle import (
     optional_column,
 )
 from tracking.lost_tracks import LostTracks, max_feature_distance2
-from tracking.scores import MIN_DETECTIONS_TO_CHECK, ScoreCalibration
+from tracking.scores import (
+    MIN_DETECTIONS_TO_CHECK,
+    MIN_DETECTIONS_TO_CHECK_RANGE,
+    ScoreCalibration,
+)
 from tracking.types import Detections2D, Detections3D, FrameInput, TrackerInputError, TrackSet
 
 log = logging.getLogger(__name__)
@@ -185,8 +189,10 @@ class Tracker:
         self.clock.reset()
         self._lost = LostTracks()
         self.stats = TrackerStats()
-        # raw 3D scores until the scale check has enough of them (None: checked)
+        # raw 3D scores until the scale check has enough of them (None: checked); the range-only
+        # check of the first few (MIN_DETECTIONS_TO_CHECK_RANGE) comes first
         self._raw_scores: list[np.ndarray] | None = []
+        self._range_checked = False
 
     # ------------------------------------------------------------------ input checks
     def _bad(self, msg: str, kind: str) -> None:
@@ -231,16 +237,23 @@ class Tracker:
 
     def _calibrate(self, scores: FloatArray, keep: np.ndarray, frame: int) -> FloatArray:
         """Raw scores -> calibrated ranks (rows not kept pass through). The raw scores of the
-        first frames are checked once against the fit, as soon as there are enough of them."""
+        first frames are checked against the fit (``ScoreCalibration.off_scale``): for range as
+        soon as there are ``MIN_DETECTIONS_TO_CHECK_RANGE``, in full at
+        ``MIN_DETECTIONS_TO_CHECK``; the first check that finds them off the scale is the last."""
         cal = self._calibration
         assert cal is not None
         if self._raw_scores is not None:
             self._raw_scores.append(scores[keep])
-            if sum(map(len, self._raw_scores)) >= MIN_DETECTIONS_TO_CHECK:
+            n = sum(map(len, self._raw_scores))
+            full = n >= MIN_DETECTIONS_TO_CHECK
+            if full or (n >= MIN_DETECTIONS_TO_CHECK_RANGE and not self._range_checked):
+                self._range_checked = True
                 seen = np.concatenate(self._raw_scores)
-                self._raw_scores = None
-                if cal.check(seen, f"the first {len(seen)} 3D detections, up to frame {frame}"):
+                if cal.check(seen, f"the first {n} 3D detections, up to frame {frame}"):
                     self.stats.scores_off_scale = 1
+                    full = True
+                if full:
+                    self._raw_scores = None
         out = scores.copy()
         out[keep] = cal(scores[keep])
         return out
