@@ -77,17 +77,25 @@ def converter_view(boxes) -> np.ndarray:
     return np.stack([x, y, z - h / 2 + l / 2, w, h, l, yaw], axis=1)
 
 
+def in_range(boxes: np.ndarray, rules: JrdbRules) -> np.ndarray:
+    """(N,) bool: base-frame boxes (N, 7) whose ground centre lies within ``rules.max_distance``
+    of the base origin (the only ones the protocol scores)."""
+    return np.hypot(boxes[:, 0], boxes[:, 1]) < rules.max_distance
+
+
+def scored_rows(rows: JRDBTracks, rules: JrdbRules) -> np.ndarray:
+    """Indices of the rows the protocol scores: pedestrians with an id >= 0, ``in_range``."""
+    keep = np.char.lower(rows.type.astype(str)) == JRDB_CLASS
+    keep &= rows.track_id >= 0
+    keep &= in_range(rows.boxes, rules)
+    return np.flatnonzero(keep)
+
+
 def jrdb_sequence(
     name: str, gt, tracker, n_frames: int, rules: JrdbRules = JrdbRules()
 ) -> SequenceData:
     """``SequenceData`` of one sequence from ground truth and tracker ``JRDBTracks``."""
-    sel = []
-    for rows in (gt, tracker):
-        keep = np.char.lower(rows.type.astype(str)) == JRDB_CLASS
-        keep &= rows.track_id >= 0
-        keep &= np.hypot(rows.boxes[:, 0], rows.boxes[:, 1]) < rules.max_distance
-        sel.append(np.flatnonzero(keep))
-    g_sel, t_sel = sel
+    g_sel, t_sel = scored_rows(gt, rules), scored_rows(tracker, rules)
     g_split = split_by_frame(gt.frame[g_sel], n_frames)
     t_split = split_by_frame(tracker.frame[t_sel], n_frames)
     gts, trks, sims, gdist, tdist, tscore = [], [], [], [], [], []

@@ -19,7 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import linear_sum_assignment
 
-from tracking.evaluation.jrdb import JrdbRules
+from tracking.evaluation.clear import EPS
+from tracking.evaluation.jrdb import JrdbRules, in_range, scored_rows
 from tracking.geometry.iou import iou3d
 from tracking.geometry.transforms import wrap_angle
 from tracking.io.jrdb.results import JRDBTracks
@@ -28,14 +29,15 @@ from tracking.io.jrdb.results import JRDBTracks
 def match_frame(
     gt_boxes: ArrayLike, det_boxes: ArrayLike, threshold: float
 ) -> list[tuple[int, int]]:
-    """(label row, detection row) pairs of one frame: the most pairs at 3D IoU >= ``threshold``,
-    and among those the largest summed IoU (Hungarian on ``-(K + IoU)``, K above any IoU sum)."""
+    """(label row, detection row) pairs of one frame: the most pairs at 3D IoU >= ``threshold``
+    (to CLEAR's float tolerance ``EPS``), and among those the largest summed IoU (Hungarian on
+    ``-(K + IoU)``, K above any IoU sum)."""
     g = np.asarray(gt_boxes, np.float64).reshape(-1, 7)
     d = np.asarray(det_boxes, np.float64).reshape(-1, 7)
     if not len(g) or not len(d):
         return []
     iou = iou3d(g, d)
-    ok = iou >= threshold
+    ok = iou >= threshold - EPS
     weight = np.where(ok, float(len(g) + len(d) + 1) + iou, 0.0)
     rows, cols = linear_sum_assignment(-weight)
     return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if ok[r, c]]
@@ -45,18 +47,18 @@ def perfect_association(
     gt: JRDBTracks, det_frames: ArrayLike, det_boxes: ArrayLike, rules: JrdbRules | None = None
 ) -> JRDBTracks:
     """The detections (frames (N,), boxes (N, 7)) matched per frame to the labels in ``gt``
-    (``match_frame`` at ``rules.clear_threshold``, both within ``rules.max_distance`` of the
-    base origin), each with its label's track id; unmatched detections are left out. ``rules``:
-    the evaluator's (``JrdbRules()`` when None)."""
+    (``match_frame`` at ``rules.clear_threshold``; the labels the protocol scores,
+    ``scored_rows``, and the detections ``in_range``), each with its label's track id; unmatched
+    detections are left out. ``rules``: the evaluator's (``JrdbRules()`` when None)."""
     rules = rules or JrdbRules()
     frames = np.asarray(det_frames, np.int64).reshape(-1)
     boxes = np.asarray(det_boxes, np.float64).reshape(len(frames), 7)
-    near = np.hypot(boxes[:, 0], boxes[:, 1]) < rules.max_distance
-    g_near = np.hypot(gt.boxes[:, 0], gt.boxes[:, 1]) < rules.max_distance
+    near = in_range(boxes, rules)
+    g_sel = scored_rows(gt, rules)
     out_f, out_id, out_b = [], [], []
     for f in np.unique(frames[near]):
         di = np.flatnonzero(near & (frames == f))
-        gi = np.flatnonzero(g_near & (gt.frame == f))
+        gi = g_sel[gt.frame[g_sel] == f]
         for r, c in match_frame(gt.boxes[gi], boxes[di], rules.clear_threshold):
             out_f.append(int(f))
             out_id.append(int(gt.track_id[gi[r]]))
