@@ -123,18 +123,18 @@ class ScoreCalibration:
         lo, hi = self.raw_range
         tol = RANGE_TOLERANCE * (hi - lo)
         out = float(np.mean((s < lo - tol) | (s > hi + tol)))
-        c5, c95 = self(np.quantile(s, [0.05, 0.95]))
         if out > (FEW_OUT_OF_RANGE_FRACTION if few else OUT_OF_RANGE_FRACTION):
             why = f"{100 * out:.1f}% of them lie outside its fitted range"
-        elif few:
+        elif few:  # too few for a spread
             return None
-        elif c95 - c5 < MIN_CALIBRATED_SPREAD:
+        else:
+            c5, c95 = self(np.quantile(s, [0.05, 0.95]))
+            if c95 - c5 >= MIN_CALIBRATED_SPREAD:
+                return None
             why = (
                 f"their 5-95% quantiles cover only {c95 - c5:.2f} of its calibrated range "
                 f"(< {MIN_CALIBRATED_SPREAD})"
             )
-        else:
-            return None
         return (
             f"{len(s)} detection scores in [{s.min():.4g}, {s.max():.4g}] (median "
             f"{np.median(s):.4g}) do not match detector {self.detector!r} "

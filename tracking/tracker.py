@@ -189,10 +189,8 @@ class Tracker:
         self.clock.reset()
         self._lost = LostTracks()
         self.stats = TrackerStats()
-        # raw 3D scores until the scale check has enough of them (None: checked); the range-only
-        # check of the first few (MIN_DETECTIONS_TO_CHECK_RANGE) comes first
+        # raw 3D scores until the scale check has enough of them (None: checked)
         self._raw_scores: list[np.ndarray] | None = []
-        self._range_checked = False
 
     # ------------------------------------------------------------------ input checks
     def _bad(self, msg: str, kind: str) -> None:
@@ -243,16 +241,16 @@ class Tracker:
         cal = self._calibration
         assert cal is not None
         if self._raw_scores is not None:
+            before = sum(map(len, self._raw_scores))
             self._raw_scores.append(scores[keep])
-            n = sum(map(len, self._raw_scores))
+            n = before + int(keep.sum())
             full = n >= MIN_DETECTIONS_TO_CHECK
-            if full or (n >= MIN_DETECTIONS_TO_CHECK_RANGE and not self._range_checked):
-                self._range_checked = True
+            if full or before < MIN_DETECTIONS_TO_CHECK_RANGE <= n:  # the range check's frame
                 seen = np.concatenate(self._raw_scores)
-                if cal.check(seen, f"the first {n} 3D detections, up to frame {frame}"):
+                off = cal.check(seen, f"the first {n} 3D detections, up to frame {frame}")
+                if off:
                     self.stats.scores_off_scale = 1
-                    full = True
-                if full:
+                if off or full:
                     self._raw_scores = None
         out = scores.copy()
         out[keep] = cal(scores[keep])
