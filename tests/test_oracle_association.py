@@ -85,6 +85,16 @@ def test_perfect_association_keeps_matched_detections_with_their_persons_id():
     assert len(empty) == 0 and empty.boxes.shape == (0, 7)
 
 
+def test_perfect_association_names_mismatched_or_non_finite_detections():
+    gt = _gt()
+    with pytest.raises(ValueError, match=r"det_boxes must be \(2, 7\).*got \(3, 7\)"):
+        perfect_association(gt, [0, 1], np.array([box(0.0)] * 3))
+    nan = np.array([box(0.0), box(1.0)])
+    nan[1, 5] = np.nan
+    with pytest.raises(ValueError, match=r"detection row 1 \(frame 1\) has a non-finite box"):
+        perfect_association(gt, [0, 1], nan)
+
+
 def test_fill_gaps_interpolates_gaps_up_to_max_gap_along_the_shorter_arc():
     # id 3: frames 0 and 3, x 0 -> 3, yaw 3.0 -> -3.0 (0.283 rad apart across pi);
     # id 5: frames 0 and 10 (a gap of 9 frames); id 6: frames 4 and 5 (no gap)

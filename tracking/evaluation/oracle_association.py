@@ -52,7 +52,18 @@ def perfect_association(
     detections are left out. ``rules``: the evaluator's (``JrdbRules()`` when None)."""
     rules = rules or JrdbRules()
     frames = np.asarray(det_frames, np.int64).reshape(-1)
-    boxes = np.asarray(det_boxes, np.float64).reshape(len(frames), 7)
+    boxes = np.asarray(det_boxes, np.float64)
+    if boxes.shape != (len(frames), 7):
+        raise ValueError(
+            f"perfect_association: det_boxes must be ({len(frames)}, 7), one per frame given, "
+            f"got {boxes.shape}"
+        )
+    bad = np.flatnonzero(~np.isfinite(boxes).all(axis=1))
+    if len(bad):
+        raise ValueError(
+            f"perfect_association: detection row {bad[0]} (frame {frames[bad[0]]}) has a "
+            f"non-finite box {boxes[bad[0]].tolist()}"
+        )
     near = in_range(boxes, rules)
     g_sel = scored_rows(gt, rules)
     out_f, out_id, out_b = [], [], []
